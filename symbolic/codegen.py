@@ -1,0 +1,246 @@
+"""Generate batched NumPy kernels from the SymPy derivation.
+
+``python -m symbolic.codegen`` rewrites ``selfcal/_generated/``; ``python -m symbolic.codegen
+--check`` regenerates in memory and exits with status 1 and a unified diff when the committed
+files differ from what the derivation gives.
+
+The printer is our own (not ``lambdify``): each entry is expanded into a polynomial with integer
+coefficients and printed term by term in SymPy's lexicographic monomial order, so the output is
+stable across SymPy versions, constant entries are filled with a zero or one of the input's own
+element type, and the kernels run unchanged on float64 arrays, on object arrays of mpmath
+numbers, SymPy Rationals or python-flint ``fmpq``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import difflib
+import sys
+from collections.abc import Iterable
+from pathlib import Path
+
+import sympy as sp
+
+from symbolic.derivation import Family, families
+
+__all__ = ["DEFAULT_OUTPUT_DIR", "generate", "render", "check", "main"]
+
+DEFAULT_OUTPUT_DIR = Path(__file__).resolve().parent.parent / "selfcal" / "_generated"
+
+HEADER = '''\
+# GENERATED FILE -- DO NOT EDIT.
+# Source: symbolic/derivation.py (SymPy derivation of the coefficient families),
+# printed by symbolic/codegen.py. Regenerate with `python -m symbolic.codegen`;
+# `python -m symbolic.codegen --check` fails when this file drifts from the derivation.
+'''
+
+RUNTIME = '''\
+import numpy as np
+
+
+def _operand(value, trailing, name):
+    """Array view of an argument; float64 unless it holds Python objects."""
+    array = np.asarray(value)
+    if array.dtype != object:
+        array = array.astype(np.float64, copy=False)
+    if array.ndim < len(trailing) or tuple(array.shape[array.ndim - len(trailing):]) != trailing:
+        raise ValueError(
+            f"{name}: expected an array of shape (..., {', '.join(map(str, trailing))})"
+            f" but got shape {array.shape}"
+        )
+    return array
+
+
+def _output(shape, operands):
+    """An output array filled with a zero of the operands' element type, and that type's one."""
+    if any(op.dtype == object for op in operands):
+        zero = 0
+        for op in operands:
+            if op.dtype == object and op.size:
+                zero = op.flat[0] * 0
+                break
+        return np.full(shape, zero, dtype=object), zero + 1
+    return np.zeros(shape, dtype=np.float64), 1.0
+'''
+
+
+def _term(coefficient: int, monomial: tuple[int, ...], names: list[str]) -> str:
+    factors = []
+    for name, power in zip(names, monomial, strict=True):
+        if power == 1:
+            factors.append(name)
+        elif power > 1:
+            factors.append(f"{name}**{power}")
+    magnitude = abs(coefficient)
+    if not factors:
+        body = str(magnitude)
+    elif magnitude == 1:
+        body = "*".join(factors)
+    else:
+        body = f"{magnitude}*" + "*".join(factors)
+    return ("-" if coefficient < 0 else "+") + body
+
+
+def _expression(entry: sp.Expr, gens: list[sp.Symbol]) -> str:
+    """Python source of a polynomial entry with integer coefficients, terms in lex order."""
+    names = [g.name for g in gens]
+    poly = sp.Poly(sp.expand(entry), *gens)
+    terms = poly.terms()  # lexicographic order of the monomials, deterministic
+    parts = []
+    for monomial, coefficient in terms:
+        if not coefficient.is_Integer:
+            raise ValueError(f"non-integer coefficient {coefficient} in {entry}")
+        parts.append(_term(int(coefficient), monomial, names))
+    text = " ".join(parts)
+    text = text.replace(" +", " + ").replace(" -", " - ")
+    return text[1:] if text.startswith("+") else "-" + text[1:]
+
+
+def _kernel(family: Family) -> str:
+    matrix = family.matrix
+    rows, cols = matrix.shape
+    # generator order: argument order, then index order
+    gens = sorted(
+        family.components,
+        key=lambda sym: (
+            [a for a, _ in family.inputs].index(family.components[sym][0]),
+            family.components[sym][1],
+        ),
+    )
+    used = set().union(*(entry.free_symbols for entry in matrix))
+    args = [name for name, _ in family.inputs]
+    shapes = ", ".join(
+        f"{name} (..., {', '.join(map(str, trailing))})" if trailing else f"{name} (...)"
+        for name, trailing in family.inputs
+    )
+    lines = [
+        f"def {family.name}({', '.join(args)}):",
+        f'    """{family.identity}.',
+        "",
+        f"    Arguments {shapes}; leading axes broadcast. Returns (..., {rows}, {cols}).",
+        '    """',
+    ]
+    for name, trailing in family.inputs:
+        lines.append(f"    {name} = _operand({name}, {trailing!r}, {name!r})")
+    batch_parts = []
+    for name, trailing in family.inputs:
+        batch_parts.append(f"{name}.shape[:{name}.ndim - {len(trailing)}]" if trailing else f"{name}.shape")
+    lines.append(f"    batch = np.broadcast_shapes({', '.join(batch_parts)})")
+    lines.append(f"    out, one = _output(batch + ({rows}, {cols}), ({', '.join(args)},))")
+    for sym in gens:
+        if sym not in used:
+            continue
+        arg, index = family.components[sym]
+        if index:
+            lines.append(f"    {sym.name} = {arg}[..., {', '.join(map(str, index))}]")
+        elif sym.name != arg:
+            lines.append(f"    {sym.name} = {arg}")
+    for i in range(rows):
+        for j in range(cols):
+            entry = sp.expand(matrix[i, j])
+            if entry == 0:
+                continue
+            if entry.is_Number:
+                if not entry.is_Integer:
+                    raise ValueError(f"non-integer constant {entry}")
+                value = "one" if entry == 1 else f"{int(entry)} * one"
+                lines.append(f"    out[..., {i}, {j}] = {value}")
+            else:
+                lines.append(f"    out[..., {i}, {j}] = {_expression(entry, gens)}")
+    lines.append("    return out")
+    return "\n".join(lines) + "\n"
+
+
+def render() -> dict[str, str]:
+    """The generated files, as a mapping from file name to text."""
+    fams = families()
+    names = [f.name for f in fams]
+    body = [
+        HEADER,
+        '"""Batched coefficient kernels of selfcal, generated from the SymPy derivation.',
+        "",
+        "Each kernel takes arrays with leading batch axes that broadcast against each other and",
+        "returns the coefficient matrices with those leading axes. float64 in, float64 out; object",
+        "arrays (mpmath, SymPy, python-flint numbers) in, object arrays out, computed exactly as the",
+        "numbers' own arithmetic does.",
+        '"""',
+        "",
+        RUNTIME,
+        "__all__ = [" + ", ".join(repr(n) for n in names) + "]",
+        "",
+    ]
+    for family in fams:
+        body.append("")
+        body.append(_kernel(family))
+    kernels = "\n".join(body).rstrip() + "\n"
+    init = (
+        HEADER
+        + '"""Generated kernels (see kernels.py)."""\n\n'
+        + "from selfcal._generated.kernels import "
+        + ", ".join(names)
+        + "\n\n__all__ = ["
+        + ", ".join(repr(n) for n in names)
+        + "]\n"
+    )
+    return {"__init__.py": init, "kernels.py": kernels}
+
+
+def generate(output_dir: str | Path = DEFAULT_OUTPUT_DIR) -> list[Path]:
+    """Write the generated kernels into ``output_dir``; returns the paths written."""
+    out = Path(output_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    for name, text in render().items():
+        path = out / name
+        path.write_text(text, encoding="utf-8")
+        written.append(path)
+    return written
+
+
+def _diff(expected: dict[str, str], directory: Path) -> Iterable[str]:
+    for name, text in expected.items():
+        path = directory / name
+        current = path.read_text(encoding="utf-8") if path.exists() else ""
+        if current != text:
+            yield from difflib.unified_diff(
+                current.splitlines(keepends=True),
+                text.splitlines(keepends=True),
+                fromfile=f"{path} (committed)",
+                tofile=f"{path} (from the derivation)",
+            )
+            if not path.exists():
+                yield f"{path}: missing\n"
+
+
+def check(output_dir: str | Path = DEFAULT_OUTPUT_DIR) -> list[str]:
+    """The unified diff between the committed files and the derivation (empty when current)."""
+    return list(_diff(render(), Path(output_dir)))
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m symbolic.codegen",
+        description="Generate selfcal's coefficient kernels from the SymPy derivation.",
+    )
+    parser.add_argument("--check", action="store_true", help="fail with a diff on any drift")
+    parser.add_argument("--output-dir", type=Path, default=DEFAULT_OUTPUT_DIR)
+    args = parser.parse_args(argv)
+    if args.check:
+        diff = check(args.output_dir)
+        if diff:
+            sys.stdout.writelines(diff)
+            print(
+                f"\n{args.output_dir}: generated kernels drift from symbolic/derivation.py; "
+                "run `python -m symbolic.codegen`",
+                file=sys.stderr,
+            )
+            return 1
+        print(f"{args.output_dir}: generated kernels are current")
+        return 0
+    for path in generate(args.output_dir):
+        print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
