@@ -193,14 +193,17 @@ def simulation_from_motion(
     )
 
 
-def _draw_plane(value: Any, name: str, seed: int, experiment: str, trials: int, shape: tuple[int, ...]) -> Any:
+def _draw_plane(
+    value: Any, name: str, seed: int, experiment: str, start: int, stop: int, shape: tuple[int, ...]
+) -> Any:
     if isinstance(value, str):
         if value != "random":
             raise ValueError(f"{name}: expected an array or 'random' but got {value!r}")
-        z = trial_draws(seed, experiment, f"plane-{name}", 0, shape, 0, trials)
+        z = trial_draws(seed, experiment, f"plane-{name}", 0, shape, start, stop)
         if name == "d":
             # |d| log-normal around 1, random sign: never 0, spans about two decades
-            sign = np.where(trial_draws(seed, experiment, "plane-d-sign", 0, (), 0, trials, "uniform") < 0.5, -1.0, 1.0)
+            u = trial_draws(seed, experiment, "plane-d-sign", 0, (), start, stop, "uniform")
+            sign = np.where(u < 0.5, -1.0, 1.0)
             return sign * np.exp(z)
         return z
     return value
@@ -219,6 +222,7 @@ def simulate(
     translation_scale: float = 1.0,
     translation_law: Literal["gaussian", "sphere"] = "gaussian",
     pairs: PairsMode = "first",
+    first_trial: int = 0,
 ) -> Simulation:
     """Draw ``trials`` random motions of ``n_images`` images and build the exact data (sec. 3.3).
 
@@ -253,6 +257,9 @@ def simulate(
         ``d = 0.2^2``. ``"random"`` draws per trial: ``a`` standard normal, ``d = +-exp(z)``.
     pairs : {"first", "all"}
         Kruppa pairs, see :func:`image_pairs`.
+    first_trial : int
+        Index of the first trial: ``simulate(n, k, seed, first_trial=j)`` returns trials
+        ``j .. j+k-1`` of the same run, for chunked and parallel runs.
 
     Returns
     -------
@@ -260,6 +267,8 @@ def simulate(
     """
     n_images = positive_int(n_images, "n_images", 3)
     trials = positive_int(trials, "trials", 1)
+    first_trial = positive_int(first_trial, "first_trial", 0)
+    stop = first_trial + trials
     if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
         raise ValueError(f"seed: expected a non-negative integer but got {seed!r}")
     lo, hi = (float(v) for v in angle_range)
@@ -276,10 +285,10 @@ def simulate(
 
     axes, angles, translations = [], [], []
     for image in range(2, n_images + 1):
-        axes.append(trial_draws(seed, experiment, "axis", image, (3,), 0, trials))
-        u = trial_draws(seed, experiment, "angle", image, (), 0, trials, "uniform")
+        axes.append(trial_draws(seed, experiment, "axis", image, (3,), first_trial, stop))
+        u = trial_draws(seed, experiment, "angle", image, (), first_trial, stop, "uniform")
         angles.append(lo + (hi - lo) * u)
-        z = trial_draws(seed, experiment, "translation", image, (3,), 0, trials)
+        z = trial_draws(seed, experiment, "translation", image, (3,), first_trial, stop)
         if translation_law == "sphere":
             z = z / np.linalg.norm(z, axis=-1, keepdims=True)
         translations.append(translation_scale * z)
@@ -288,6 +297,7 @@ def simulate(
     settings = {
         "n_images": n_images,
         "trials": trials,
+        "first_trial": first_trial,
         "seed": int(seed),
         "experiment": experiment,
         "K": K.tolist(),
@@ -302,8 +312,8 @@ def simulate(
         K,
         R,
         t,
-        a=_draw_plane(a, "a", seed, experiment, trials, (3,)),
-        d=_draw_plane(d, "d", seed, experiment, trials, ()),
+        a=_draw_plane(a, "a", seed, experiment, first_trial, stop, (3,)),
+        d=_draw_plane(d, "d", seed, experiment, first_trial, stop, ()),
         pairs=pairs,
         seed=int(seed),
         settings=settings,
@@ -318,6 +328,7 @@ def perturb_scales(
     experiment: str,
     law: Literal["std", "variance"] = "std",
     stream: str = "scale-noise",
+    first_trial: int = 0,
 ) -> NDArray[np.float64]:
     """Scales with zero-mean Gaussian noise relative to their true values (section 4 (2)).
 
@@ -332,6 +343,8 @@ def perturb_scales(
         True scales.
     level : float >= 0
         Noise level as a fraction of the true value (0.1 for the paper's 10 %).
+    first_trial : int
+        Trial index of the first row of ``s`` (chunked runs).
     """
     s = as_array(s, "s", (None, None), allow_object=False)
     level = float(level)
@@ -342,6 +355,10 @@ def perturb_scales(
     sigma = level if law == "std" else np.sqrt(level)
     trials, m = s.shape
     z = np.stack(
-        [trial_draws(seed, experiment, stream, k, (), 0, trials) for k in range(m)], axis=-1
+        [
+            trial_draws(seed, experiment, stream, k, (), first_trial, first_trial + trials)
+            for k in range(m)
+        ],
+        axis=-1,
     )
     return s * (1 + sigma * z)
