@@ -26,6 +26,7 @@ from selfcal._geometry import (
 )
 from selfcal._linalg import CONDITION_KINDS, condition_number, row_normalize, singular_values
 from selfcal._matrices import kruppa_blocks, kruppa_matrix, quadric_blocks, quadric_matrix
+from selfcal._montecarlo import monte_carlo
 from selfcal._simulate import (
     PAPER_A,
     PAPER_D,
@@ -59,6 +60,7 @@ __all__ = [
     "kruppa_blocks",
     "kruppa_matrix",
     "kruppa_scale_from_intrinsics",
+    "monte_carlo",
     "perturb_scales",
     "projective_cameras_from_motion",
     "quadric_blocks",
