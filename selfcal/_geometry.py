@@ -205,7 +205,8 @@ def _inverse4(M: NDArray[Any]) -> NDArray[Any]:
         for j in range(4):
             minor = M[..., keep[i], :][..., :, keep[j]]
             cof[..., i, j] = _det3(minor) if (i + j) % 2 == 0 else -_det3(minor)
-    det = (M[..., 0, :] * cof[..., 0, :]).sum(axis=-1)
+    # np.asarray: an unbatched object sum is a bare scalar, which cannot be indexed below
+    det = np.asarray((M[..., 0, :] * cof[..., 0, :]).sum(axis=-1), dtype=object)
     if np.any(det == 0):
         raise ValueError("H: expected an invertible 4x4 homography but got det H = 0")
     return np.swapaxes(cof, -1, -2) / det[..., None, None]
