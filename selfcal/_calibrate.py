@@ -1,4 +1,5 @@
-"""Linear calibration from the null vector of A(s) or B(s') (paper sections 2.1.2, 2.2, remark 4)."""
+"""Linear calibration from the null vector of A(s) or B(s')
+(paper sections 2.1.2, 2.2, remark 4)."""
 
 from __future__ import annotations
 
@@ -40,10 +41,12 @@ def intrinsics_from_conic(C: Any) -> tuple[NDArray[np.float64], NDArray[np.bool_
         Whether ``C / C33`` is positive definite (``fy^2 > 0`` and ``fx^2 > 0``).
     """
     C = as_array(C, "C", (3, 3), allow_object=False)
-    C = C / C[..., 2:3, 2:3]
-    u, v = C[..., 0, 2], C[..., 1, 2]
-    fy2 = C[..., 1, 1] - v * v
+    c33 = C[..., 2, 2]
     with np.errstate(invalid="ignore", divide="ignore"):
+        # C33 = 0: no scale with K33 = 1 exists (NaN and not definite, without a warning)
+        C = C / np.where(c33 != 0, c33, np.nan)[..., None, None]
+        u, v = C[..., 0, 2], C[..., 1, 2]
+        fy2 = C[..., 1, 1] - v * v
         fy = np.sqrt(np.where(fy2 > 0, fy2, np.nan))
         skew = (C[..., 0, 1] - u * v) / fy
         fx2 = C[..., 0, 0] - skew * skew - u * u
@@ -64,6 +67,13 @@ def _null_vectors(M: NDArray[np.float64], name: str) -> NDArray[np.float64]:
             f"{name}: expected at least {cols - 1} rows for a one-dimensional null space but got"
             f" shape {M.shape}"
         )
+    # Judge the rank on the row-equilibrated matrix (each row scaled to max |entry| = 1; zero
+    # rows stay zero): the null space is the same, but the raw A(s) has rows of very different
+    # sizes (|L| ~ |F|^2), so sigma_(c-1) / sigma_1 of the raw matrix can fall below eps with
+    # no rank loss at all (measured: 46 of 2000 paper-K trials with n = 3 were reported as rank
+    # loss, and the null vector still gave K to 2e-8).
+    size = np.abs(M).max(axis=-1, keepdims=True)
+    M = M / np.where(size > 0, size, 1.0)
     _, sv, Vt = np.linalg.svd(M, full_matrices=True)
     # smallest and second-smallest singular values of the c columns (zero if rows < cols)
     padded = np.concatenate([sv, np.zeros(sv.shape[:-1] + (max(cols - rows, 0),))], axis=-1)
