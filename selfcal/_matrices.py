@@ -8,9 +8,19 @@ import numpy as np
 from numpy.typing import NDArray
 
 from selfcal import _generated as gen
-from selfcal._validation import as_array, first_index
+from selfcal._validation import EPS, as_array, first_index
 
 __all__ = ["kruppa_blocks", "quadric_blocks", "kruppa_matrix", "quadric_matrix"]
+
+#: A pair's block ``L(F) - s R(e)`` whose largest entry is below this fraction of the size of
+#: its two terms (``max|F|^2 + |s| max|e|^2``, the size of the entries of L and of s R) is the
+#: block of a pure translation: then F is skew-symmetric, ``F C F^T = s [e]_x C [e]_x^T`` for
+#: every C and the block vanishes identically, so what is left is the rounding of F and e'
+#: (measured up to ~6e3 eps for focal lengths 50..5000 with far-off principal points). Below
+#: sqrt(eps) more than half the digits have cancelled and the rows carry no equation; a rotation
+#: by theta leaves a block of relative size ~ theta * |K|, so only rotations below ~1e-11 rad
+#: are caught.
+PURE_TRANSLATION_TOL = float(np.sqrt(EPS))
 
 
 def _broadcast_pair(L: NDArray[Any], R: NDArray[Any]) -> tuple[NDArray[Any], NDArray[Any]]:
@@ -119,7 +129,20 @@ def kruppa_matrix(F: Any, e: Any, s: Any) -> NDArray[Any]:
                 f"F: expected nonzero fundamental matrices but F = 0 at index {first_index(zero)}"
                 " (a zero translation, or a pure rotation): that pair's Kruppa rows are degenerate"
             )
-    return _stack(gen.kruppa_block(F, e, s))
+    blocks = gen.kruppa_block(F, e, s)
+    if blocks.dtype == object:
+        vanish = np.all((blocks == 0).astype(bool), axis=(-2, -1))
+    else:
+        size = np.abs(F).max(axis=(-2, -1)) ** 2 + np.abs(s) * np.abs(e).max(axis=-1) ** 2
+        vanish = np.abs(blocks).max(axis=(-2, -1)) <= PURE_TRANSLATION_TOL * size
+    if np.any(vanish):
+        raise ValueError(
+            "F, e, s: expected pairs whose Kruppa block L(F) - s R(e) is not identically zero but"
+            f" it vanishes at index {first_index(vanish)} (max |L - s R| <= sqrt(eps) *"
+            " (max|F|^2 + |s| max|e|^2)): a pure translation (R = I, F skew-symmetric) satisfies"
+            " the Kruppa equations for every C, so that pair carries no constraint"
+        )
+    return _stack(blocks)
 
 
 def quadric_matrix(P: Any, s: Any) -> NDArray[Any]:
