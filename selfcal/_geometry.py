@@ -62,7 +62,8 @@ def rotation_from_axis_angle(axis: Any, angle: Any) -> NDArray[np.float64]:
     angle = as_array(angle, "angle", (), allow_object=False)
     norm = np.linalg.norm(axis, axis=-1)
     if np.any(norm == 0):
-        raise ValueError(f"axis: expected a nonzero rotation axis but got {axis[first_index(norm == 0)]}")
+        bad = axis[first_index(norm == 0)]
+        raise ValueError(f"axis: expected a nonzero rotation axis but got {bad}")
     u = axis / norm[..., None]
     U = cross_matrix(u)
     c = np.cos(angle)[..., None, None]
@@ -164,7 +165,7 @@ def homography_from_plane(K: Any, a: Any, d: Any) -> NDArray[Any]:
     H[..., :3, :3] = Kinv
     H[..., 3, :3] = a
     H[..., 3, 3] = d
-    if dtype == object:
+    if dtype is object:
         H[..., :3, 3] = Kinv[..., 0, 0] * 0
     return H
 

@@ -9,7 +9,13 @@ from numpy.typing import NDArray
 
 from selfcal._validation import as_array, first_index
 
-__all__ = ["row_normalize", "singular_values", "condition_number", "CONDITION_KINDS", "FIXED_COLUMN"]
+__all__ = [
+    "row_normalize",
+    "singular_values",
+    "condition_number",
+    "CONDITION_KINDS",
+    "FIXED_COLUMN",
+]
 
 ConditionKind = Literal["plain", "effective", "dehomogenised"]
 
@@ -72,9 +78,14 @@ def row_normalize(M: Any) -> NDArray[Any]:
         norms = np.frompyfunc(_object_sqrt, 1, 1)((M * M).sum(axis=-1))
         zero = np.frompyfunc(lambda v: v == 0, 1, 1)(norms).astype(bool)
     else:
+        # divide by the largest entry first: squaring entries beyond ~1e154 overflows to inf
+        # (the row would come out as zeros) and below ~1e-162 underflows (a nonzero row would be
+        # reported as zero)
+        size = np.abs(M).max(axis=-1)
+        # a row whose largest entry is 0 (or a subnormal) cannot be scaled reliably
+        zero = size < np.finfo(np.float64).tiny
+        M = M / np.where(zero, 1.0, size)[..., None]
         norms = np.sqrt(np.einsum("...ij,...ij->...i", M, M))
-        # a row whose norm underflows to 0 (or a subnormal) cannot be scaled reliably
-        zero = norms < np.finfo(np.float64).tiny
     if np.any(zero):
         where = first_index(zero)
         batch, row = where[:-1], where[-1]
@@ -139,7 +150,11 @@ def condition_number(
         raise ValueError(f"fixed: only meaningful for kind='dehomogenised' but got kind={kind!r}")
     if kind == "dehomogenised":
         column = FIXED_COLUMN if fixed is None else fixed
-        if not isinstance(column, int | np.integer) or not 0 <= column < cols:
+        if (
+            isinstance(column, bool)
+            or not isinstance(column, int | np.integer)
+            or not 0 <= column < cols
+        ):
             raise ValueError(f"fixed: expected a column index in [0, {cols}) but got {column!r}")
         M = np.delete(M, column, axis=-1)
         sv = singular_values(M)
