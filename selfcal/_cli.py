@@ -1,12 +1,15 @@
-"""The ``selfcal`` command line."""
+"""The ``selfcal`` command line: ``audit``, ``experiment``, ``appendix``."""
 
 from __future__ import annotations
 
 import argparse
 import sys
 from collections.abc import Sequence
+from typing import Any
 
 __all__ = ["main"]
+
+DEFAULT_SEED = 20060104  # the paper's revision date, 2006-01-04
 
 
 class _Parser(argparse.ArgumentParser):
@@ -16,29 +19,115 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
+def _common(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--seed", type=int, default=DEFAULT_SEED, help="root seed (default: %(default)s)"
+    )
+    p.add_argument(
+        "--trials",
+        type=int,
+        default=None,
+        help="trials per setting (default: 100; 20 with --quick)",
+    )
+    p.add_argument("--quick", action="store_true", help="a small, fast run (CI smoke test)")
+    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+
+
 def _build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="selfcal",
-        description="Numerical audit of Kruppa vs absolute-dual-quadric self-calibration.",
+        description=(
+            "Numerical audit of Kruppa vs absolute-dual-quadric self-calibration (Huang, Sun and"
+            " Hu, Acta Automatica Sinica 2006)."
+        ),
     )
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    audit = sub.add_parser("audit", help="run the audit and write the report folder")
-    audit.add_argument("--out", default="audit_reports", help="report folder (default: %(default)s)")
-    audit.add_argument("--seed", type=int, default=20060104, help="root seed (default: %(default)s)")
-    audit.add_argument("--trials", type=int, default=100, help="trials per experiment")
-    audit.add_argument("--quick", action="store_true", help="a small, fast run (CI smoke test)")
-    audit.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    sub = parser.add_subparsers(
+        dest="command", required=True, parser_class=_Parser, metavar="COMMAND"
+    )
+    audit = sub.add_parser(
+        "audit",
+        help="run every experiment and write the report folder",
+        description="Run every experiment, judge every claim C1..C14 and write README.md,"
+        " claims.json, figures/ and data/ into the report folder.",
+    )
+    audit.add_argument(
+        "--out", default="audit_reports", help="report folder (default: %(default)s)"
+    )
+    audit.add_argument("--only", default="", help="comma-separated claim ids, e.g. C1,C6")
+    _common(audit)
+    experiment = sub.add_parser(
+        "experiment",
+        help="run one claim's experiment and print its verdict and evidence as JSON",
+        description="Run the experiment of one claim (C1..C14) and print its finding as JSON.",
+    )
+    experiment.add_argument("id", help="claim id, C1..C14")
+    _common(experiment)
+    appendix = sub.add_parser(
+        "appendix",
+        help="audit the printed formulas of the appendix (writes appendix.md and appendix.json)",
+    )
+    appendix.add_argument(
+        "--out", default="audit_reports", help="report folder (default: %(default)s)"
+    )
     return parser
+
+
+def _experiment(args: Any) -> int:
+    from selfcal._audit import AuditConfig, run_claims
+    from selfcal._audit.config import CLAIM_IDS
+    from selfcal._io import dumps_json
+
+    cid = args.id.strip().upper()
+    if cid not in CLAIM_IDS:
+        raise ValueError(f"id: expected a claim id among C1..C14 but got {args.id!r}")
+    if args.trials is not None and args.trials < 1:
+        raise ValueError(f"--trials: expected an integer >= 1 but got {args.trials}")
+    if args.seed < 0:
+        raise ValueError(f"--seed: expected a non-negative integer but got {args.seed}")
+    only = (cid,) if cid != "C14" else CLAIM_IDS
+    cfg = (
+        AuditConfig.quick_config(args.seed, args.trials, only)
+        if args.quick
+        else AuditConfig(seed=args.seed, trials=args.trials or 100, only=only)
+    )
+    log = (
+        (lambda m: None)
+        if args.quiet
+        else (lambda m: print(f"selfcal experiment: {m}", file=sys.stderr))
+    )
+    finding = run_claims(cfg, log)[cid]
+    sys.stdout.write(dumps_json({"seed": cfg.seed, **finding.to_json()}))
+    return 0
+
+
+def _appendix(args: Any) -> int:
+    from pathlib import Path
+
+    from symbolic.appendix_audit import write_appendix_report
+
+    for path in write_appendix_report(Path(args.out)):
+        print(f"wrote {path}", file=sys.stderr)
+    return 0
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = _build_parser().parse_args(argv)
-    if args.command == "audit":
-        from selfcal._audit import run_audit
+    try:
+        if args.command == "audit":
+            from selfcal._audit import run_audit
 
-        try:
             return run_audit(args)
-        except ValueError as error:
-            print(f"selfcal audit: error: {error}", file=sys.stderr)
-            return 2
+        if args.command == "experiment":
+            return _experiment(args)
+        if args.command == "appendix":
+            return _appendix(args)
+    except ValueError as error:
+        print(f"selfcal {args.command}: error: {error}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(
+            f"selfcal {args.command}: interrupted; the previous report is unchanged",
+            file=sys.stderr,
+        )
+        return 130
     return 2

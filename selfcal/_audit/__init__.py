@@ -1,0 +1,164 @@
+"""``selfcal audit``: every experiment of the paper, a verdict per claim, and the report."""
+
+from __future__ import annotations
+
+import shutil
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from selfcal._audit.claims import CLAIMS, Finding
+from selfcal._audit.config import CLAIM_IDS, CLAIM_TEXT, AuditConfig
+from selfcal._audit.render import finding_markdown, plot_finding, write_raw
+from selfcal._io import write_json_atomic, write_text_atomic
+
+__all__ = ["AuditConfig", "run_claims", "write_report", "run_audit", "PAPER"]
+
+PAPER = (
+    "Huang Feng-Rong, Sun Feng-Mei, Hu Zhan-Yi, 'Analysis on the Robustness of Camera"
+    " Self-calibration in Terms of Conditioning Number', Acta Automatica Sinica, 2006"
+)
+
+Log = Callable[[str], None]
+
+
+def _quiet(_: str) -> None:
+    pass
+
+
+def run_claims(cfg: AuditConfig, log: Log = _quiet) -> dict[str, Finding]:
+    """Run the experiments of the selected claims (all by default); C14 reads the others."""
+    selected = list(cfg.only) or list(CLAIM_IDS)
+    context: dict[str, Any] = {"findings": {}}
+    findings: dict[str, Finding] = {}
+    order = [c for c in CLAIM_IDS if c in selected and c != "C14"] + (
+        ["C14"] if "C14" in selected else []
+    )
+    for i, cid in enumerate(order, 1):
+        start = time.perf_counter()
+        finding = CLAIMS[cid](cfg, context)
+        finding.claim = CLAIM_TEXT[cid][1]
+        findings[cid] = finding
+        context["findings"][cid] = finding
+        log(f"[{i}/{len(order)}] {cid} {finding.verdict} ({time.perf_counter() - start:.1f} s)")
+    return findings
+
+
+def _summary_table(findings: dict[str, Finding]) -> str:
+    lines = ["| claim | where | verdict | evidence |", "|---|---|---|---|"]
+    for cid, f in findings.items():
+        where = CLAIM_TEXT.get(cid, ("", ""))[0]
+        lines.append(f"| [{cid}](#{cid.lower()}) | {where} | **{f.verdict}** | {f.summary} |")
+    return "\n".join(lines)
+
+
+def write_report(
+    cfg: AuditConfig, findings: dict[str, Finding], out: Path, log: Log = _quiet
+) -> list[Path]:
+    """Write README.md, claims.json, figures/ and data/ for the findings into ``out``.
+
+    Everything is written into a staging folder first and moved into place at the end, so an
+    interrupted run leaves the previous report whole.
+    """
+    out.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=".staging-", dir=out))
+    try:
+        sections = []
+        for cid, finding in findings.items():
+            finding.figures = [
+                f"figures/{name}" for name in plot_finding(finding, staging / "figures")
+            ]
+            raw_files = write_raw(finding, staging / "data")
+            sections.append(
+                finding_markdown(finding, CLAIM_TEXT.get(cid, ("", ""))[0], cfg.seed, raw_files)
+            )
+        from selfcal import __version__
+
+        claims_json = {
+            "paper": PAPER,
+            "version": __version__,
+            "seed": cfg.seed,
+            "settings": cfg.to_json(),
+            "claims": [f.to_json() for f in findings.values()],
+        }
+        write_json_atomic(staging / "claims.json", claims_json)
+        readme = "\n".join(
+            [
+                "# selfcal audit report",
+                "",
+                f"Paper: {PAPER}. The paper's text is a transcription (figures missing, appendix"
+                " indices partly lost); it is audited as the only copy there is.",
+                "",
+                f"Seed {cfg.seed}; {cfg.trials} trials per setting{' (quick run)' if cfg.quick else ''}."
+                " Every number below is read from `claims.json` and `data/`, written by"
+                " `selfcal audit` (`make audit`).",
+                "",
+                "Verdicts: `confirmed`, `refuted`, `conditional` (holds only under choices the"
+                " report names), `ill-posed` (the quantity is undefined or meaningless as stated),"
+                " `inconclusive`.",
+                "",
+                "## Summary",
+                "",
+                _summary_table(findings),
+                "",
+                "## Claims",
+                "",
+                *sections,
+            ]
+        )
+        write_text_atomic(staging / "README.md", readme.rstrip() + "\n")
+        written = []
+        for path in sorted(staging.rglob("*")):
+            if path.is_file():
+                target = out / path.relative_to(staging)
+                target.parent.mkdir(parents=True, exist_ok=True)
+                path.replace(target)
+                written.append(target)
+        keep = set(written)
+        for sub in ("figures", "data"):
+            for old in (out / sub).glob("*") if (out / sub).exists() else []:
+                if old.is_file() and old not in keep:
+                    old.unlink()
+        return written
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+
+
+def run_audit(args: Any) -> int:
+    """Entry point of ``selfcal audit`` (argparse namespace with out, seed, trials, quick, only, quiet)."""
+    only = tuple(s.strip().upper() for s in (args.only or "").split(",") if s.strip())
+    unknown = [c for c in only if c not in CLAIM_IDS]
+    if unknown:
+        raise ValueError(
+            f"--only: unknown claim id(s) {', '.join(unknown)}; expected ids among C1..C14"
+        )
+    if args.trials is not None and args.trials < 1:
+        raise ValueError(f"--trials: expected an integer >= 1 but got {args.trials}")
+    if args.seed < 0:
+        raise ValueError(f"--seed: expected a non-negative integer but got {args.seed}")
+    if args.quick:
+        cfg = AuditConfig.quick_config(args.seed, args.trials, only)
+    else:
+        cfg = AuditConfig(seed=args.seed, trials=args.trials or 100, only=only)
+    out = Path(args.out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = tempfile.NamedTemporaryFile(dir=out, prefix=".probe-", delete=True)
+        probe.close()
+    except OSError as error:
+        raise ValueError(
+            f"--out: expected a writable folder but {out} is not ({error.strerror})"
+        ) from None
+    log: Log = (
+        _quiet
+        if args.quiet
+        else (lambda msg: print(f"selfcal audit: {msg}", file=sys.stderr, flush=True))
+    )
+    start = time.perf_counter()
+    findings = run_claims(cfg, log)
+    write_report(cfg, findings, out, log)
+    log(f"wrote {out}/README.md and claims.json in {time.perf_counter() - start:.1f} s")
+    return 0
