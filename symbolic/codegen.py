@@ -61,6 +61,21 @@ def _output(shape, operands):
                 break
         return np.full(shape, zero, dtype=object), zero + 1
     return np.zeros(shape, dtype=np.float64), 1.0
+
+
+def _component(array, index):
+    """One entry of every matrix of a batch, as a contiguous array (fast elementwise loops)."""
+    return array[(Ellipsis,) + index].copy()
+
+
+def _batch_last(out):
+    """(rows, cols, ...) -> C-contiguous (..., rows, cols).
+
+    Entries are computed into a component-major array, so each entry is one contiguous write;
+    one transposing copy then gives the usual layout. Values are those of writing each entry
+    in place: the layout changes no arithmetic.
+    """
+    return np.moveaxis(out, (0, 1), (-2, -1)).copy()
 '''
 
 
@@ -126,13 +141,13 @@ def _kernel(family: Family) -> str:
     for name, trailing in family.inputs:
         batch_parts.append(f"{name}.shape[:{name}.ndim - {len(trailing)}]" if trailing else f"{name}.shape")
     lines.append(f"    batch = np.broadcast_shapes({', '.join(batch_parts)})")
-    lines.append(f"    out, one = _output(batch + ({rows}, {cols}), ({', '.join(args)},))")
+    lines.append(f"    out, one = _output(({rows}, {cols}) + batch, ({', '.join(args)},))")
     for sym in gens:
         if sym not in used:
             continue
         arg, index = family.components[sym]
         if index:
-            lines.append(f"    {sym.name} = {arg}[..., {', '.join(map(str, index))}]")
+            lines.append(f"    {sym.name} = _component({arg}, {tuple(index)!r})")
         elif sym.name != arg:
             lines.append(f"    {sym.name} = {arg}")
     for i in range(rows):
@@ -144,10 +159,10 @@ def _kernel(family: Family) -> str:
                 if not entry.is_Integer:
                     raise ValueError(f"non-integer constant {entry}")
                 value = "one" if entry == 1 else f"{int(entry)} * one"
-                lines.append(f"    out[..., {i}, {j}] = {value}")
+                lines.append(f"    out[{i}, {j}] = {value}")
             else:
-                lines.append(f"    out[..., {i}, {j}] = {_expression(entry, gens)}")
-    lines.append("    return out")
+                lines.append(f"    out[{i}, {j}] = {_expression(entry, gens)}")
+    lines.append("    return _batch_last(out)")
     return "\n".join(lines) + "\n"
 
 
