@@ -1,62 +1,207 @@
-"""Batched, chunked, threaded Monte Carlo of both condition numbers (paper sections 4 and 5)."""
+"""Batched, chunked, threaded Monte Carlo of both condition numbers (paper sections 4 and 5).
+
+One chunk of trials goes simulate -> generated kernels (:func:`selfcal.kruppa_matrix`,
+:func:`selfcal.quadric_matrix`) -> :func:`selfcal.row_normalize` -> one batched SVD per matrix,
+with no Python loop per trial. Chunks bound the memory and run on a thread pool: numpy's
+elementwise loops and its batched SVD release the GIL.
+
+Trial ``j``'s numbers are bitwise those of the reference pipeline on
+``sim = simulate(n_images, ..., seed, experiment=experiment)``'s trial ``j``,
+``condition_number(row_normalize(kruppa_matrix(sim.F, sim.e, s)), kind)`` (and
+``quadric_matrix(sim.P, s')`` for B), whatever the chunking and the threads
+(``tests/test_montecarlo.py`` checks both). The matrices, their checks (a pure translation, a
+zero or non-finite row raise a ``ValueError``) and the normalisation are the reference
+functions themselves; the fast path leaves out only work that is redundant here:
+
+* the arguments are validated once, up front (by :func:`selfcal.simulate` on one trial), not
+  once per chunk;
+* the motion is built with :func:`selfcal.simulate`'s own operations in the same order, less
+  the absolute dual quadric (unused) and the orthonormality check of the rotations it has just
+  built by Rodrigues' formula (``check_rotations``, run twice there, costs about half of the
+  simulation);
+* each matrix gets one SVD, shared by the ``plain`` and ``effective`` kinds.
+"""
 
 from __future__ import annotations
 
+import inspect
 import os
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from selfcal._linalg import CONDITION_KINDS, condition_number, row_normalize
+from selfcal._geometry import (
+    cross_matrix,
+    epipole_from_motion,
+    homography_from_plane,
+    inverse_intrinsics,
+    kruppa_scale_from_intrinsics,
+    rotation_from_axis_angle,
+)
+from selfcal._linalg import CONDITION_KINDS, FIXED_COLUMN, row_normalize
 from selfcal._matrices import kruppa_matrix, quadric_matrix
-from selfcal._random import BLOCK_TRIALS
-from selfcal._simulate import perturb_scales, simulate
+from selfcal._random import BLOCK_TRIALS, trial_draws
+from selfcal._simulate import _draw_plane, image_pairs, perturb_scales, simulate
 from selfcal._validation import positive_int
 
-__all__ = ["monte_carlo", "DEFAULT_CHUNK_TRIALS", "METHODS"]
+__all__ = ["monte_carlo", "DEFAULT_CHUNK_TRIALS", "METHODS", "MOTION_PARAMETERS"]
 
-#: Trials per chunk: a multiple of the random-block size; 8 blocks of 3-image trials keep a
-#: chunk's arrays near 10 MB, so memory stays bounded whatever the number of trials.
-DEFAULT_CHUNK_TRIALS = 8 * BLOCK_TRIALS
+#: Trials per chunk: one random block (a chunk then draws exactly the numbers it uses). A chunk's
+#: matrices take about 1.5 kB per 3-image trial and 3.9 kB per 6-image trial, so with the
+#: temporaries a chunk stays within a core's L2 cache (measured on the 2-core machine: 1024 is
+#: as fast as or faster than 256..4096 for 3 and 6 images), memory is bounded whatever the number
+#: of trials, and the per-chunk Python overhead (about 150 numpy calls) stays near 2 %.
+DEFAULT_CHUNK_TRIALS = BLOCK_TRIALS
 
+#: The two methods: Kruppa's A(s) (6 unknowns) and the dual quadric's B(s') (10 unknowns).
 METHODS = ("kruppa", "quadric")
+
+#: Keyword arguments of :func:`selfcal.simulate` that :func:`monte_carlo` passes through.
+MOTION_PARAMETERS = tuple(
+    name
+    for name, p in inspect.signature(simulate).parameters.items()
+    if p.kind is inspect.Parameter.KEYWORD_ONLY and name not in ("experiment", "first_trial")
+)
+
+#: simulate's defaults, for the plane parameters a and d a chunk needs.
+_SIMULATE_DEFAULTS = {name: p.default for name, p in inspect.signature(simulate).parameters.items()}
 
 Progress = Callable[[int, int], None]
 
 
-def _chunk(
-    n_images: int,
-    seed: int,
-    start: int,
-    stop: int,
-    experiment: str,
-    scale_noise: float,
-    noise_law: str,
-    normalize: bool,
-    kinds: Sequence[str],
-    motion: dict[str, Any],
-) -> dict[str, NDArray[np.float64]]:
-    sim = simulate(
-        n_images, stop - start, seed, experiment=experiment, first_trial=start, **motion
-    )
-    s, s_quadric = sim.s, sim.s_quadric
-    if scale_noise > 0:
-        # pair (1, k) and camera k share the relative error z_k: the same perturbation for both
-        kw = dict(seed=seed, experiment=experiment, law=noise_law, first_trial=start)
-        s = perturb_scales(s, scale_noise, **kw)  # type: ignore[arg-type]
-        s_quadric = perturb_scales(s_quadric, scale_noise, **kw)  # type: ignore[arg-type]
-    A = kruppa_matrix(sim.F, sim.e, s)
-    B = quadric_matrix(sim.P, s_quadric)
-    if normalize:
-        A, B = row_normalize(A), row_normalize(B)
-    out: dict[str, NDArray[np.float64]] = {}
-    for name, M in (("kruppa", A), ("quadric", B)):
-        for kind in kinds:
-            out[f"{name}_{kind}"] = condition_number(M, kind)  # type: ignore[arg-type]
+@dataclass(frozen=True)
+class _Plan:
+    """Everything a chunk needs, validated once."""
+
+    n_images: int
+    seed: int
+    experiment: str
+    K: NDArray[np.float64]
+    a: Any
+    d: Any
+    angle_low: float
+    angle_high: float
+    translation_scale: float
+    translation_law: str
+    pairs: str
+    scale_noise: float
+    noise_law: str
+    normalize: bool
+    kinds: tuple[str, ...]
+    methods: tuple[str, ...]
+
+
+def _motion(plan: _Plan, start: int, stop: int) -> dict[str, Any]:
+    """F, e, s, P, s' of trials start..stop-1: the operations of :func:`selfcal.simulate` and
+    :func:`selfcal.simulation_from_motion`, in the same order, less what a Monte Carlo run
+    does not use (Omega*) and the orthonormality check of rotations it has just built by
+    Rodrigues' formula (``check_rotations``, twice, costs about half of the simulation)."""
+    seed, experiment = plan.seed, plan.experiment
+    lo, hi = plan.angle_low, plan.angle_high
+    axes, angles, translations = [], [], []
+    for image in range(2, plan.n_images + 1):
+        axes.append(trial_draws(seed, experiment, "axis", image, (3,), start, stop))
+        u = trial_draws(seed, experiment, "angle", image, (), start, stop, "uniform")
+        angles.append(lo + (hi - lo) * u)
+        z = trial_draws(seed, experiment, "translation", image, (3,), start, stop)
+        if plan.translation_law == "sphere":
+            z = z / np.linalg.norm(z, axis=-1, keepdims=True)
+        translations.append(plan.translation_scale * z)
+    R = rotation_from_axis_angle(np.stack(axes, axis=1), np.stack(angles, axis=1))
+    t = np.stack(translations, axis=1)
+    K = plan.K
+    out: dict[str, Any] = {}
+    if "kruppa" in plan.methods:
+        if plan.pairs == "first":
+            R_pair, t_pair = R, t
+        else:
+            index = image_pairs(plan.n_images, "all")
+            eye = np.broadcast_to(np.eye(3), R.shape[:-3] + (1, 3, 3))
+            R_all = np.concatenate([eye, R], axis=-3)
+            t_all = np.concatenate([np.zeros(t.shape[:-2] + (1, 3)), t], axis=-2)
+            i = np.array([p[0] - 1 for p in index])
+            j = np.array([p[1] - 1 for p in index])
+            R_pair = R_all[..., j, :, :] @ np.swapaxes(R_all[..., i, :, :], -1, -2)
+            t_pair = t_all[..., j, :] - (R_pair @ t_all[..., i, :, None])[..., 0]
+        Kinv = inverse_intrinsics(K)
+        out["F"] = np.swapaxes(Kinv, -1, -2) @ cross_matrix(t_pair) @ R_pair @ Kinv
+        out["e"] = epipole_from_motion(K, t_pair)
+        out["s"] = np.broadcast_to(kruppa_scale_from_intrinsics(K), out["F"].shape[:-2])
+    if "quadric" in plan.methods:
+        a = _draw_plane(plan.a, "a", seed, experiment, start, stop, (3,))
+        d = _draw_plane(plan.d, "d", seed, experiment, start, stop, ())
+        H = homography_from_plane(K, a, d)
+        Hb = H if H.ndim == 2 else H[:, None]
+        Rt = np.concatenate([R, np.broadcast_to(t[..., None], R.shape[:-1] + (1,))], axis=-1)
+        out["P"] = K @ Rt @ Hb
+        out["s_quadric"] = np.ones(out["P"].shape[:-2])
     return out
+
+
+def _ratio(num: NDArray[Any], den: NDArray[Any]) -> NDArray[np.float64]:
+    """num / den with +inf where den is 0 (as :func:`selfcal.condition_number`)."""
+    out = np.full(num.shape, np.inf)
+    np.divide(num, den, out=out, where=den > 0)
+    return out
+
+
+def _conditions(M: NDArray[np.float64], kinds: Sequence[str]) -> dict[str, NDArray[np.float64]]:
+    """The requested condition numbers of matrices (T, r, c), one SVD for plain + effective."""
+    cols = M.shape[-1]
+    out: dict[str, NDArray[np.float64]] = {}
+    if "plain" in kinds or "effective" in kinds:
+        sv = np.linalg.svd(M, compute_uv=False)
+        if "plain" in kinds:
+            out["plain"] = _ratio(sv[..., 0], sv[..., -1])
+        if "effective" in kinds:
+            out["effective"] = _ratio(sv[..., 0], sv[..., cols - 2])
+    if "dehomogenised" in kinds:
+        sv = np.linalg.svd(np.delete(M, FIXED_COLUMN, axis=-1), compute_uv=False)
+        out["dehomogenised"] = _ratio(sv[..., 0], sv[..., -1])
+    return out
+
+
+def _chunk(plan: _Plan, start: int, stop: int) -> dict[str, NDArray[np.float64]]:
+    data = _motion(plan, start, stop)
+    out: dict[str, NDArray[np.float64]] = {}
+    noise = dict(seed=plan.seed, experiment=plan.experiment, law=plan.noise_law, first_trial=start)
+    if "kruppa" in plan.methods:
+        s = data["s"]
+        if plan.scale_noise > 0:
+            # pair (1, k) and camera k share the relative error z_k: the same perturbation
+            s = perturb_scales(s, plan.scale_noise, **noise)  # type: ignore[arg-type]
+        A = kruppa_matrix(data["F"], data["e"], s)
+        if plan.normalize:
+            A = row_normalize(A)
+        for kind, value in _conditions(A, plan.kinds).items():
+            out[f"kruppa_{kind}"] = value
+    if "quadric" in plan.methods:
+        sq = data["s_quadric"]
+        if plan.scale_noise > 0:
+            sq = perturb_scales(sq, plan.scale_noise, **noise)  # type: ignore[arg-type]
+        B = quadric_matrix(data["P"], sq)
+        if plan.normalize:
+            B = row_normalize(B)
+        for kind, value in _conditions(B, plan.kinds).items():
+            out[f"quadric_{kind}"] = value
+    return out
+
+
+def _names(values: Any, name: str, allowed: Sequence[str]) -> tuple[str, ...]:
+    if isinstance(values, str) or not isinstance(values, Sequence) or not values:
+        raise ValueError(
+            f"{name}: expected a non-empty sequence from {list(allowed)} but got {values!r}"
+        )
+    for value in values:
+        if value not in allowed:
+            raise ValueError(f"{name}: expected names from {list(allowed)} but got {value!r}")
+    if len(set(values)) != len(values):
+        raise ValueError(f"{name}: expected distinct names but got {list(values)}")
+    return tuple(values)
 
 
 def monte_carlo(
@@ -69,6 +214,8 @@ def monte_carlo(
     noise_law: str = "std",
     normalize: bool = True,
     kinds: Sequence[str] = ("plain", "effective"),
+    methods: Sequence[str] = METHODS,
+    first_trial: int = 0,
     chunk_trials: int = DEFAULT_CHUNK_TRIALS,
     workers: int | None = None,
     progress: Progress | None = None,
@@ -76,79 +223,144 @@ def monte_carlo(
 ) -> dict[str, Any]:
     """Per-trial condition numbers of the row-normalised A(s) and B(s') (sections 4, 5).
 
+    Trial ``j`` of a run is ``simulate(n_images, ..., seed, experiment=experiment)``'s trial
+    ``j``; its numbers are bitwise those of the reference pipeline
+    ``condition_number(row_normalize(kruppa_matrix(sim.F, sim.e, s)), kind)`` (and
+    ``quadric_matrix(sim.P, s')`` for B), whatever ``chunk_trials`` and ``workers`` are.
+
     Parameters
     ----------
     n_images : int >= 3
         Images per trial.
     trials : int >= 1
         Trials; trial j's motion and noise depend only on (seed, experiment, j).
-    seed : int
+    seed : int >= 0
         Root seed.
     experiment : str
         Name keying the random streams.
-    scale_noise : float
+    scale_noise : float >= 0
         Relative noise level of the scales (0: exact scales, C1/C3); see
-        :func:`selfcal.perturb_scales`.
+        :func:`selfcal.perturb_scales`. Pair (1, k) and camera k share the same relative error.
     noise_law : {"std", "variance"}
         How the level is read: standard deviation, or variance, of the relative error.
     normalize : bool
         Row-normalise both matrices first (the paper does, remark 3).
     kinds : sequence of str
         Condition-number kinds to compute (see :data:`selfcal.CONDITION_KINDS`).
-    chunk_trials : int
+    methods : sequence of {"kruppa", "quadric"}
+        Which matrices to build (default both); the keys of the other method are absent.
+    first_trial : int >= 0
+        Index of the first trial: ``monte_carlo(n, k, seed, first_trial=j)`` returns trials
+        ``j .. j+k-1`` of the run ``monte_carlo(n, j + k, seed)``, so one long run can be split
+        into pieces (e.g. over a cluster, see :func:`selfcal.run_sweep`) and concatenated.
+    chunk_trials : int >= 1
         Trials per chunk (memory bound); results do not depend on it.
-    workers : int, optional
+    workers : int >= 1, optional
         Threads over chunks (default: the number of CPUs); results do not depend on it.
     progress : callable(done, total), optional
-        Called after each chunk.
+        Called after each chunk, in trial order.
     **motion
-        Passed to :func:`selfcal.simulate` (K, a, d, angle_range, translation_scale, ...).
+        Passed to :func:`selfcal.simulate`: any of :data:`MOTION_PARAMETERS` (K, a, d,
+        angle_range, translation_scale, translation_law, pairs).
 
     Returns
     -------
     dict
-        ``"{method}_{kind}"`` -> float64 array (trials,) for method in ("kruppa", "quadric") and
-        each kind, plus ``"settings"`` (every parameter) and ``"seed"``.
+        ``"{method}_{kind}"`` -> float64 array (trials,) for each method and kind (``+inf``
+        where the relevant singular value is exactly 0), plus ``"settings"`` (every parameter
+        that the numbers depend on, JSON-ready) and ``"seed"``.
+
+    Raises
+    ------
+    ValueError
+        On bad arguments (naming what was expected), and on a trial whose matrix has a zero or
+        non-finite row (degenerate geometry), naming the trial.
     """
     n_images = positive_int(n_images, "n_images", 3)
     trials = positive_int(trials, "trials", 1)
+    first_trial = positive_int(first_trial, "first_trial", 0)
     chunk_trials = positive_int(chunk_trials, "chunk_trials", 1)
-    for kind in kinds:
-        if kind not in CONDITION_KINDS:
-            raise ValueError(f"kinds: expected kinds from {sorted(CONDITION_KINDS)} but got {kind!r}")
+    if workers is not None:
+        workers = positive_int(workers, "workers", 1)
+    kinds = _names(kinds, "kinds", tuple(CONDITION_KINDS))
+    methods = _names(methods, "methods", METHODS)
+    if isinstance(scale_noise, bool) or not isinstance(
+        scale_noise, int | float | np.floating | np.integer
+    ):
+        raise ValueError(f"scale_noise: expected a non-negative level but got {scale_noise!r}")
     if not (np.isfinite(scale_noise) and scale_noise >= 0):
         raise ValueError(f"scale_noise: expected a non-negative level but got {scale_noise!r}")
-    bounds = [(lo, min(lo + chunk_trials, trials)) for lo in range(0, trials, chunk_trials)]
-    args = (experiment, float(scale_noise), noise_law, bool(normalize), tuple(kinds), motion)
-    workers = workers or os.cpu_count() or 1
-    results: list[dict[str, NDArray[np.float64]]] = [{} for _ in bounds]
+    if noise_law not in ("std", "variance"):
+        raise ValueError(f"noise_law: expected 'std' or 'variance' but got {noise_law!r}")
+    unknown = sorted(set(motion) - set(MOTION_PARAMETERS))
+    if unknown:
+        raise ValueError(
+            f"motion: expected keyword arguments from {list(MOTION_PARAMETERS)} but got {unknown}"
+        )
+    if progress is not None and not callable(progress):
+        raise ValueError(f"progress: expected a callable(done, total) but got {progress!r}")
+    # simulate validates seed and every motion parameter; one trial costs nothing
+    probe = simulate(n_images, 1, seed, experiment=experiment, first_trial=first_trial, **motion)
+    st = probe.settings
+    plan = _Plan(
+        n_images=n_images,
+        seed=int(seed),
+        experiment=experiment,
+        K=probe.K,
+        a=motion.get("a", _SIMULATE_DEFAULTS["a"]),
+        d=motion.get("d", _SIMULATE_DEFAULTS["d"]),
+        angle_low=float(st["angle_range"][0]),
+        angle_high=float(st["angle_range"][1]),
+        translation_scale=float(st["translation_scale"]),
+        translation_law=st["translation_law"],
+        pairs=st["pairs"],
+        scale_noise=float(scale_noise),
+        noise_law=noise_law,
+        normalize=bool(normalize),
+        kinds=kinds,
+        methods=methods,
+    )
+    stop = first_trial + trials
+    bounds = [(lo, min(lo + chunk_trials, stop)) for lo in range(first_trial, stop, chunk_trials)]
+    workers = min(workers or os.cpu_count() or 1, len(bounds))
+    results: dict[str, NDArray[np.float64]] = {
+        f"{m}_{k}": np.empty(trials) for m in methods for k in kinds
+    }
+
+    def store(lo: int, hi: int, part: dict[str, NDArray[np.float64]], done: int) -> None:
+        for key, value in part.items():
+            results[key][lo - first_trial : hi - first_trial] = value
+        if progress is not None:
+            progress(done, trials)
+
     done = 0
-    if workers == 1 or len(bounds) == 1:
-        for i, (lo, hi) in enumerate(bounds):
-            results[i] = _chunk(n_images, seed, lo, hi, *args)
+    if workers == 1:
+        for lo, hi in bounds:
             done += hi - lo
-            if progress:
-                progress(done, trials)
+            store(lo, hi, _chunk(plan, lo, hi), done)
     else:
         with ThreadPoolExecutor(max_workers=workers) as pool:
-            futures = [pool.submit(_chunk, n_images, seed, lo, hi, *args) for lo, hi in bounds]
-            for i, future in enumerate(futures):
-                results[i] = future.result()
-                done += bounds[i][1] - bounds[i][0]
-                if progress:
-                    progress(done, trials)
-    out: dict[str, Any] = {
-        key: np.concatenate([r[key] for r in results]) for key in results[0]
-    }
+            futures = [pool.submit(_chunk, plan, lo, hi) for lo, hi in bounds]
+            try:
+                for (lo, hi), future in zip(bounds, futures, strict=True):
+                    done += hi - lo
+                    store(lo, hi, future.result(), done)
+            except BaseException:
+                for future in futures:
+                    future.cancel()
+                raise
+    out: dict[str, Any] = dict(results)
     out["seed"] = int(seed)
     out["settings"] = {
         "n_images": n_images,
         "trials": trials,
+        "first_trial": first_trial,
         "experiment": experiment,
         "scale_noise": float(scale_noise),
         "noise_law": noise_law,
         "normalize": bool(normalize),
         "kinds": list(kinds),
+        "methods": list(methods),
         **{k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in motion.items()},
     }
     return out

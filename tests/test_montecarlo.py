@@ -1,0 +1,264 @@
+"""selfcal.monte_carlo (issue 6): bitwise equal to the reference pipeline, independent of chunks,
+threads and how a run is split; keys, settings, progress; bad input and degenerate geometry."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pytest
+from hypothesis import example, given
+from hypothesis import strategies as st
+
+from selfcal import (
+    CONDITION_KINDS,
+    condition_number,
+    kruppa_matrix,
+    monte_carlo,
+    perturb_scales,
+    quadric_matrix,
+    row_normalize,
+    simulate,
+)
+from selfcal._io import dumps_json
+from selfcal._montecarlo import DEFAULT_CHUNK_TRIALS, METHODS, MOTION_PARAMETERS
+from tests.strategies import intrinsics, planes
+
+KINDS = tuple(CONDITION_KINDS)
+SEEDS = st.integers(0, 2**32 - 1)
+
+
+def reference(
+    n_images: int,
+    trials: int,
+    seed: int,
+    *,
+    experiment: str = "monte_carlo",
+    scale_noise: float = 0.0,
+    noise_law: str = "std",
+    normalize: bool = True,
+    first_trial: int = 0,
+    **motion: Any,
+) -> dict[str, np.ndarray]:
+    """What monte_carlo computes, with the public functions one step at a time."""
+    sim = simulate(n_images, trials, seed, experiment=experiment, first_trial=first_trial, **motion)
+    s, sq = sim.s, sim.s_quadric
+    if scale_noise > 0:
+        kw: dict[str, Any] = dict(
+            seed=seed, experiment=experiment, law=noise_law, first_trial=first_trial
+        )
+        s, sq = perturb_scales(s, scale_noise, **kw), perturb_scales(sq, scale_noise, **kw)
+    A, B = kruppa_matrix(sim.F, sim.e, s), quadric_matrix(sim.P, sq)
+    if normalize:
+        A, B = row_normalize(A), row_normalize(B)
+    return {
+        f"{name}_{kind}": condition_number(M, kind)  # type: ignore[arg-type]
+        for name, M in (("kruppa", A), ("quadric", B))
+        for kind in KINDS
+    }
+
+
+@st.composite
+def settings(draw: st.DrawFn) -> dict[str, Any]:
+    """Every option monte_carlo passes on, in general position."""
+    out: dict[str, Any] = {
+        "pairs": draw(st.sampled_from(["first", "all"])),
+        "translation_law": draw(st.sampled_from(["gaussian", "sphere"])),
+        "translation_scale": draw(st.floats(0.01, 100.0)),
+        "normalize": draw(st.booleans()),
+        "scale_noise": draw(st.sampled_from([0.0, 0.01, 0.1])),
+        "noise_law": draw(st.sampled_from(["std", "variance"])),
+        "experiment": draw(st.sampled_from(["monte_carlo", "another experiment"])),
+    }
+    if draw(st.booleans()):
+        out["K"] = draw(intrinsics())
+    plane = draw(st.sampled_from(["paper", "random", "drawn"]))
+    if plane == "random":
+        out["a"], out["d"] = "random", "random"
+    elif plane == "drawn":
+        out["a"], out["d"] = draw(planes())
+    return out
+
+
+@given(
+    n_images=st.integers(3, 6),
+    trials=st.integers(1, 40),
+    seed=SEEDS,
+    first_trial=st.integers(0, 3000),
+    options=settings(),
+)
+@example(n_images=3, trials=1, seed=0, first_trial=0, options={})
+# a run that straddles a random block (BLOCK_TRIALS = 1024) and a chunk boundary
+@example(n_images=6, trials=40, seed=1, first_trial=1010, options={"pairs": "all"})
+def test_matches_reference_pipeline_bitwise(
+    n_images: int, trials: int, seed: int, first_trial: int, options: dict[str, Any]
+) -> None:
+    got = monte_carlo(
+        n_images, trials, seed, first_trial=first_trial, kinds=KINDS, chunk_trials=16, **options
+    )
+    want = reference(n_images, trials, seed, first_trial=first_trial, **options)
+    assert set(got) == set(want) | {"seed", "settings"}
+    for key, value in want.items():
+        assert got[key].dtype == np.float64 and got[key].shape == (trials,), key
+        np.testing.assert_array_equal(got[key], value, err_msg=key)
+
+
+@given(
+    n_images=st.integers(3, 5),
+    trials=st.integers(1, 300),
+    chunk_trials=st.integers(1, 400),
+    workers=st.integers(1, 3),
+    seed=SEEDS,
+)
+@example(n_images=3, trials=300, chunk_trials=7, workers=3, seed=5)
+def test_results_do_not_depend_on_chunks_or_workers(
+    n_images: int, trials: int, chunk_trials: int, workers: int, seed: int
+) -> None:
+    one = monte_carlo(n_images, trials, seed, workers=1, chunk_trials=DEFAULT_CHUNK_TRIALS)
+    other = monte_carlo(n_images, trials, seed, workers=workers, chunk_trials=chunk_trials)
+    assert dumps_json(_jsonable(one)) == dumps_json(_jsonable(other))
+
+
+@given(head=st.integers(1, 200), tail=st.integers(1, 200), seed=SEEDS, n_images=st.integers(3, 4))
+def test_first_trial_splits_a_run(head: int, tail: int, seed: int, n_images: int) -> None:
+    whole = monte_carlo(n_images, head + tail, seed, scale_noise=0.1, chunk_trials=64)
+    first = monte_carlo(n_images, head, seed, scale_noise=0.1)
+    second = monte_carlo(n_images, tail, seed, scale_noise=0.1, first_trial=head)
+    for key in whole:
+        if key in ("seed", "settings"):
+            continue
+        np.testing.assert_array_equal(whole[key], np.concatenate([first[key], second[key]]))
+    assert second["settings"]["first_trial"] == head
+
+
+def _jsonable(result: dict[str, Any]) -> dict[str, Any]:
+    return {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in result.items()}
+
+
+def test_same_seed_gives_identical_json_and_another_seed_does_not() -> None:
+    first = dumps_json(_jsonable(monte_carlo(4, 50, 11, scale_noise=0.1, kinds=KINDS)))
+    again = dumps_json(_jsonable(monte_carlo(4, 50, 11, scale_noise=0.1, kinds=KINDS)))
+    other = dumps_json(_jsonable(monte_carlo(4, 50, 12, scale_noise=0.1, kinds=KINDS)))
+    assert first == again
+    assert first != other  # control: the seed does reach the numbers
+    assert '"seed": 11' in first
+
+
+def test_keys_shapes_and_settings() -> None:
+    result = monte_carlo(
+        3, 7, 3, methods=("quadric",), kinds=("effective",), angle_range=(0.1, 1.0)
+    )
+    assert set(result) == {"quadric_effective", "seed", "settings"}
+    assert result["quadric_effective"].shape == (7,)
+    assert result["seed"] == 3
+    assert result["settings"] == {
+        "n_images": 3,
+        "trials": 7,
+        "first_trial": 0,
+        "experiment": "monte_carlo",
+        "scale_noise": 0.0,
+        "noise_law": "std",
+        "normalize": True,
+        "kinds": ["effective"],
+        "methods": ["quadric"],
+        "angle_range": (0.1, 1.0),
+    }
+    default = monte_carlo(3, 2, 3)
+    assert set(default) == {f"{m}_{k}" for m in METHODS for k in ("plain", "effective")} | {
+        "seed",
+        "settings",
+    }
+
+
+def test_one_method_gives_the_same_numbers_as_both() -> None:
+    both = monte_carlo(4, 30, 9, kinds=KINDS)
+    for method in METHODS:
+        alone = monte_carlo(4, 30, 9, kinds=KINDS, methods=(method,))
+        for kind in KINDS:
+            np.testing.assert_array_equal(alone[f"{method}_{kind}"], both[f"{method}_{kind}"])
+
+
+@given(n_images=st.integers(3, 6), seed=SEEDS)
+def test_effective_never_exceeds_plain_and_both_are_at_least_one(n_images: int, seed: int) -> None:
+    # sigma_(c-1) >= sigma_c: a swapped key or a wrong singular-value index breaks this
+    result = monte_carlo(n_images, 20, seed, scale_noise=0.1)
+    for method in METHODS:
+        plain, effective = result[f"{method}_plain"], result[f"{method}_effective"]
+        assert np.all(effective <= plain)
+        assert np.all(effective >= 1.0)
+        assert np.all(np.isfinite(effective))
+
+
+def test_exact_scales_leave_plain_at_rounding_level_and_effective_not() -> None:
+    # exact scales: A(s) and B(1) have a null vector, so sigma_min is rounding noise
+    # (plain ~ 1/eps) while effective stays moderate; with noisy scales plain drops (control)
+    exact = monte_carlo(3, 200, 2)
+    noisy = monte_carlo(3, 200, 2, scale_noise=0.1)
+    for method in METHODS:
+        assert np.median(exact[f"{method}_plain"]) > 1e3 * np.median(exact[f"{method}_effective"])
+        assert np.median(noisy[f"{method}_plain"]) < 1e-3 * np.median(exact[f"{method}_plain"])
+
+
+def test_progress_reports_every_chunk_in_order() -> None:
+    calls: list[tuple[int, int]] = []
+    monte_carlo(3, 250, 1, chunk_trials=100, workers=2, progress=lambda d, t: calls.append((d, t)))
+    assert calls == [(100, 250), (200, 250), (250, 250)]
+
+
+def test_a_pure_translation_is_reported_not_passed_on() -> None:
+    # angle 0: F is skew-symmetric and the Kruppa block vanishes; the error must come out of
+    # the worker threads, naming the cause
+    with pytest.raises(ValueError, match="pure translation"):
+        monte_carlo(3, 300, 1, angle_range=(0.0, 0.0), chunk_trials=50, workers=2)
+    # control: the quadric side alone has no such degeneracy, and small angles are fine
+    assert np.all(
+        np.isfinite(
+            monte_carlo(3, 5, 1, angle_range=(0.0, 0.0), methods=("quadric",))["quadric_effective"]
+        )
+    )
+    assert np.all(np.isfinite(monte_carlo(3, 5, 1, angle_range=(0.1, 0.2))["kruppa_effective"]))
+
+
+def test_motion_parameters_are_those_of_simulate() -> None:
+    assert set(MOTION_PARAMETERS) == {
+        "K",
+        "a",
+        "d",
+        "angle_range",
+        "translation_scale",
+        "translation_law",
+        "pairs",
+    }
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"n_images": 2}, "n_images: expected an integer >= 3"),
+        ({"trials": 0}, "trials: expected an integer >= 1"),
+        ({"trials": 2.5}, "trials: expected an integer"),
+        ({"seed": -1}, "seed: expected a non-negative integer"),
+        ({"chunk_trials": 0}, "chunk_trials: expected an integer >= 1"),
+        ({"workers": 0}, "workers: expected an integer >= 1"),
+        ({"first_trial": -1}, "first_trial: expected an integer >= 0"),
+        ({"kinds": ("bogus",)}, "kinds: expected names from"),
+        ({"kinds": "plain"}, "kinds: expected a non-empty sequence"),
+        ({"kinds": ()}, "kinds: expected a non-empty sequence"),
+        ({"kinds": ("plain", "plain")}, "kinds: expected distinct names"),
+        ({"methods": ("dlt",)}, "methods: expected names from"),
+        ({"scale_noise": -0.1}, "scale_noise: expected a non-negative level"),
+        ({"scale_noise": float("nan")}, "scale_noise: expected a non-negative level"),
+        ({"scale_noise": "0.1"}, "scale_noise: expected a non-negative level"),
+        ({"noise_law": "sigma"}, "noise_law: expected 'std' or 'variance'"),
+        ({"angle": (0, 1)}, r"motion: expected keyword arguments from .* but got \['angle'\]"),
+        ({"angle_range": (2.0, 1.0)}, "angle_range: expected 0 <= low <= high"),
+        ({"pairs": "some"}, "pairs: expected 'first' or 'all'"),
+        ({"progress": 3}, "progress: expected a callable"),
+    ],
+)
+def test_bad_arguments_raise_value_error_naming_them(kwargs: dict[str, Any], match: str) -> None:
+    args: dict[str, Any] = {"n_images": 3, "trials": 4, "seed": 1}
+    args.update(kwargs)
+    n_images, trials, seed = args.pop("n_images"), args.pop("trials"), args.pop("seed")
+    with pytest.raises(ValueError, match=match):
+        monte_carlo(n_images, trials, seed, **args)
