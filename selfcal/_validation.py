@@ -44,10 +44,8 @@ def as_array(
             f"{name}: expected shape {_shape_text(trailing)} but got shape {array.shape}"
         )
     if array.dtype != object and not np.all(np.isfinite(array)):
-        bad = np.argwhere(~np.isfinite(array))[0]
-        raise ValueError(
-            f"{name}: expected finite values but got {array[tuple(bad)]} at index {tuple(bad)}"
-        )
+        bad = first_index(~np.isfinite(array))
+        raise ValueError(f"{name}: expected finite values but got {array[bad]} at index {bad}")
     return array
 
 
