@@ -48,7 +48,28 @@ def cross_matrix(v: Any) -> NDArray[Any]:
     )
 
 
-def rotation_from_axis_angle(axis: Any, angle: Any) -> NDArray[np.float64]:
+def _object_function(name: str, x: Any) -> Any:
+    """``cos``, ``sin`` or ``sqrt`` of one number in its own arithmetic (mpmath at the current
+    ``mp.prec``, python-flint ``arb`` at ``flint.ctx.prec``, SymPy exactly)."""
+    import mpmath
+
+    if isinstance(x, mpmath.mpf):
+        return getattr(mpmath, name)(x)
+    import flint
+
+    if isinstance(x, flint.arb):
+        return getattr(x, name)()
+    import sympy
+
+    if isinstance(x, sympy.Basic):
+        return getattr(sympy, name)(x)
+    raise ValueError(
+        f"expected mpmath, python-flint arb or SymPy numbers for {name} but got"
+        f" {type(x).__name__} (rational types have no exact {name}: use a Cayley rotation)"
+    )
+
+
+def rotation_from_axis_angle(axis: Any, angle: Any) -> NDArray[Any]:
     """Rodrigues' formula: rotations (..., 3, 3) about unit ``axis`` (..., 3) by ``angle`` (...).
 
     Parameters
@@ -57,17 +78,30 @@ def rotation_from_axis_angle(axis: Any, angle: Any) -> NDArray[np.float64]:
         Rotation axes; normalised here, a zero axis is an error.
     angle : array_like, shape (...)
         Angles in radians, right-handed about the axis.
+
+    Float64 in, float64 out. When either argument is an object array of mpmath, python-flint
+    ``arb`` or SymPy numbers, the norm, cosine and sine are those numbers' own (at the current
+    working precision) and float64 entries of the other argument are taken as exact.
     """
-    axis = as_array(axis, "axis", (3,), allow_object=False)
-    angle = as_array(angle, "angle", (), allow_object=False)
-    norm = np.linalg.norm(axis, axis=-1)
-    if np.any(norm == 0):
-        bad = axis[first_index(norm == 0)]
+    axis = as_array(axis, "axis", (3,))
+    angle = as_array(angle, "angle", ())
+    if axis.dtype == object or angle.dtype == object:
+        sample = (axis if axis.dtype == object else angle).flat[0]
+        zero = sample * 0  # a float64 entry plus this exact zero: the float, exactly
+        axis, angle = axis.astype(object) + zero, angle.astype(object) + zero
+        norm = np.frompyfunc(lambda v: _object_function("sqrt", v), 1, 1)((axis * axis).sum(-1))
+        cos = np.frompyfunc(lambda v: _object_function("cos", v), 1, 1)
+        sin = np.frompyfunc(lambda v: _object_function("sin", v), 1, 1)
+    else:
+        norm = np.linalg.norm(axis, axis=-1)
+        cos, sin = np.cos, np.sin
+    if np.any(np.asarray(norm == 0, dtype=bool)):
+        bad = axis[first_index(np.asarray(norm == 0, dtype=bool))]
         raise ValueError(f"axis: expected a nonzero rotation axis but got {bad}")
-    u = axis / norm[..., None]
+    u = axis / np.asarray(norm)[..., None]
     U = cross_matrix(u)
-    c = np.cos(angle)[..., None, None]
-    s = np.sin(angle)[..., None, None]
+    c = np.asarray(cos(angle))[..., None, None]
+    s = np.asarray(sin(angle))[..., None, None]
     outer = u[..., :, None] * u[..., None, :]
     return c * np.eye(3) + s * U + (1 - c) * outer
 

@@ -47,6 +47,11 @@ def _object_sqrt(value: Any) -> Any:
 
     if isinstance(value, mpmath.mpf):
         return mpmath.sqrt(value)
+    import flint
+
+    if isinstance(value, flint.arb):
+        # not mpmath.sqrt: it would silently convert the ball to a float
+        return value.sqrt()
     import sympy
 
     if isinstance(value, sympy.Basic):
@@ -97,14 +102,22 @@ def row_normalize(M: Any) -> NDArray[Any]:
     return M / norms[..., None]
 
 
-def singular_values(M: Any) -> NDArray[np.float64]:
+def singular_values(M: Any, *, precision: int | None = None) -> NDArray[Any]:
     """Singular values (..., min(r, c)) in descending order, batched over leading axes.
 
     Parameters
     ----------
     M : array_like, shape (..., r, c)
         Float64 matrices (LAPACK's divide-and-conquer SVD through ``np.linalg.svd``).
+    precision : int, optional
+        Decimal digits: the singular values of ``M`` (float64 entries taken as exact, or an
+        object array of mpmath numbers) by mpmath's ``svd_r`` at that working precision, as
+        an object array of ``mpmath.mpf``; see :func:`selfcal.singular_values_precise`.
     """
+    if precision is not None:
+        from selfcal._precision import singular_values_precise
+
+        return singular_values_precise(M, precision)
     M = as_array(M, "M", (None, None), allow_object=False)
     return np.linalg.svd(M, compute_uv=False)
 
@@ -117,8 +130,12 @@ def _ratio(num: NDArray[np.float64], den: NDArray[np.float64]) -> NDArray[np.flo
 
 
 def condition_number(
-    M: Any, kind: ConditionKind = "plain", *, fixed: int | None = None
-) -> NDArray[np.float64]:
+    M: Any,
+    kind: ConditionKind = "plain",
+    *,
+    fixed: int | None = None,
+    precision: int | None = None,
+) -> NDArray[Any]:
     """Condition numbers (...) of matrices (..., r, c), of one of three kinds.
 
     Parameters
@@ -136,12 +153,22 @@ def condition_number(
     fixed : int, optional
         0-based column removed for ``"dehomogenised"``; default :data:`FIXED_COLUMN` (c33, or
         Omega33 on the quadric side).
+    precision : int, optional
+        Decimal digits: the condition numbers of ``M`` (float64 entries taken as exact, or an
+        object array of mpmath numbers) from mpmath's ``svd_r`` at that working precision,
+        returned as an object array of ``mpmath.mpf``; see
+        :func:`selfcal.condition_number_precise`.
 
     Returns
     -------
     ndarray of float64, shape (...)
-        ``+inf`` where the relevant singular value is exactly 0.
+        ``+inf`` where the relevant singular value is exactly 0 (``mpmath.mpf`` with
+        ``precision``).
     """
+    if precision is not None:
+        from selfcal._precision import condition_number_precise
+
+        return condition_number_precise(M, kind, precision, fixed=fixed)
     M = as_array(M, "M", (None, None), allow_object=False)
     rows, cols = M.shape[-2:]
     if kind not in CONDITION_KINDS:

@@ -209,6 +209,32 @@ def _draw_plane(
     return value
 
 
+def _motion_draws(
+    n_images: int,
+    seed: int,
+    experiment: str,
+    lo: float,
+    hi: float,
+    translation_scale: float,
+    translation_law: str,
+    start: int,
+    stop: int,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """The float64 inputs of :func:`simulate`'s trials ``start .. stop-1``: axes (T, n-1, 3)
+    (not normalised), angles (T, n-1) and translations (T, n-1, 3). The high-precision tier
+    (:func:`selfcal.simulate_precise`) takes these same numbers as exact."""
+    axes, angles, translations = [], [], []
+    for image in range(2, n_images + 1):
+        axes.append(trial_draws(seed, experiment, "axis", image, (3,), start, stop))
+        u = trial_draws(seed, experiment, "angle", image, (), start, stop, "uniform")
+        angles.append(lo + (hi - lo) * u)
+        z = trial_draws(seed, experiment, "translation", image, (3,), start, stop)
+        if translation_law == "sphere":
+            z = z / np.linalg.norm(z, axis=-1, keepdims=True)
+        translations.append(translation_scale * z)
+    return np.stack(axes, axis=1), np.stack(angles, axis=1), np.stack(translations, axis=1)
+
+
 def simulate(
     n_images: int,
     trials: int,
@@ -283,17 +309,10 @@ def simulate(
     if K.ndim != 2:
         raise ValueError(f"K: expected one (3, 3) intrinsic matrix but got shape {K.shape}")
 
-    axes, angles, translations = [], [], []
-    for image in range(2, n_images + 1):
-        axes.append(trial_draws(seed, experiment, "axis", image, (3,), first_trial, stop))
-        u = trial_draws(seed, experiment, "angle", image, (), first_trial, stop, "uniform")
-        angles.append(lo + (hi - lo) * u)
-        z = trial_draws(seed, experiment, "translation", image, (3,), first_trial, stop)
-        if translation_law == "sphere":
-            z = z / np.linalg.norm(z, axis=-1, keepdims=True)
-        translations.append(translation_scale * z)
-    R = rotation_from_axis_angle(np.stack(axes, axis=1), np.stack(angles, axis=1))
-    t = np.stack(translations, axis=1)
+    axis, angle, t = _motion_draws(
+        n_images, seed, experiment, lo, hi, translation_scale, translation_law, first_trial, stop
+    )
+    R = rotation_from_axis_angle(axis, angle)
     settings = {
         "n_images": n_images,
         "trials": trials,
@@ -345,8 +364,11 @@ def perturb_scales(
         Noise level as a fraction of the true value (0.1 for the paper's 10 %).
     first_trial : int
         Trial index of the first row of ``s`` (chunked runs).
+
+    An object array ``s`` of mpmath or python-flint ``arb`` numbers (the high-precision tier)
+    is perturbed by the same draws ``z`` and ``level``, taken as exact, in its own arithmetic.
     """
-    s = as_array(s, "s", (None, None), allow_object=False)
+    s = as_array(s, "s", (None, None))
     level = float(level)
     if not (np.isfinite(level) and level >= 0):
         raise ValueError(f"level: expected a non-negative noise level but got {level!r}")
@@ -361,4 +383,10 @@ def perturb_scales(
         ],
         axis=-1,
     )
+    if s.dtype == object:
+        from selfcal._linalg import _object_sqrt
+
+        one = s.flat[0] * 0 + 1
+        sigma = one * level if law == "std" else _object_sqrt(one * level)
+        return s * (1 + sigma * z.astype(object))
     return s * (1 + sigma * z)
