@@ -31,6 +31,17 @@ def _common(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--quick", action="store_true", help="a small, fast run (CI smoke test)")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    p.add_argument(
+        "--images",
+        type=int,
+        default=3,
+        help="images per trial in section 4's experiments (default: 3)",
+    )
+    p.add_argument(
+        "--noise",
+        default="",
+        help="comma-separated scale-noise levels (default: 0.1 to 1.5 by 0.1)",
+    )
 
 
 def _build_parser() -> argparse.ArgumentParser:
@@ -73,23 +84,15 @@ def _build_parser() -> argparse.ArgumentParser:
 
 
 def _experiment(args: Any) -> int:
-    from selfcal._audit import AuditConfig, run_claims
+    from selfcal._audit import config_from_args, run_claims
     from selfcal._audit.config import CLAIM_IDS
     from selfcal._io import dumps_json
 
     cid = args.id.strip().upper()
     if cid not in CLAIM_IDS:
         raise ValueError(f"id: expected a claim id among C1..C14 but got {args.id!r}")
-    if args.trials is not None and args.trials < 1:
-        raise ValueError(f"--trials: expected an integer >= 1 but got {args.trials}")
-    if args.seed < 0:
-        raise ValueError(f"--seed: expected a non-negative integer but got {args.seed}")
     only = (cid,) if cid != "C14" else CLAIM_IDS
-    cfg = (
-        AuditConfig.quick_config(args.seed, args.trials, only)
-        if args.quick
-        else AuditConfig(seed=args.seed, trials=args.trials or 100, only=only)
-    )
+    cfg = config_from_args(args, only)
     log = (
         (lambda m: None)
         if args.quiet

@@ -15,7 +15,7 @@ from selfcal._audit.config import CLAIM_IDS, CLAIM_TEXT, AuditConfig
 from selfcal._audit.render import finding_markdown, plot_finding, write_raw
 from selfcal._io import write_json_atomic, write_text_atomic
 
-__all__ = ["AuditConfig", "run_claims", "write_report", "run_audit", "PAPER"]
+__all__ = ["AuditConfig", "config_from_args", "run_claims", "write_report", "run_audit", "PAPER"]
 
 PAPER = (
     "Huang Feng-Rong, Sun Feng-Mei, Hu Zhan-Yi, 'Analysis on the Robustness of Camera"
@@ -127,22 +127,40 @@ def write_report(
         shutil.rmtree(staging, ignore_errors=True)
 
 
+def config_from_args(args: Any, only: tuple[str, ...] = ()) -> AuditConfig:
+    """An :class:`AuditConfig` from command-line arguments; ``ValueError`` on bad input."""
+    if args.trials is not None and args.trials < 1:
+        raise ValueError(f"--trials: expected an integer >= 1 but got {args.trials}")
+    if args.seed < 0:
+        raise ValueError(f"--seed: expected a non-negative integer but got {args.seed}")
+    if args.images < 3:
+        raise ValueError(f"--images: expected at least 3 images (n >= 3) but got {args.images}")
+    kw: dict[str, Any] = {"images": args.images}
+    if args.noise:
+        try:
+            levels = tuple(float(v) for v in args.noise.split(","))
+        except ValueError:
+            raise ValueError(
+                f"--noise: expected comma-separated numbers but got {args.noise!r}"
+            ) from None
+        bad = [v for v in levels if not (v >= 0 and v < float("inf"))]
+        if bad:
+            raise ValueError(f"--noise: expected non-negative noise levels but got {bad[0]:g}")
+        kw["noise_levels"] = levels
+    if args.quick:
+        return AuditConfig.quick_config(args.seed, args.trials, only, **kw)
+    return AuditConfig(seed=args.seed, trials=args.trials or 100, only=only, **kw)
+
+
 def run_audit(args: Any) -> int:
-    """Entry point of ``selfcal audit`` (argparse namespace with out, seed, trials, quick, only, quiet)."""
+    """Entry point of ``selfcal audit`` (the argparse namespace of the CLI)."""
     only = tuple(s.strip().upper() for s in (args.only or "").split(",") if s.strip())
     unknown = [c for c in only if c not in CLAIM_IDS]
     if unknown:
         raise ValueError(
             f"--only: unknown claim id(s) {', '.join(unknown)}; expected ids among C1..C14"
         )
-    if args.trials is not None and args.trials < 1:
-        raise ValueError(f"--trials: expected an integer >= 1 but got {args.trials}")
-    if args.seed < 0:
-        raise ValueError(f"--seed: expected a non-negative integer but got {args.seed}")
-    if args.quick:
-        cfg = AuditConfig.quick_config(args.seed, args.trials, only)
-    else:
-        cfg = AuditConfig(seed=args.seed, trials=args.trials or 100, only=only)
+    cfg = config_from_args(args, only)
     out = Path(args.out)
     try:
         out.mkdir(parents=True, exist_ok=True)

@@ -26,6 +26,7 @@ from selfcal._audit.sweeps import (
     settings_grid,
     verdict_from_cells,
 )
+from selfcal._random import trial_draws
 from selfcal._validation import EPS
 
 __all__ = ["Finding", "CLAIMS", "MATERIAL_CHANGE", "DEPENDENCE_FACTOR"]
@@ -146,8 +147,43 @@ def _claim_ordering(cfg: AuditConfig, cid: str, counts: tuple[int, ...]) -> Find
 
 
 # ------------------------------------------------------------------------------ noisy scales
+#: Bootstrap resamples for the sampling uncertainty of means and spreads over 100 trials.
+BOOTSTRAP_RESAMPLES = 400
+#: Two-sided level of the bootstrap intervals.
+BOOTSTRAP_LEVEL = 0.95
+
+
+def _resolved(
+    a: NDArray[np.float64], b: NDArray[np.float64], idx: NDArray[np.intp]
+) -> dict[str, int]:
+    """Signs (+1 B larger, -1 A larger, 0 unresolved) of mean and std differences whose paired
+    bootstrap interval excludes 0 (both methods see the same motions and scale errors)."""
+    qa, qb = a[idx], b[idx]
+    lo, hi = (1 - BOOTSTRAP_LEVEL) / 2, 1 - (1 - BOOTSTRAP_LEVEL) / 2
+    out = {}
+    for name, stat in (
+        ("mean", lambda x: x.mean(axis=1)),
+        ("std", lambda x: x.std(axis=1, ddof=1)),
+    ):
+        d = stat(qb) - stat(qa)
+        low, high = np.quantile(d, [lo, hi])
+        out[name] = 1 if low > 0 else (-1 if high < 0 else 0)
+    return out
+
+
 def _noise_sweep(cfg: AuditConfig, experiment: str, n_images: int) -> dict[str, Any]:
     grid = settings_grid(cfg, angles=False, translations=(1e-2, 1e2), planes=True)
+    draws = trial_draws(
+        cfg.seed,
+        f"{experiment}-bootstrap",
+        "indices",
+        0,
+        (cfg.trials,),
+        0,
+        BOOTSTRAP_RESAMPLES,
+        "uniform",
+    )
+    idx = np.minimum((draws * cfg.trials).astype(np.intp), cfg.trials - 1)
     cells = []
     curves: dict[str, Any] = {}
     for setting in grid:
@@ -160,6 +196,8 @@ def _noise_sweep(cfg: AuditConfig, experiment: str, n_images: int) -> dict[str, 
                     "std_quadric": [],
                     "rounding_kruppa": [],
                     "rounding_quadric": [],
+                    "mean_resolved": [],
+                    "std_resolved": [],
                 }
                 for k in KINDS
             }
@@ -174,6 +212,9 @@ def _noise_sweep(cfg: AuditConfig, experiment: str, n_images: int) -> dict[str, 
                         s[f"mean_{m}"].append(float(np.mean(v)))
                         s[f"std_{m}"].append(float(np.std(v, ddof=1)))
                         s[f"rounding_{m}"].append(at_rounding_level(v))
+                    res = _resolved(r[f"kruppa_{kind}"], r[f"quadric_{kind}"], idx)
+                    s["mean_resolved"].append(res["mean"])
+                    s["std_resolved"].append(res["std"])
             for kind in KINDS:
                 s = stats_by_kind[kind]
                 mean_b = np.array(s["mean_quadric"]) > np.array(s["mean_kruppa"])
@@ -190,6 +231,18 @@ def _noise_sweep(cfg: AuditConfig, experiment: str, n_images: int) -> dict[str, 
                         "levels_mean_quadric_larger": int(mean_b.sum()),
                         "levels_spread_quadric_larger": int(std_b.sum()),
                         "levels_both_larger": int(both.sum()),
+                        "levels_mean_resolved_quadric_larger": int(
+                            np.sum(np.array(s["mean_resolved"]) > 0)
+                        ),
+                        "levels_mean_resolved_kruppa_larger": int(
+                            np.sum(np.array(s["mean_resolved"]) < 0)
+                        ),
+                        "levels_spread_resolved_quadric_larger": int(
+                            np.sum(np.array(s["std_resolved"]) > 0)
+                        ),
+                        "levels_spread_resolved_kruppa_larger": int(
+                            np.sum(np.array(s["std_resolved"]) < 0)
+                        ),
                         "holds": bool(both.all()),
                         "meaningful": rounding < 0.5,
                     }
@@ -197,7 +250,11 @@ def _noise_sweep(cfg: AuditConfig, experiment: str, n_images: int) -> dict[str, 
                 if setting.is_default:
                     curves[f"{law}_{kind}"] = {
                         "level": list(cfg.noise_levels),
-                        **{k: v for k, v in s.items() if not k.startswith("rounding")},
+                        **{
+                            k: v
+                            for k, v in s.items()
+                            if not k.startswith(("rounding", "mean_res", "std_res"))
+                        },
                     }
     return {"cells": cells, "curves": curves}
 
@@ -218,7 +275,10 @@ def _claim_noise(cfg: AuditConfig, cid: str, counts: tuple[int, ...]) -> Finding
     default = [c for c in cells if c["setting"]["factor"] == "default" and c["noise_law"] == "std"]
     parts = [
         f"n={c['n_images']} {c['kind']}: mean {c['levels_mean_quadric_larger']}/{c['levels']},"
-        f" spread {c['levels_spread_quadric_larger']}/{c['levels']} levels"
+        f" spread {c['levels_spread_quadric_larger']}/{c['levels']} levels (resolved by a"
+        f" {_pct(BOOTSTRAP_LEVEL)} bootstrap: B larger {c['levels_mean_resolved_quadric_larger']}"
+        f"/{c['levels_spread_resolved_quadric_larger']}, A larger"
+        f" {c['levels_mean_resolved_kruppa_larger']}/{c['levels_spread_resolved_kruppa_larger']})"
         for c in default
     ]
     summary = (
@@ -677,7 +737,11 @@ def _constraints_on_C(sim: sc.Simulation, trial: int, pair_index: list[int]) -> 
 def claim_C11(cfg: AuditConfig, context: dict[str, Any]) -> Finding:
     trials = min(cfg.trials, 20)
     rows: list[dict[str, Any]] = []
-    modes: tuple[tuple[int, Literal["first", "all"]], ...] = ((3, "first"), (3, "all"), (4, "first"))
+    modes: tuple[tuple[int, Literal["first", "all"]], ...] = (
+        (3, "first"),
+        (3, "all"),
+        (4, "first"),
+    )
     for n, mode in modes:
         sim = sc.simulate(n, trials, cfg.seed, experiment="C11", pairs=mode)
         counts_one = [_constraints_on_C(sim, t, [0])[0] for t in range(trials)]
@@ -815,7 +879,7 @@ def claim_C14(cfg: AuditConfig, context: dict[str, Any]) -> Finding:
     findings: dict[str, Finding] = context["findings"]
     # Majority winner at exact scales, 3 images, per gauge-equivalent setting (translation unit,
     # frame): the geometry is the same, so an intrinsic comparison cannot change winner.
-    cells = findings["C1"].evidence["per_image_count"]["3"] if "C1" in findings else []
+    cells = findings["C1"].evidence["per_image_count"][str(cfg.images)] if "C1" in findings else []
     gauge = [
         c
         for c in cells
@@ -871,11 +935,11 @@ def claim_C14(cfg: AuditConfig, context: dict[str, Any]) -> Finding:
 
 
 def claim_C1(cfg: AuditConfig, context: dict[str, Any]) -> Finding:
-    return _claim_ordering(cfg, "C1", (3,))
+    return _claim_ordering(cfg, "C1", (cfg.images,))
 
 
 def claim_C2(cfg: AuditConfig, context: dict[str, Any]) -> Finding:
-    return _claim_noise(cfg, "C2", (3,))
+    return _claim_noise(cfg, "C2", (cfg.images,))
 
 
 def claim_C3(cfg: AuditConfig, context: dict[str, Any]) -> Finding:

@@ -49,6 +49,7 @@ class AuditConfig:
     seed: int = 20060104
     trials: int = 100
     quick: bool = False
+    images: int = 3
     noise_levels: tuple[float, ...] = tuple(round(0.1 * i, 10) for i in range(1, 16))
     noise_laws: tuple[str, ...] = ("std", "variance")
     calibration_levels: tuple[float, ...] = (0.02, 0.04, 0.10)
@@ -60,19 +61,17 @@ class AuditConfig:
 
     @classmethod
     def quick_config(
-        cls, seed: int, trials: int | None = None, only: tuple[str, ...] = ()
+        cls, seed: int, trials: int | None = None, only: tuple[str, ...] = (), **overrides: Any
     ) -> AuditConfig:
         """A small, fast run for CI smoke tests: fewer trials and grid points."""
-        return cls(
-            seed=seed,
-            trials=trials or 20,
-            quick=True,
-            noise_levels=(0.1, 0.5, 1.0, 1.5),
-            translation_scales=(1e-2, 1.0, 1e2),
-            angle_grid_deg=(5.0, 45.0, 180.0),
-            precision_digits=(30,),
-            only=only,
-        )
+        settings: dict[str, Any] = {
+            "noise_levels": (0.1, 0.5, 1.0, 1.5),
+            "translation_scales": (1e-2, 1.0, 1e2),
+            "angle_grid_deg": (5.0, 45.0, 180.0),
+            "precision_digits": (30,),
+        }
+        settings.update(overrides)
+        return cls(seed=seed, trials=trials or 20, quick=True, only=only, **settings)
 
     def to_json(self) -> dict[str, Any]:
         data = asdict(self)

@@ -13,6 +13,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.ticker import NullFormatter  # noqa: E402
 
 from selfcal._audit.claims import Finding  # noqa: E402
 from selfcal._audit.config import KINDS  # noqa: E402
@@ -47,6 +48,12 @@ def write_raw(finding: Finding, data_dir: Path) -> list[str]:
 
 
 def _save(fig: Any, path: Path) -> None:
+    # unlabelled minor ticks on log axes: labels like 2x10^6 cost most of the drawing time
+    for ax in fig.axes:
+        for axis in (ax.xaxis, ax.yaxis):
+            if axis.get_scale() == "log":
+                axis.set_minor_formatter(NullFormatter())
+    fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp")
     fig.savefig(tmp, dpi=110, format="png", metadata={"Software": None})
@@ -64,11 +71,10 @@ def _per_trial(finding: Finding, n: int, out: Path, title: str) -> str:
             )
         ax.set_title(f"{kind} condition number")
         ax.set_xlabel("trial")
-        ax.grid(True, which="both", alpha=0.3)
+        ax.grid(True, alpha=0.3)
     axes[0].set_ylabel("condition number (row-normalised)")
     axes[0].legend()
     fig.suptitle(title)
-    fig.tight_layout()
     name = f"{finding.id.lower()}_per_trial_n{n}.png"
     _save(fig, out / name)
     return name
@@ -95,8 +101,7 @@ def _ordering_boundary(finding: Finding, n: int, out: Path) -> str:
     ax.set_ylim(-0.02, 1.05)
     ax.set_title(f"{finding.id}: {n} images, exact scales")
     ax.legend(fontsize=8)
-    ax.grid(True, which="both", alpha=0.3)
-    fig.tight_layout()
+    ax.grid(True, alpha=0.3)
     name = f"{finding.id.lower()}_vs_translation_n{n}.png"
     _save(fig, out / name)
     return name
@@ -132,14 +137,13 @@ def plot_noise(finding: Finding, out: Path) -> list[str]:
                             c["level"], c[f"{stat}_{m}"], "o-", color=COLORS[m], label=LABELS[m]
                         )
                     ax.set_title(f"{kind}: {'mean' if stat == 'mean' else 'standard deviation'}")
-                    ax.grid(True, which="both", alpha=0.3)
+                    ax.grid(True, alpha=0.3)
                     if row == 1:
                         ax.set_xlabel(
                             f"scale noise level ({'std' if law == 'std' else 'variance'} / true value)"
                         )
             axes[0, 0].legend()
             fig.suptitle(f"{finding.id}: {n} images, noisy scales, law '{law}' (cf. paper fig. 2)")
-            fig.tight_layout()
             name = f"{finding.id.lower()}_noise_n{n}_{law}.png"
             _save(fig, out / name)
             names.append(name)
@@ -161,9 +165,8 @@ def plot_c5(finding: Finding, out: Path) -> list[str]:
                 )
         ax.set_title(f"{kind}: median over trials")
         ax.set_xlabel("number of images")
-        ax.grid(True, which="both", alpha=0.3)
+        ax.grid(True, alpha=0.3)
     axes[0].legend()
-    fig.tight_layout()
     _save(fig, out / "c5_vs_images.png")
     return ["c5_vs_images.png"]
 
@@ -184,8 +187,7 @@ def plot_c6(finding: Finding, out: Path) -> list[str]:
     ax.set_ylabel("median condition number")
     ax.set_title("C6: condition number against translation size")
     ax.legend(fontsize=7)
-    ax.grid(True, which="both", alpha=0.3)
-    fig.tight_layout()
+    ax.grid(True, alpha=0.3)
     _save(fig, out / "c6_vs_translation.png")
     return ["c6_vs_translation.png"]
 
@@ -206,9 +208,8 @@ def plot_c7(finding: Finding, out: Path) -> list[str]:
             )
         ax.set_title(f"{kind}: median and quartiles")
         ax.set_xlabel("rotation angle of every motion (deg)")
-        ax.grid(True, which="both", alpha=0.3)
+        ax.grid(True, alpha=0.3)
     axes[0].legend()
-    fig.tight_layout()
     _save(fig, out / "c7_vs_angle.png")
     return ["c7_vs_angle.png"]
 
@@ -230,9 +231,8 @@ def plot_c8(finding: Finding, out: Path) -> list[str]:
         ax.set_xlabel("condition number, raw rows")
         ax.set_ylabel("condition number, normalised rows")
         ax.set_title(f"{kind} (exact scales)")
-        ax.grid(True, which="both", alpha=0.3)
+        ax.grid(True, alpha=0.3)
     axes[0].legend(fontsize=8)
-    fig.tight_layout()
     _save(fig, out / "c8_normalisation.png")
     return ["c8_normalisation.png"]
 
@@ -266,7 +266,6 @@ def plot_c9(finding: Finding, out: Path) -> list[str]:
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8)
     fig.suptitle("C9: linear calibration from the null vector")
-    fig.tight_layout()
     _save(fig, out / "c9_calibration.png")
     return ["c9_calibration.png"]
 
@@ -282,7 +281,6 @@ def plot_c10(finding: Finding, out: Path) -> list[str]:
         ax.tick_params(axis="x", labelrotation=20, labelsize=8)
         ax.grid(True, alpha=0.3)
     fig.suptitle("C10: the quadric condition number under different frames (a, d)")
-    fig.tight_layout()
     _save(fig, out / "c10_frames.png")
     return ["c10_frames.png"]
 
@@ -363,12 +361,16 @@ def _noise_tables(finding: Finding) -> str:
                 c = kinds[kind]
                 row.append(
                     f"{c['levels_both_larger']}/{c['levels']} (mean {c['levels_mean_quadric_larger']},"
-                    f" spread {c['levels_spread_quadric_larger']})"
+                    f" spread {c['levels_spread_quadric_larger']}; resolved B/A: mean"
+                    f" {c['levels_mean_resolved_quadric_larger']}/{c['levels_mean_resolved_kruppa_larger']},"
+                    f" spread {c['levels_spread_resolved_quadric_larger']}/{c['levels_spread_resolved_kruppa_larger']})"
                 )
             rows.append(row)
         parts.append(
             f"**{n} images**: noise levels at which both the mean and the spread of cond(B) exceed"
-            " those of cond(A)\n\n" + _table(["setting, noise law"] + list(KINDS), rows)
+            " those of cond(A); 'resolved B/A': levels at which a paired bootstrap interval of the"
+            " difference excludes 0 with B, resp. A, larger\n\n"
+            + _table(["setting, noise law"] + list(KINDS), rows)
         )
     return "\n\n".join(parts)
 

@@ -1,0 +1,177 @@
+"""The audit runner and its command line (issue 5): outputs, determinism, atomicity, bad input."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from selfcal._audit import config_from_args, run_claims, write_report
+from selfcal._audit import render as render_module
+from selfcal._audit.config import CLAIM_IDS
+from selfcal._cli import DEFAULT_SEED, main
+from selfcal._io import dumps_json
+
+VERDICTS = {"confirmed", "refuted", "conditional", "ill-posed", "inconclusive"}
+REPO = Path(__file__).resolve().parent.parent
+
+
+def _cli(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "selfcal", *args], capture_output=True, text=True, check=False
+    )
+
+
+@pytest.fixture(scope="module")
+def quick_report(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("quick")
+    assert main(["audit", "--quick", "--quiet", "--out", str(out), "--seed", "7"]) == 0
+    return out
+
+
+def test_quick_audit_writes_every_claim(quick_report: Path) -> None:
+    data = json.loads((quick_report / "claims.json").read_text())
+    assert data["seed"] == 7
+    ids = [c["id"] for c in data["claims"] if c["id"].startswith("C")]
+    assert ids == list(CLAIM_IDS)
+    for claim in data["claims"]:
+        assert claim["verdict"] in VERDICTS, claim["id"]
+        assert claim["summary"]
+        for fig in claim["figures"]:
+            assert (quick_report / fig).is_file(), fig
+    readme = (quick_report / "README.md").read_text()
+    for cid in CLAIM_IDS:
+        assert f"### {cid}:" in readme
+
+
+def test_report_numbers_come_from_the_data(quick_report: Path) -> None:
+    """The summary table's evidence is the JSON summary, verbatim: nothing typed by hand."""
+    data = json.loads((quick_report / "claims.json").read_text())
+    readme = (quick_report / "README.md").read_text()
+    for claim in data["claims"]:
+        assert claim["summary"] in readme
+
+
+def test_raw_data_for_every_figure(quick_report: Path) -> None:
+    figures = list((quick_report / "figures").glob("*.png"))
+    data = list((quick_report / "data").glob("*.csv"))
+    assert figures and data
+    assert len(data) >= len({f.name.split("_")[0] for f in figures})
+
+
+def _claims_json(seed: int) -> str:
+    args = type(
+        "Args", (), {"seed": seed, "trials": None, "quick": True, "images": 3, "noise": ""}
+    )()
+    return dumps_json([f.to_json() for f in run_claims(config_from_args(args)).values()])
+
+
+def test_same_seed_gives_byte_identical_json() -> None:
+    assert _claims_json(7) == _claims_json(7)
+
+
+def test_other_seed_gives_other_numbers() -> None:
+    assert _claims_json(7) != _claims_json(8)
+
+
+def test_interrupted_run_leaves_previous_report_whole(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    only = ["--only", "C6,C12"]
+    assert main(["audit", "--quick", "--quiet", *only, "--out", str(tmp_path), "--seed", "7"]) == 0
+    before = {p: p.read_bytes() for p in tmp_path.rglob("*") if p.is_file()}
+    calls = {"n": 0}
+    original = render_module.plot_finding
+
+    def interrupting(*args: object, **kwargs: object) -> list[str]:
+        calls["n"] += 1
+        if calls["n"] == 2:
+            raise KeyboardInterrupt
+        return original(*args, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr("selfcal._audit.plot_finding", interrupting)
+    assert (
+        main(["audit", "--quick", "--quiet", *only, "--out", str(tmp_path), "--seed", "8"]) == 130
+    )
+    after = {p: p.read_bytes() for p in tmp_path.rglob("*") if p.is_file()}
+    assert calls["n"] == 2  # control: the interruption really happened mid-report
+    assert after == before
+
+
+def test_only_runs_the_named_claims(tmp_path: Path) -> None:
+    assert main(["audit", "--quick", "--quiet", "--only", "c6,C12", "--out", str(tmp_path)]) == 0
+    data = json.loads((tmp_path / "claims.json").read_text())
+    assert [c["id"] for c in data["claims"]] == ["C6", "C12"]
+
+
+def test_progress_on_stderr_and_quiet(tmp_path: Path) -> None:
+    loud = _cli("audit", "--quick", "--only", "C12", "--out", str(tmp_path))
+    quiet = _cli("audit", "--quick", "--only", "C12", "--quiet", "--out", str(tmp_path))
+    assert loud.returncode == 0 and quiet.returncode == 0
+    assert "C12" in loud.stderr
+    assert quiet.stderr == ""
+
+
+def test_experiment_prints_one_finding() -> None:
+    result = _cli("experiment", "C12", "--quick", "--quiet")
+    assert result.returncode == 0, result.stderr
+    finding = json.loads(result.stdout)
+    assert finding["id"] == "C12" and finding["seed"] == DEFAULT_SEED
+    assert finding["verdict"] in VERDICTS
+
+
+def test_help_is_useful() -> None:
+    result = _cli("audit", "--help")
+    assert result.returncode == 0
+    for option in ("--out", "--seed", "--trials", "--quick", "--only", "--quiet"):
+        assert option in result.stdout
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["audit", "--trials", "0"], "--trials: expected an integer >= 1 but got 0"),
+        (["audit", "--images", "2"], "--images: expected at least 3 images"),
+        (
+            ["audit", "--noise", "0.1,-0.5"],
+            "--noise: expected non-negative noise levels but got -0.5",
+        ),
+        (["audit", "--only", "C1,C99"], "--only: unknown claim id(s) C99"),
+        (["experiment", "C15"], "expected a claim id among C1..C14 but got 'C15'"),
+        (["audit", "--seed", "-1"], "--seed: expected a non-negative integer"),
+        (["audit", "--trials", "many"], "invalid int value"),
+    ],
+)
+def test_bad_input_exits_2_with_one_line(args: list[str], message: str, tmp_path: Path) -> None:
+    extra = ["--out", str(tmp_path)] if args[0] == "audit" else []
+    result = _cli(*args, "--quick", "--quiet", *extra)
+    assert result.returncode == 2
+    assert "Traceback" not in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1, result.stderr
+    assert message in result.stderr
+
+
+def test_unwritable_folder_exits_2(tmp_path: Path) -> None:
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    result = _cli("audit", "--quick", "--out", str(blocker / "report"))
+    assert result.returncode == 2
+    assert "Traceback" not in result.stderr
+    assert "--out: expected a writable folder" in result.stderr
+
+
+def test_committed_report_is_current(tmp_path: Path) -> None:
+    """`audit_reports/claims.json` is exactly what `make audit` writes at the default seed."""
+    committed = REPO / "audit_reports" / "claims.json"
+    assert committed.is_file(), "run `make audit` and commit audit_reports/"
+    args = type(
+        "Args", (), {"seed": DEFAULT_SEED, "trials": None, "quick": False, "images": 3, "noise": ""}
+    )()
+    cfg = config_from_args(args)
+    write_report(cfg, run_claims(cfg), tmp_path)
+    assert (tmp_path / "claims.json").read_text() == committed.read_text(), (
+        "audit_reports/claims.json is stale: run `make audit` and commit"
+    )
