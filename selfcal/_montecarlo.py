@@ -204,6 +204,42 @@ def _names(values: Any, name: str, allowed: Sequence[str]) -> tuple[str, ...]:
     return tuple(values)
 
 
+def _plan(
+    n_images: int,
+    seed: int,
+    experiment: str,
+    scale_noise: float,
+    noise_law: str,
+    normalize: bool,
+    kinds: tuple[str, ...],
+    methods: tuple[str, ...],
+    first_trial: int,
+    motion: dict[str, Any],
+) -> _Plan:
+    """The chunks' plan; :func:`selfcal.simulate` on one trial validates the seed and every
+    motion parameter (one trial costs nothing)."""
+    probe = simulate(n_images, 1, seed, experiment=experiment, first_trial=first_trial, **motion)
+    st = probe.settings
+    return _Plan(
+        n_images=n_images,
+        seed=int(seed),
+        experiment=experiment,
+        K=probe.K,
+        a=motion.get("a", _SIMULATE_DEFAULTS["a"]),
+        d=motion.get("d", _SIMULATE_DEFAULTS["d"]),
+        angle_low=float(st["angle_range"][0]),
+        angle_high=float(st["angle_range"][1]),
+        translation_scale=float(st["translation_scale"]),
+        translation_law=st["translation_law"],
+        pairs=st["pairs"],
+        scale_noise=float(scale_noise),
+        noise_law=noise_law,
+        normalize=bool(normalize),
+        kinds=kinds,
+        methods=methods,
+    )
+
+
 def monte_carlo(
     n_images: int,
     trials: int,
@@ -299,26 +335,17 @@ def monte_carlo(
         )
     if progress is not None and not callable(progress):
         raise ValueError(f"progress: expected a callable(done, total) but got {progress!r}")
-    # simulate validates seed and every motion parameter; one trial costs nothing
-    probe = simulate(n_images, 1, seed, experiment=experiment, first_trial=first_trial, **motion)
-    st = probe.settings
-    plan = _Plan(
-        n_images=n_images,
-        seed=int(seed),
-        experiment=experiment,
-        K=probe.K,
-        a=motion.get("a", _SIMULATE_DEFAULTS["a"]),
-        d=motion.get("d", _SIMULATE_DEFAULTS["d"]),
-        angle_low=float(st["angle_range"][0]),
-        angle_high=float(st["angle_range"][1]),
-        translation_scale=float(st["translation_scale"]),
-        translation_law=st["translation_law"],
-        pairs=st["pairs"],
-        scale_noise=float(scale_noise),
-        noise_law=noise_law,
-        normalize=bool(normalize),
-        kinds=kinds,
-        methods=methods,
+    plan = _plan(
+        n_images,
+        seed,
+        experiment,
+        scale_noise,
+        noise_law,
+        normalize,
+        kinds,
+        methods,
+        first_trial,
+        motion,
     )
     stop = first_trial + trials
     bounds = [(lo, min(lo + chunk_trials, stop)) for lo in range(first_trial, stop, chunk_trials)]
