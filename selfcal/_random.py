@@ -64,6 +64,10 @@ def trial_draws(
 
     ``law`` is ``"normal"`` (standard normal) or ``"uniform"`` (on [0, 1)).
     """
+    if law not in SAMPLERS:
+        raise ValueError(f"law: expected one of {sorted(SAMPLERS)} but got {law!r}")
+    if not 0 <= start <= stop:
+        raise ValueError(f"start, stop: expected 0 <= start <= stop but got {start}, {stop}")
     sampler = SAMPLERS[law]
     out = np.empty((stop - start,) + shape)
     first, last = start // BLOCK_TRIALS, (stop - 1) // BLOCK_TRIALS if stop > start else -1
