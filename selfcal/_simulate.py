@@ -18,7 +18,7 @@ from selfcal._geometry import (
     rotation_from_axis_angle,
 )
 from selfcal._random import trial_draws
-from selfcal._validation import as_array, camera_matrix, positive_int
+from selfcal._validation import EPS, as_array, camera_matrix, positive_int
 
 __all__ = [
     "PAPER_K",
@@ -39,6 +39,10 @@ PAPER_A: NDArray[np.float64] = np.array([-0.0057, 0.002, -0.2374])
 PAPER_D: float = 0.2**2
 
 PairsMode = Literal["first", "all"]
+
+#: A relative translation t_j - R_ij t_i below this many eps times |t_i| + |t_j| is rounding:
+#: the product and the difference cost a few ulps of the larger of the two translations.
+SAME_CENTRE_FACTOR = 16
 
 
 def image_pairs(n_images: int, pairs: PairsMode = "first") -> tuple[tuple[int, int], ...]:
@@ -165,6 +169,17 @@ def simulation_from_motion(
         j = np.array([p[1] - 1 for p in index])
         R_pair = R_all[..., j, :, :] @ np.swapaxes(R_all[..., i, :, :], -1, -2)
         t_pair = t_all[..., j, :] - (R_pair @ t_all[..., i, :, None])[..., 0]
+        if t_pair.dtype != object:
+            # images i and j with one centre: t_pair is rounding, not a translation (F noise)
+            size = np.abs(t_all[..., j, :]).max(axis=-1) + np.abs(t_all[..., i, :]).max(axis=-1)
+            same = np.abs(t_pair).max(axis=-1) <= SAME_CENTRE_FACTOR * EPS * size
+            if np.any(same):
+                where = tuple(int(v) for v in np.argwhere(same)[0])
+                raise ValueError(
+                    "t: expected distinct camera centres for every pair but images"
+                    f" {index[where[-1]]} have the same centre (relative translation at rounding"
+                    f" level) at index {where}: F = 0 and e' = 0 for that pair"
+                )
     F = fundamental_from_motion(Kb, R_pair, t_pair)
     e = epipole_from_motion(Kb, t_pair)
     s = np.broadcast_to(kruppa_scale_from_intrinsics(Kb), F.shape[:-2]).copy()

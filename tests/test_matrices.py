@@ -17,7 +17,9 @@ from tests.strategies import (
     half_turn,
     nonzero_rationals,
     nonzero_scalars,
+    rational_arrays,
     rational_scenes,
+    rational_symmetric,
     scenes,
     symmetric_matrices,
     to_object,
@@ -545,3 +547,22 @@ def test_epipole_on_a_coordinate_axis_zeroes_three_rows_exactly():
     assert _exact_rank(A[:6]) == 3 and _exact_rank(A) == 5
     with pytest.raises(ValueError, match=r"row 1 \(1-based\) of the matrix is zero"):
         selfcal.row_normalize(A)
+
+
+@settings(max_examples=max(5, settings.default.max_examples // 3))
+@given(
+    rational_arrays((3, 3)),
+    rational_arrays((3,)),
+    rational_arrays((3, 4)),
+    rational_symmetric(3),
+    rational_symmetric(4),
+)
+def test_identities_hold_exactly_on_rationals(F, e, P, C, Omega):
+    L, R = selfcal.kruppa_blocks(F, e)
+    E = selfcal.cross_matrix(e)
+    x, y = selfcal.vech(C), selfcal.vech(Omega)
+    assert all(a == b for a, b in zip(L @ x, selfcal.vech(F @ C @ F.T), strict=True))
+    assert all(a == b for a, b in zip(R @ x, selfcal.vech(E @ C @ E.T), strict=True))
+    LB, RB = selfcal.quadric_blocks(P)
+    assert all(a == b for a, b in zip(RB @ y, selfcal.vech(P @ Omega @ P.T), strict=True))
+    assert all(a == b for a, b in zip(LB @ y, selfcal.vech(Omega[:3, :3]), strict=True))
