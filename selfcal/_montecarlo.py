@@ -52,9 +52,10 @@ __all__ = ["monte_carlo", "DEFAULT_CHUNK_TRIALS", "METHODS", "MOTION_PARAMETERS"
 
 #: Trials per chunk: one random block (a chunk then draws exactly the numbers it uses). A chunk's
 #: matrices take about 1.5 kB per 3-image trial and 3.9 kB per 6-image trial, so with the
-#: temporaries a chunk stays within a core's L2 cache (measured on the 2-core machine: 1024 is
-#: as fast as or faster than 256..4096 for 3 and 6 images), memory is bounded whatever the number
-#: of trials, and the per-chunk Python overhead (about 150 numpy calls) stays near 2 %.
+#: temporaries a chunk stays within a core's L2 cache and memory is bounded whatever the number
+#: of trials; measured on the 2-core machine, 1024 was as fast as or faster than 256..4096 for 3
+#: and 6 images. The fixed cost of a chunk (about 1300 Python-level calls, ~0.5 ms) is ~4 % of a
+#: 3-image chunk.
 DEFAULT_CHUNK_TRIALS = BLOCK_TRIALS
 
 #: The two methods: Kruppa's A(s) (6 unknowns) and the dual quadric's B(s') (10 unknowns).
@@ -93,6 +94,10 @@ class _Plan:
     normalize: bool
     kinds: tuple[str, ...]
     methods: tuple[str, ...]
+    #: per-run constants, computed once: K^-1, the Kruppa scale and (for a fixed plane) H
+    K_inverse: NDArray[np.float64]
+    kruppa_scale: NDArray[np.float64]
+    H: NDArray[np.float64] | None
 
 
 def _motion(plan: _Plan, start: int, stop: int) -> dict[str, Any]:
@@ -127,14 +132,17 @@ def _motion(plan: _Plan, start: int, stop: int) -> dict[str, Any]:
             j = np.array([p[1] - 1 for p in index])
             R_pair = R_all[..., j, :, :] @ np.swapaxes(R_all[..., i, :, :], -1, -2)
             t_pair = t_all[..., j, :] - (R_pair @ t_all[..., i, :, None])[..., 0]
-        Kinv = inverse_intrinsics(K)
+        Kinv = plan.K_inverse
         out["F"] = np.swapaxes(Kinv, -1, -2) @ cross_matrix(t_pair) @ R_pair @ Kinv
         out["e"] = epipole_from_motion(K, t_pair)
-        out["s"] = np.broadcast_to(kruppa_scale_from_intrinsics(K), out["F"].shape[:-2])
+        out["s"] = np.broadcast_to(plan.kruppa_scale, out["F"].shape[:-2])
     if "quadric" in plan.methods:
-        a = _draw_plane(plan.a, "a", seed, experiment, start, stop, (3,))
-        d = _draw_plane(plan.d, "d", seed, experiment, start, stop, ())
-        H = homography_from_plane(K, a, d)
+        if plan.H is not None:
+            H = plan.H
+        else:
+            a = _draw_plane(plan.a, "a", seed, experiment, start, stop, (3,))
+            d = _draw_plane(plan.d, "d", seed, experiment, start, stop, ())
+            H = homography_from_plane(K, a, d)
         Hb = H if H.ndim == 2 else H[:, None]
         Rt = np.concatenate([R, np.broadcast_to(t[..., None], R.shape[:-1] + (1,))], axis=-1)
         out["P"] = K @ Rt @ Hb
@@ -220,13 +228,15 @@ def _plan(
     motion parameter (one trial costs nothing)."""
     probe = simulate(n_images, 1, seed, experiment=experiment, first_trial=first_trial, **motion)
     st = probe.settings
+    a, d = motion.get("a", _SIMULATE_DEFAULTS["a"]), motion.get("d", _SIMULATE_DEFAULTS["d"])
+    random_plane = isinstance(a, str) or isinstance(d, str)
     return _Plan(
         n_images=n_images,
         seed=int(seed),
         experiment=experiment,
         K=probe.K,
-        a=motion.get("a", _SIMULATE_DEFAULTS["a"]),
-        d=motion.get("d", _SIMULATE_DEFAULTS["d"]),
+        a=a,
+        d=d,
         angle_low=float(st["angle_range"][0]),
         angle_high=float(st["angle_range"][1]),
         translation_scale=float(st["translation_scale"]),
@@ -237,6 +247,9 @@ def _plan(
         normalize=bool(normalize),
         kinds=kinds,
         methods=methods,
+        K_inverse=inverse_intrinsics(probe.K),
+        kruppa_scale=kruppa_scale_from_intrinsics(probe.K),
+        H=None if random_plane else homography_from_plane(probe.K, a, d),
     )
 
 
