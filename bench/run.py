@@ -80,9 +80,13 @@ MILLION = {"full": 10**6, "quick": 20_000}
 
 
 def _best(fn: Callable[[], Any], store: dict[str, float], key: str) -> Any:
-    start = time.perf_counter()
+    """Run ``fn``; keep the best wall time under ``key`` and the best CPU time (all threads of
+    this process, which waiting for a busy core does not inflate) under ``key + "_cpu"``."""
+    start, cpu = time.perf_counter(), time.process_time()
     out = fn()
-    store[key] = min(store.get(key, np.inf), time.perf_counter() - start)
+    wall, cpu = time.perf_counter() - start, time.process_time() - cpu
+    store[key] = min(store.get(key, np.inf), wall)
+    store[key + "_cpu"] = min(store.get(key + "_cpu", np.inf), cpu)
     return out
 
 
@@ -146,7 +150,7 @@ def stages(n_images: int, rounds: int) -> dict[str, float]:
         _best(lambda M=An: _montecarlo._conditions(M, KINDS), times, "svd_and_ratios_A")
         _best(lambda M=Bn: _montecarlo._conditions(M, KINDS), times, "svd_and_ratios_B")
         _best(lambda: _montecarlo._chunk(plan, 0, trials), times, "chunk")
-    out = {key: value / trials * 1e6 for key, value in times.items()}
+    out = {key: value / trials * 1e6 for key, value in times.items() if not key.endswith("_cpu")}
     steps = ("motion", "kruppa_matrix", "quadric_matrix", "row_normalize_A", "row_normalize_B")
     out["not_svd"] = sum(out[k] for k in steps)
     out["svd"] = out["svd_A"] + out["svd_B"]
@@ -197,8 +201,12 @@ def measure(n_images: int, sizes: dict[str, Any], pool: ThreadPoolExecutor) -> d
         for method in ("kruppa", "quadric"):
             _best(lambda m=method: np.linalg.svd(stacks[m], compute_uv=False), times, f"c_{method}")
             _best(lambda m=method: _svd_threads(stacks[m], pool), times, f"c_threads_{method}")
-    for prefix in ("c", "c_threads"):
-        times[f"{prefix}_both"] = times[f"{prefix}_kruppa"] + times[f"{prefix}_quadric"]
+    for prefix in ("c", "c_threads", "c_cpu", "c_threads_cpu"):
+        base = prefix.removesuffix("_cpu")
+        suffix = "_cpu" if prefix.endswith("_cpu") else ""
+        times[f"{base}_both{suffix}"] = (
+            times[f"{base}_kruppa{suffix}"] + times[f"{base}_quadric{suffix}"]
+        )
     out: dict[str, Any] = {
         "n_images": n_images,
         "trials_a_c": trials_a,
@@ -224,6 +232,12 @@ def measure(n_images: int, sizes: dict[str, Any], pool: ThreadPoolExecutor) -> d
             "a_over_c": a / c,
             "a1_over_c": a1 / c,
             "a_over_c_threads": a / ct,
+            # CPU time per trial summed over threads: the work, whatever the other load
+            "a_cpu_us": times[f"a_{label}_cpu"] / trials_a * 1e6,
+            "c_cpu_us": times[f"c_{label}_cpu"] / trials_a * 1e6,
+            "a_cpu_over_c_cpu": times[f"a_{label}_cpu"] / times[f"c_{label}_cpu"],
+            # a1 / a: 2 on two free cores, 1 when the other core is taken
+            "thread_speedup": a1 / a,
         }
     return out
 
