@@ -102,9 +102,12 @@ class _Plan:
 
 def _motion(plan: _Plan, start: int, stop: int) -> dict[str, Any]:
     """F, e, s, P, s' of trials start..stop-1: the operations of :func:`selfcal.simulate` and
-    :func:`selfcal.simulation_from_motion`, in the same order, less what a Monte Carlo run
-    does not use (Omega*) and the orthonormality check of rotations it has just built by
-    Rodrigues' formula (``check_rotations``, twice, costs about half of the simulation)."""
+    :func:`selfcal.simulation_from_motion`, in the same order (``tests/test_montecarlo.py``
+    checks the results are bitwise equal), less what a Monte Carlo run does not need: the
+    absolute dual quadric, the orthonormality check of the rotations just built by Rodrigues'
+    formula (``check_rotations``, run twice there, costs about half of the simulation) and the
+    checks that continuous random draws cannot trip (a zero translation, two images with one
+    centre for ``pairs="all"``); a zero row would still be caught by the row normalisation."""
     seed, experiment = plan.seed, plan.experiment
     lo, hi = plan.angle_low, plan.angle_high
     axes, angles, translations = [], [], []
