@@ -127,10 +127,19 @@ IMAGE_COUNTS = st.integers(3, 6)
 RATIONAL_IMAGE_COUNTS = st.integers(3, 4)
 
 
+#: Parameters below this fraction of their range's size are drawn as exactly 0: a skew of
+#: 1e-303 sends products such as skew / (fx fy) below the normal range, where the relative
+#: error bounds of the tests do not hold (underflow is absolute, not relative). Physical
+#: parameters are 0 or far above this.
+TINY_FRACTION = 1e-9
+
+
 def _floats(lo: float, hi: float) -> st.SearchStrategy[float]:
-    """Floats in [lo, hi] without subnormals: a subnormal parameter (a skew of 1e-310) takes
-    the products below out of the range where relative error bounds hold."""
-    return st.floats(lo, hi, allow_nan=False, allow_infinity=False, allow_subnormal=False)
+    """Floats in [lo, hi]; magnitudes below TINY_FRACTION * max(|lo|, |hi|) become 0."""
+    tiny = TINY_FRACTION * max(abs(lo), abs(hi))
+    return st.floats(lo, hi, allow_nan=False, allow_infinity=False, allow_subnormal=False).map(
+        lambda v: 0.0 if abs(v) < tiny else v
+    )
 
 
 def log_uniform(lo: float, hi: float) -> st.SearchStrategy[float]:

@@ -112,12 +112,19 @@ def _quadric_rank_inputs(sim: selfcal.Simulation):
     return selfcal.row_normalize(B), amplification
 
 
-def _assert_rank(M: np.ndarray, r: int, kappa: float, amplification: float, name: str) -> None:
+def _assert_rank(
+    M: np.ndarray, r: int, kappa: float, amplification: float, name: str, record: bool = True
+) -> None:
     """Rank r by an SVD gap: sigma_r / sigma_(r+1) >= gap_threshold(kappa, amplification),
-    with sigma_(r+1) at rounding level and sigma_r above sigma_1 / kappa."""
+    with sigma_(r+1) at rounding level and sigma_r above sigma_1 / kappa. Controls that must
+    fail pass ``record=False`` (they are no residual of an invariant)."""
     sv = np.linalg.svd(M, compute_uv=False)
     gap = sv[r - 1] / sv[r]
     rounding = SV_ROUNDING_FACTOR * EPS * amplification * sv[0]
+    if not record:
+        assert sv[r] <= rounding and sv[r - 1] >= sv[0] / kappa
+        assert gap >= gap_threshold(kappa, amplification)
+        return
     LEDGER.record(
         f"{name}: sigma_(r+1) / (eps amplification sigma_1)", sv[r], EPS * amplification * sv[0]
     )
@@ -260,7 +267,7 @@ def test_rank_thresholds_separate_rounding_from_general_position():
     assert gap_threshold(KAPPA_B, amplification_B.max()) > 10
     _assert_rank(A, 5, KAPPA_A, amplification.max(), "A(s)")
     with pytest.raises(AssertionError):
-        _assert_rank(A, 4, KAPPA_A, amplification.max(), "A(s) is not of rank 4")
+        _assert_rank(A, 4, KAPPA_A, amplification.max(), "A(s) is not of rank 4", record=False)
     # same rotation axis: rank 4, so the rank-5 assertion must fail
     axis = np.array([[0.3, -0.5, 0.8], [0.3, -0.5, 0.8]])
     R = selfcal.rotation_from_axis_angle(axis, np.array([0.7, 2.1]))
@@ -269,7 +276,9 @@ def test_rank_thresholds_separate_rounding_from_general_position():
     )
     A, amplification = _kruppa_rank_inputs(degenerate)
     with pytest.raises(AssertionError):
-        _assert_rank(A, 5, KAPPA_A, amplification.max(), "same axis: A(s) is not of rank 5")
+        _assert_rank(
+            A, 5, KAPPA_A, amplification.max(), "same axis: A(s) is not of rank 5", record=False
+        )
 
 
 # --- translation scale (remark 1) ------------------------------------------------------------
