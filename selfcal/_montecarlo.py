@@ -61,12 +61,11 @@ DEFAULT_CHUNK_TRIALS = BLOCK_TRIALS
 #: The two methods: Kruppa's A(s) (6 unknowns) and the dual quadric's B(s') (10 unknowns).
 METHODS = ("kruppa", "quadric")
 
-#: Keyword arguments of :func:`selfcal.simulate` that :func:`monte_carlo` passes through.
-MOTION_PARAMETERS = tuple(
-    name
-    for name, p in inspect.signature(simulate).parameters.items()
-    if p.kind is inspect.Parameter.KEYWORD_ONLY and name not in ("experiment", "first_trial")
-)
+#: Keyword arguments of :func:`selfcal.simulate` that :func:`monte_carlo` passes through: the
+#: ones the fast path (:func:`_motion`) implements. Listed, not read off simulate's signature, so
+#: a parameter added to simulate is refused here until the fast path honours it
+#: (``tests/test_montecarlo.py`` compares this list with the signature).
+MOTION_PARAMETERS = ("K", "a", "d", "angle_range", "translation_scale", "translation_law", "pairs")
 
 #: simulate's defaults, for the plane parameters a and d a chunk needs.
 _SIMULATE_DEFAULTS = {name: p.default for name, p in inspect.signature(simulate).parameters.items()}

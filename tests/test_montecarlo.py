@@ -3,6 +3,7 @@ threads and how a run is split; keys, settings, progress; bad input and degenera
 
 from __future__ import annotations
 
+import inspect
 from typing import Any
 
 import numpy as np
@@ -220,15 +221,13 @@ def test_a_pure_translation_is_reported_not_passed_on() -> None:
 
 
 def test_motion_parameters_are_those_of_simulate() -> None:
-    assert set(MOTION_PARAMETERS) == {
-        "K",
-        "a",
-        "d",
-        "angle_range",
-        "translation_scale",
-        "translation_law",
-        "pairs",
+    # a parameter added to simulate must be implemented by the fast path before it is accepted
+    keyword = {
+        name
+        for name, p in inspect.signature(simulate).parameters.items()
+        if p.kind is inspect.Parameter.KEYWORD_ONLY
     }
+    assert set(MOTION_PARAMETERS) == keyword - {"experiment", "first_trial"}
 
 
 @pytest.mark.parametrize(
