@@ -54,8 +54,8 @@ __all__ = ["monte_carlo", "DEFAULT_CHUNK_TRIALS", "METHODS", "MOTION_PARAMETERS"
 #: matrices take about 1.5 kB per 3-image trial and 3.9 kB per 6-image trial, so with the
 #: temporaries a chunk stays within a core's L2 cache and memory is bounded whatever the number
 #: of trials; measured on the 2-core machine, 1024 was as fast as or faster than 256..4096 for 3
-#: and 6 images. The fixed cost of a chunk (about 1300 Python-level calls, ~0.5 ms) is ~4 % of a
-#: 3-image chunk.
+#: and 6 images. The fixed cost of a chunk (about 1300 Python-level calls and six random
+#: generators, ~0.8 ms measured) is ~5 % of a 3-image chunk.
 DEFAULT_CHUNK_TRIALS = BLOCK_TRIALS
 
 #: The two methods: Kruppa's A(s) (6 unknowns) and the dual quadric's B(s') (10 unknowns).
