@@ -114,9 +114,8 @@ def focal_condition_number(F: Any, principal_point: Any) -> float:
         h = FD_STEP * abs(F.flat[k])
         if h == 0:
             continue
-        D = np.zeros(9)
-        D[k] = h
-        D = D.reshape(3, 3)
+        D = np.zeros((3, 3))
+        D.flat[k] = h
         a = np.sqrt(np.prod(focals_from_fundamental_poselib(F + D, principal_point)))
         b = np.sqrt(np.prod(focals_from_fundamental_poselib(F - D, principal_point)))
         total += abs((a - b) / (2 * h)) * abs(F.flat[k])

@@ -235,9 +235,9 @@ def scene_from_config(
     order = np.argsort(~seen_all, axis=-1, kind="stable")[:, :N]
     pick = order[:, None, :, None]
     X_world = np.take_along_axis(X_cand, order[..., None], axis=1)
-    cam = np.take_along_axis(cam, pick, axis=2)
+    cam_kept = np.take_along_axis(cam, pick, axis=2)
     x = np.take_along_axis(x_cand, pick, axis=2)
-    depth = cam[..., 2]
+    depth = cam_kept[..., 2]
     X1 = (R1[:, None] @ X_world[..., None])[..., 0] + t1[:, None]
     if not np.all(depth > 0):
         raise ValueError("scene: a point behind a camera (ball radius >= camera distance?)")
