@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import sympy as sp
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 import selfcal
@@ -15,6 +15,7 @@ from tests.strategies import (
     LEDGER,
     cayley_rotation,
     half_turn,
+    make_scene,
     nonzero_rationals,
     nonzero_scalars,
     rational_arrays,
@@ -238,9 +239,22 @@ def test_exact_matrices_annihilate_the_true_conic_and_quadric(scene):
 # --- rank ------------------------------------------------------------------------------------
 
 
-@given(st.one_of(scenes(), PAPER_SCENES), st.data())
-def test_one_kruppa_block_at_its_true_scale_has_rank_3(scene, data):
-    k = data.draw(st.integers(0, scene.n_images - 2))
+# e3 / |e'| ~ 1.6e-3 in pair 1: rows of the block nearly cancel, and normalisation magnifies
+# their rounding ~1e3-fold; sigma_4 = 59 eps sigma_1 failed a flat rounding threshold
+_CANCELLING_ROWS = make_scene(
+    np.diag([403.42879349, 403.42879349, 1.0]),
+    axes=[[0.0, 0.0, 1.0], [0.87758256, 0.47942554, 0.0]],
+    angles=[1.0, 1.0],
+    t=[[-0.70807342, 0.45464871, 0.54030231], [0.87758256, -0.47942554, 0.0]],
+    a=[0.0, 0.0, 0.0],
+    d=1.0,
+)
+
+
+@given(st.one_of(scenes(), PAPER_SCENES), st.integers(0, 4))
+@example(_CANCELLING_ROWS, 0)
+def test_one_kruppa_block_at_its_true_scale_has_rank_3(scene, pair):
+    k = pair % (scene.n_images - 1)
     A, amplification = _kruppa_rank_inputs(scene.sim)
     rows = slice(6 * k, 6 * k + 6)
     _assert_rank(A[rows], 3, KAPPA_BLOCK, amplification[rows].max(), "one Kruppa block")
