@@ -32,6 +32,12 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quick", action="store_true", help="a small, fast run (CI smoke test)")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
     p.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="run the sweeps on a Dask distributed scheduler, e.g. tcp://host:8786",
+    )
+    p.add_argument(
         "--images",
         type=int,
         default=3,
@@ -98,7 +104,10 @@ def _experiment(args: Any) -> int:
         if args.quiet
         else (lambda m: print(f"selfcal experiment: {m}", file=sys.stderr))
     )
-    finding = run_claims(cfg, log)[cid]
+    from selfcal._audit import _cluster
+
+    with _cluster(args.scheduler):
+        finding = run_claims(cfg, log)[cid]
     sys.stdout.write(dumps_json({"seed": cfg.seed, **finding.to_json()}))
     return 0
 

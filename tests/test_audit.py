@@ -175,3 +175,27 @@ def test_committed_report_is_current(tmp_path: Path) -> None:
     assert (tmp_path / "claims.json").read_text() == committed.read_text(), (
         "audit_reports/claims.json is stale: run `make audit` and commit"
     )
+
+
+def test_audit_sweeps_on_a_dask_cluster_match_the_local_run() -> None:
+    distributed = pytest.importorskip("distributed")
+    from selfcal._audit.sweeps import execution
+
+    args = type("Args", (), {"seed": 3, "trials": None, "quick": True, "images": 3, "noise": ""})()
+    cfg = config_from_args(args, ("C6", "C10"))
+    local = dumps_json([f.to_json() for f in run_claims(cfg).values()])
+    with (
+        distributed.LocalCluster(
+            n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None
+        ) as cluster,
+        distributed.Client(cluster) as client,
+        execution(client),
+    ):
+        remote = dumps_json([f.to_json() for f in run_claims(cfg).values()])
+    assert remote == local
+
+
+def test_unreachable_scheduler_exits_2() -> None:
+    result = _cli("experiment", "C6", "--quick", "--quiet", "--scheduler", "tcp://127.0.0.1:9")
+    assert result.returncode == 2, result.stderr
+    assert "--scheduler: expected a reachable Dask scheduler" in result.stderr

@@ -2,17 +2,19 @@
 
 from __future__ import annotations
 
+import contextlib
 import shutil
 import sys
 import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
 from selfcal._audit.claims import CLAIMS, Finding
 from selfcal._audit.config import CLAIM_IDS, CLAIM_TEXT, AuditConfig
 from selfcal._audit.render import finding_markdown, plot_finding, write_raw
+from selfcal._audit.sweeps import execution
 from selfcal._io import write_json_atomic, write_text_atomic
 
 __all__ = ["AuditConfig", "config_from_args", "run_claims", "write_report", "run_audit", "PAPER"]
@@ -152,6 +154,27 @@ def config_from_args(args: Any, only: tuple[str, ...] = ()) -> AuditConfig:
     return AuditConfig(seed=args.seed, trials=args.trials or 100, only=only, **kw)
 
 
+@contextlib.contextmanager
+def _cluster(scheduler: str | None) -> Iterator[None]:
+    """Run the sweeps on the Dask scheduler at ``scheduler`` (None: locally)."""
+    if not scheduler:
+        yield
+        return
+    from selfcal._executor import _client_for
+
+    try:
+        client = _client_for(scheduler)
+    except (OSError, TimeoutError) as error:
+        raise ValueError(
+            f"--scheduler: expected a reachable Dask scheduler but {scheduler!r} is not ({error})"
+        ) from None
+    try:
+        with execution(client):
+            yield
+    finally:
+        client.close()
+
+
 def run_audit(args: Any) -> int:
     """Entry point of ``selfcal audit`` (the argparse namespace of the CLI)."""
     only = tuple(s.strip().upper() for s in (args.only or "").split(",") if s.strip())
@@ -176,7 +199,8 @@ def run_audit(args: Any) -> int:
         else (lambda msg: print(f"selfcal audit: {msg}", file=sys.stderr, flush=True))
     )
     start = time.perf_counter()
-    findings = run_claims(cfg, log)
+    with _cluster(getattr(args, "scheduler", None)):
+        findings = run_claims(cfg, log)
     write_report(cfg, findings, out, log)
     log(f"wrote {out}/README.md and claims.json in {time.perf_counter() - start:.1f} s")
     return 0

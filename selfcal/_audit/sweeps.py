@@ -7,6 +7,9 @@ not by the setting), so a change across a row of a table is the effect of that c
 
 from __future__ import annotations
 
+import contextlib
+import functools
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
@@ -25,7 +28,26 @@ __all__ = [
     "ordering_cell",
     "at_rounding_level",
     "verdict_from_cells",
+    "execution",
 ]
+
+#: Where runs execute: None (this process, monte_carlo's own threads) or an open Dask client.
+_CLIENT: list[Any] = [None]
+
+
+@contextlib.contextmanager
+def execution(client: Any) -> Iterator[None]:
+    """Route every :func:`run` through ``selfcal._executor.run_sweep`` on a Dask ``client``.
+
+    Results are identical to local runs: the draws are keyed by seed, experiment and trial.
+    """
+    previous = _CLIENT[0]
+    _CLIENT[0] = client
+    try:
+        yield
+    finally:
+        _CLIENT[0] = previous
+
 
 #: A condition number at or above this is rounding noise: LAPACK's SVD computes each singular
 #: value with an absolute error of about p(r, c) eps sigma_1 (p a modest polynomial; 16 covers
@@ -100,7 +122,14 @@ def run(
     """``monte_carlo`` with all three kinds for one setting of one experiment."""
     kwargs = dict(setting.kwargs if setting else {})
     kwargs.update(extra)
-    return monte_carlo(n_images, cfg.trials, cfg.seed, experiment=experiment, kinds=KINDS, **kwargs)
+    task = functools.partial(
+        monte_carlo, n_images, cfg.trials, cfg.seed, experiment=experiment, kinds=KINDS, **kwargs
+    )
+    if _CLIENT[0] is None:
+        return task()
+    from selfcal._executor import run_sweep
+
+    return run_sweep([task], client=_CLIENT[0])[0]
 
 
 def at_rounding_level(values: NDArray[np.float64]) -> float:
