@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -19,9 +20,13 @@ VERDICTS = {"confirmed", "refuted", "conditional", "ill-posed", "inconclusive"}
 REPO = Path(__file__).resolve().parent.parent
 
 
-def _cli(*args: str) -> subprocess.CompletedProcess[str]:
+def _cli(*args: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
-        [sys.executable, "-m", "selfcal", *args], capture_output=True, text=True, check=False
+        [sys.executable, "-m", "selfcal", *args],
+        capture_output=True,
+        text=True,
+        check=False,
+        env={**os.environ, **(env or {})},
     )
 
 
@@ -196,6 +201,10 @@ def test_audit_sweeps_on_a_dask_cluster_match_the_local_run() -> None:
 
 
 def test_unreachable_scheduler_exits_2() -> None:
-    result = _cli("experiment", "C6", "--quick", "--quiet", "--scheduler", "tcp://127.0.0.1:9")
+    # Dask waits 30 s for a connection by default; nothing listens on port 9, 2 s suffice
+    fast = {"DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT": "2s"}
+    result = _cli(
+        "experiment", "C6", "--quick", "--quiet", "--scheduler", "tcp://127.0.0.1:9", env=fast
+    )
     assert result.returncode == 2, result.stderr
     assert "--scheduler: expected a reachable Dask scheduler" in result.stderr
