@@ -85,7 +85,8 @@ class Place:
     line: int
 
     def text(self) -> str:
-        return f"sec. {self.section}, line {self.line}"
+        where = self.section if self.section == "appendix" else f"sec. {self.section}"
+        return f"{where}, line {self.line}"
 
 
 @dataclass(frozen=True)
@@ -199,7 +200,7 @@ class TextItem:
         What the printed text says, in English.
     values : tuple of (str, str)
         Literal values the audit reads from the printed text (a rank, a count, a name ...),
-        each as printed.
+        each exactly as printed (a count written in words keeps its Chinese numeral).
     """
 
     key: str
@@ -570,7 +571,7 @@ _TEXT = (
         r"一个基本矩阵最多可以提供关于矩阵 $C = KK^T$ 的 5 个未知元素的两个独立二次约束",
         "One fundamental matrix gives at most two independent quadratic constraints on the five "
         "unknowns of C = K K^T.",
-        (("count", "2"), ("unknowns", "5")),
+        (("count", "两"), ("unknowns", "5")),
     ),
     TextItem(
         "three-images", Place("2.1.1", 68), r"至少需要 3 幅图像才可以求解 C",
@@ -586,7 +587,7 @@ _TEXT = (
     TextItem(
         "x-order", Place("2.1.2", 76),
         r"C = KK^T = \begin{bmatrix} c_1 & c_2 & c_3 \\ c_2 & c_4 & c_5 \\ c_3 & c_5 & c_6 "
-        r"\end{bmatrix}",
+        r"\end{bmatrix}$, 记 $\mathbf{x} = (c_1, c_2, c_3, c_4, c_5, c_6)^T",
         "C is the symmetric matrix of c_1..c_6, and x = (c_1, ..., c_6)^T.",
         (("C", r"c_1 & c_2 & c_3 \\ c_2 & c_4 & c_5 \\ c_3 & c_5 & c_6"),
          ("x", "c_1, c_2, c_3, c_4, c_5, c_6")),
@@ -618,7 +619,7 @@ _TEXT = (
     TextItem(
         "five-constraints", Place("2.2", 94), r"由 (3) 可以得到关于 Ω^* 的五个二次约束",
         "Eliminating s', eq. (3) gives five quadratic constraints on Omega* per image.",
-        (("count", "5"),),
+        (("count", "五"),),
     ),
     TextItem(
         "y-10", Place("2.2", 96), r"将 Ω^* 用一个 10 维向量 \mathbf{y} 来表示",
@@ -628,6 +629,12 @@ _TEXT = (
     TextItem(
         "eq4", Place("2.2", 98), r"B(s'_v)\mathbf{y} = \mathbf{0}",
         "Eq. (4): the constraints of all images as one homogeneous linear system B(s') y = 0.",
+    ),
+    TextItem(
+        "K-value", Place("3.3", 124),
+        r"K = \begin{bmatrix} 1200 & 0.2 & 512 \\ 0 & 1200 & 384 \\ 0 & 0 & 1 \end{bmatrix}",
+        "The intrinsics of every simulated camera.",
+        (("K", r"1200 & 0.2 & 512 \\ 0 & 1200 & 384 \\ 0 & 0 & 1"),),
     ),
     TextItem(
         "F-formula", Place("3.3", 128), r"F = K^{-T}[T] \times R K^{-1}",
@@ -652,7 +659,12 @@ _TEXT = (
         r"$\mathbf{a} = [-0.0057, 0.002, -0.2374]^T$ 是无穷远平面在射影空间的方程",
         "a = (-0.0057, 0.002, -0.2374)^T is the equation of the plane at infinity in the "
         "projective frame.",
-        (("plane", "a"),),
+        (("plane", "a"), ("a", "-0.0057, 0.002, -0.2374")),
+    ),
+    TextItem(
+        "d-value", Place("3.3", 130), r"d = 0.2^2",
+        "The last entry of H.",
+        (("d", "0.2^2"),),
     ),
     TextItem(
         "s-prime", Place("3.3", 130), r"此时, $s' = 1$",
