@@ -110,8 +110,9 @@ def kruppa_matrix(F: Any, e: Any, s: Any) -> NDArray[Any]:
     Raises
     ------
     ValueError
-        On a shape mismatch, non-finite values, or a pair whose F and e' both vanish (its six
-        rows would be zero).
+        On a shape mismatch, non-finite values, a pair whose F vanishes (zero translation: its
+        six rows would be zero), or a pair whose block ``L - s R`` vanishes identically at the
+        given scale (pure translation, see :data:`PURE_TRANSLATION_TOL`).
     """
     F = as_array(F, "F", (None, 3, 3))
     e = as_array(e, "e", (None, 3))
