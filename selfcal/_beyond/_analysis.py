@@ -73,6 +73,7 @@ def b1_verdict(corr: dict[str, Any]) -> tuple[str, dict[str, Any]]:
     with the linear-step error whose CI lies above 0; refuted: none has; conditional otherwise."""
     paper = {k: v for k, v in corr.items() if "/linear/paper/" in k and v["rho"] is not None}
     predicts = {k: v["low"] > 0 for k, v in paper.items()}
+    opposite = sorted(k for k, v in paper.items() if v["high"] < 0)
     n_yes = int(sum(predicts.values()))
     if n_yes == len(predicts) and n_yes > 0:
         verdict = "confirmed"
@@ -94,6 +95,9 @@ def b1_verdict(corr: dict[str, Any]) -> tuple[str, dict[str, Any]]:
     est_yes = int(sum(v["low"] > 0 for v in est.values()))
     return verdict, {
         "paper_measure_predicting": n_yes,
+        "paper_measure_opposite": len(opposite),
+        "paper_measure_opposite_cells": opposite,
+        "paper_measure_rho_max": max((v["rho"] for v in paper.values()), default=None),
         "paper_measure_cells": len(predicts),
         "by_kind": by_kind,
         "estimated_measure_predicting": est_yes,
@@ -141,11 +145,14 @@ def method_comparison(runs: dict[str, dict[str, Any]]) -> tuple[str, dict[str, A
 
     confirmed (Kruppa more accurate, the paper's C14 end to end): Kruppa's median refined error
     is lower in every (config, coordinates, noise level > 0); refuted: higher in every one;
-    conditional otherwise. Also: how often the paper's per-trial comparison (cond(A) < cond(B),
-    effective kind) names the method with the smaller error."""
+    conditional otherwise. A cell counts only when both routes' refinements converged in at
+    least :data:`MIN_CONVERGED` of its trials (else the evaluation cap, not the method, would
+    decide it); excluded cells are listed. Also: how often the paper's per-trial comparison
+    (cond(A) < cond(B), effective kind) names the method with the smaller error."""
     cells: dict[str, Any] = {}
     kruppa_wins = 0
     total = 0
+    excluded: list[str] = []
     agree_num = 0
     agree_den = 0
     for cname, data in runs.items():
@@ -163,7 +170,12 @@ def method_comparison(runs: dict[str, dict[str, Any]]) -> tuple[str, dict[str, A
                 cells[f"{cname}/{kr}-vs-{qu}/{level:g}"] = {
                     "kruppa_median": mk, "quadric_median": mq, "kruppa_better_share": paired,
                 }
-                if mk is not None and mq is not None:
+                conv = min(float(np.mean(data[f"converged_refined_{kr}"][sel])),
+                           float(np.mean(data[f"converged_refined_{qu}"][sel])))
+                cells[f"{cname}/{kr}-vs-{qu}/{level:g}"]["converged_share"] = conv
+                if conv < MIN_CONVERGED:
+                    excluded.append(f"{cname}/{kr}-vs-{qu}/{level:g}")
+                elif mk is not None and mq is not None:
                     total += 1
                     kruppa_wins += int(mk < mq)
                 ca = data["cond_paper_kruppa_effective"][sel]
@@ -181,9 +193,16 @@ def method_comparison(runs: dict[str, dict[str, Any]]) -> tuple[str, dict[str, A
         "cells": cells,
         "kruppa_better_cells": kruppa_wins,
         "cells_compared": total,
+        "cells_excluded_unconverged": excluded,
+        "min_converged": MIN_CONVERGED,
         "paper_comparison_names_winner": agree_num / agree_den if agree_den else None,
         "trials_compared": agree_den,
     }
+
+
+#: Share of trials whose refinement must have converged for a (rig, coordinates, level) cell to
+#: enter the method comparison.
+MIN_CONVERGED = 0.9
 
 
 def normalisation_effect(runs: dict[str, dict[str, Any]]) -> tuple[str, dict[str, Any]]:

@@ -6,7 +6,7 @@ Gauges (each a family of options; the first option is the paper's choice):
 * ``unit``: the unit of translation, ``t -> lambda t`` (remark 1; section 3.3 gives no unit).
 * ``frame_ad``: the projective frame through ``H = [[K^-1, 0], [a^T, d]]`` (footnote 2).
 * ``frame_H``: any invertible 4x4 ``G`` (``P_k -> P_k G``), then back to camera 1 = [I | 0]
-  (:func:`selfcal._beyond._reconstruct.canonicalize`); s' stays 1.
+  (:func:`selfcal._beyond._reconstruct.canonicalize`, without rescaling): s' stays 1.
 * ``image``: image coordinates ``x -> T x`` (pixels; Pollefeys' ``K_N^-1``; Hartley's
   isotropic scaling about the centre; the ideal ``K^-1``): ``F -> T^-T F T^-1``, ``e' -> T e'``,
   ``s -> s / det(T)^2``, ``P_k -> T P_k diag(T^-1, 1)``, s' unchanged.
@@ -133,7 +133,7 @@ def matrices_in_gauge(sim: Any, gauge: str, option: Any, s: Any = None, s_quadri
         if option is not None:
             first = np.broadcast_to(np.eye(3, 4), P.shape[:-3] + (1, 3, 4))
             allcams = np.concatenate([first, P], axis=-3) @ np.asarray(option)[:, None]
-            P = canonicalize(allcams)[:, 1:]
+            P = canonicalize(allcams, normalize=False)[:, 1:]
     elif gauge == "image":
         T = np.asarray(option, dtype=float)
         Tinv = np.linalg.inv(T)

@@ -123,12 +123,13 @@ def resect(X: Any, x: Any) -> NDArray[np.float64]:
     return P / np.linalg.norm(P, axis=(-2, -1), keepdims=True)
 
 
-def canonicalize(P: Any) -> NDArray[np.float64]:
+def canonicalize(P: Any, *, normalize: bool = True) -> NDArray[np.float64]:
     """Cameras (..., n, 3, 4) in the projective frame where camera 1 is ``[I | 0]``.
 
     With ``P_1 = [M | m]`` (M invertible), ``G = [[M^-1, -M^-1 m], [0, 1]]`` gives
     ``P_1 G = [I | 0]``; every camera becomes ``P_k G`` (a change of projective frame, which
-    leaves every image unchanged), the others scaled to unit Frobenius norm.
+    leaves every image unchanged), the others scaled to unit Frobenius norm when ``normalize``
+    (which changes the scales s'_k of eq. (3); ``normalize=False`` keeps them).
     """
     P = as_array(P, "P", (None, 3, 4), allow_object=False)
     M, m = P[..., 0, :, :3], P[..., 0, :, 3]
@@ -141,9 +142,10 @@ def canonicalize(P: Any) -> NDArray[np.float64]:
     G[..., :3, 3] = -(Minv @ m[..., None])[..., 0]
     G[..., 3, 3] = 1.0
     out = P @ G[..., None, :, :]
-    norms = np.linalg.norm(out, axis=(-2, -1), keepdims=True)
-    norms[..., 0, :, :] = 1.0
-    out = out / norms
+    if normalize:
+        norms = np.linalg.norm(out, axis=(-2, -1), keepdims=True)
+        norms[..., 0, :, :] = 1.0
+        out = out / norms
     out[..., 0, :, :] = np.eye(3, 4)
     return out
 

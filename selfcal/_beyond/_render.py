@@ -179,15 +179,18 @@ def markdown(ctx: dict[str, Any]) -> str:
     # B2 / B5
     lines += ["### B2 and B5: which route calibrates better, and does normalisation matter?", "",
               "Median relative error (RMS of the five parameters over the mean focal length) of the refined"
-              " estimate; failure rate (no positive-definite C) in parentheses.", ""]
+              " estimate; in parentheses the failure rate (no positive-definite C) and the share not"
+              " converged (linear: the scale alternation; refined: Levenberg-Marquardt within its evaluation"
+              " cap, the last iterate kept).", ""]
     for cname, data in runs.items():
         levels = data["meta"]["levels"]
         rows = []
         for m in data["meta"]["methods"]:
             for stage in ("linear", "refined"):
+                cells = [summaries[cname][f"{m}/{stage}/{lv:g}"] for lv in levels]
                 rows.append([_LABEL[m], stage] + [
-                    f"{fmt(summaries[cname][f'{m}/{stage}/{lv:g}']['median'], 2)} ({fmt(summaries[cname][f'{m}/{stage}/{lv:g}']['failure_rate'], 2)})"
-                    for lv in levels])
+                    f"{fmt(c['median'], 2)} ({fmt(c['failure_rate'], 2)}; {fmt(c['nonconvergence_rate'], 2)})"
+                    for c in cells])
         lines += [f"**{cname} rig**", ""]
         lines += _table(["method", "step"] + [f"sigma = {fmt(lv)} px" for lv in levels], rows)
         lines.append("")

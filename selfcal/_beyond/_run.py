@@ -135,7 +135,9 @@ def run_beyond(out_dir: Path, seed: int, quick: bool, progress: Progress | None 
                 f"{e1['paper_measure_predicting']} of {e1['paper_measure_cells']} (rig, method, kind) cells of the paper's"
                 " measure predict the linear-step error (rank correlation CI above 0); by kind: "
                 + ", ".join(f"{k} {v['predicting']}/{v['of']} (rho {fmt(v['rho_min'], 2)}..{fmt(v['rho_max'], 2)})" for k, v in kinds1.items())
-                + f"; the matrix actually solved: {e1['estimated_measure_predicting']} of {e1['estimated_measure_cells']}."
+                + f"; {e1['paper_measure_opposite']} cells show the opposite (CI below 0); largest rho"
+                f" {fmt(e1['paper_measure_rho_max'], 2)}; the matrix actually solved predicts in"
+                f" {e1['estimated_measure_predicting']} of {e1['estimated_measure_cells']}."
             ),
             "evidence": {"correlations": corr, **e1, "settings": settings},
             "figures": [figures["scatter"]],
@@ -146,7 +148,8 @@ def run_beyond(out_dir: Path, seed: int, quick: bool, progress: Progress | None 
             "verdict": v2,
             "summary": (
                 f"Kruppa has the lower median refined error in {e2['kruppa_better_cells']} of {e2['cells_compared']}"
-                " (rig, coordinates, noise level) cells; the paper's per-trial comparison cond(A) < cond(B) names the"
+                f" (rig, coordinates, noise level) cells ({len(e2['cells_excluded_unconverged'])} cells left out: a"
+                f" refinement converged in fewer than {fmt(e2['min_converged'], 2)} of the trials); the paper's per-trial comparison cond(A) < cond(B) names the"
                 f" trial's more accurate method in {fmt(e2['paper_comparison_names_winner'], 2)} of {e2['trials_compared']} trials."
             ),
             "evidence": {**e2, "per_level": summaries},
