@@ -153,6 +153,7 @@ def method_comparison(runs: dict[str, dict[str, Any]]) -> tuple[str, dict[str, A
     kruppa_wins = 0
     total = 0
     excluded: list[str] = []
+    by_coords: dict[str, list[int]] = {}
     agree_num = 0
     agree_den = 0
     for cname, data in runs.items():
@@ -178,6 +179,10 @@ def method_comparison(runs: dict[str, dict[str, Any]]) -> tuple[str, dict[str, A
                 elif mk is not None and mq is not None:
                     total += 1
                     kruppa_wins += int(mk < mq)
+                    coords = "normalised" if kr.endswith("_n") else "pixels"
+                    by_coords.setdefault(coords, [0, 0])
+                    by_coords[coords][0] += int(mk < mq)
+                    by_coords[coords][1] += 1
                 ca = data["cond_paper_kruppa_effective"][sel]
                 cb = data["cond_paper_quadric_effective"][sel]
                 both = np.isfinite(ek) | np.isfinite(eq)
@@ -194,6 +199,7 @@ def method_comparison(runs: dict[str, dict[str, Any]]) -> tuple[str, dict[str, A
         "kruppa_better_cells": kruppa_wins,
         "cells_compared": total,
         "cells_excluded_unconverged": excluded,
+        "kruppa_better_by_coordinates": {k: {"kruppa_better": v[0], "of": v[1]} for k, v in by_coords.items()},
         "min_converged": MIN_CONVERGED,
         "paper_comparison_names_winner": agree_num / agree_den if agree_den else None,
         "trials_compared": agree_den,

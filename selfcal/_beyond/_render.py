@@ -103,7 +103,7 @@ def figure_condition_vs_error(path: Path, runs: dict[str, Any], corr: dict[str, 
 def _gauge_cell(cell: dict[str, Any]) -> str:
     if cell["invariant"]:
         return "invariant"
-    return f"x{fmt(cell['median_fold_min'], 2)} .. x{fmt(cell['median_fold_max'], 2)}"
+    return f"x{fmt(cell['median_fold_min'], 3)} .. x{fmt(cell['median_fold_max'], 3)}"
 
 
 def figure_gauge_table(path: Path, table: dict[str, Any]) -> None:
@@ -114,13 +114,14 @@ def figure_gauge_table(path: Path, table: dict[str, Any]) -> None:
     for key, row in table["share"].items():
         rows.append([f"share cond(B)>cond(A), {key}"] +
                     [f"{fmt(row[g]['min'], 2)} .. {fmt(row[g]['max'], 2)}" + (" FLIPS" if row[g]["flips"] else "") for g in GAUGES])
-    fig, ax = plt.subplots(figsize=(15, 0.42 * len(rows) + 1.2))
-    fig.subplots_adjust(left=0.01, right=0.99, bottom=0.01, top=0.93)
+    fig, ax = plt.subplots(figsize=(16, 0.3 * len(rows) + 0.9))
+    fig.subplots_adjust(left=0.01, right=0.99, bottom=0.01, top=0.9)
     ax.axis("off")
-    tab = ax.table(cellText=rows, colLabels=["measure (method/kind/scales)"] + list(GAUGES), loc="center", cellLoc="left")
+    tab = ax.table(cellText=rows, colLabels=["measure (method/kind/scales)"] + list(GAUGES), loc="center",
+                   cellLoc="left", colWidths=[0.3] + [0.14] * len(GAUGES))
     tab.auto_set_font_size(False)
     tab.set_fontsize(8)
-    tab.scale(1, 1.35)
+    tab.scale(1, 1.25)
     for (i, j), cell in tab.get_celld().items():
         text = cell.get_text().get_text()
         if i > 0 and j > 0:

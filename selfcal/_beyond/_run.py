@@ -149,7 +149,9 @@ def run_beyond(out_dir: Path, seed: int, quick: bool, progress: Progress | None 
             "summary": (
                 f"Kruppa has the lower median refined error in {e2['kruppa_better_cells']} of {e2['cells_compared']}"
                 f" (rig, coordinates, noise level) cells ({len(e2['cells_excluded_unconverged'])} cells left out: a"
-                f" refinement converged in fewer than {fmt(e2['min_converged'], 2)} of the trials); the paper's per-trial comparison cond(A) < cond(B) names the"
+                f" refinement converged in fewer than {fmt(e2['min_converged'], 2)} of the trials; by coordinates: "
+                + ", ".join(f"{k} {v['kruppa_better']}/{v['of']}" for k, v in e2["kruppa_better_by_coordinates"].items())
+                + "); the paper's per-trial comparison cond(A) < cond(B) names the"
                 f" trial's more accurate method in {fmt(e2['paper_comparison_names_winner'], 2)} of {e2['trials_compared']} trials."
             ),
             "evidence": {**e2, "per_level": summaries},
