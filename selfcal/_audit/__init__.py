@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import json
 import shutil
 import sys
 import tempfile
@@ -31,10 +32,34 @@ def _quiet(_: str) -> None:
     pass
 
 
+def _appendix_context() -> dict[str, Any]:
+    """What the symbolic audit of the printed formulas (symbolic.appendix_audit) proves."""
+    import sympy as sp
+
+    from symbolic.appendix import TRANSCRIPTION
+    from symbolic.appendix_audit import kruppa_proof, quadric_proof
+
+    kp, qp = kruppa_proof(), quadric_proof()
+    corner = sp.Rational(TRANSCRIPTION.item("I-tilde").value("corner"))
+    return {
+        "appendix_proofs": {
+            "kruppa_identity_holds_for_det_K_exponents": [e for e, ok in kp.scale_exponents if ok],
+            "kruppa_identity_fails_for_det_K_exponents": [
+                e for e, ok in kp.scale_exponents if not ok
+            ],
+            "quadric_projection_is_C_with_s_prime_1": qp.projection_is_C,
+            "omega_rank": qp.omega_rank,
+        },
+        "printed_I_rank": int(sp.diag(1, 1, 1, corner).rank()),
+    }
+
+
 def run_claims(cfg: AuditConfig, log: Log = _quiet) -> dict[str, Finding]:
     """Run the experiments of the selected claims (all by default); C14 reads the others."""
     selected = list(cfg.only) or list(CLAIM_IDS)
     context: dict[str, Any] = {"findings": {}}
+    if {"C12", "C13"} & set(selected):
+        context.update(_appendix_context())
     findings: dict[str, Finding] = {}
     order = [c for c in CLAIM_IDS if c in selected and c != "C14"] + (
         ["C14"] if "C14" in selected else []
@@ -55,6 +80,21 @@ def _summary_table(findings: dict[str, Finding]) -> str:
         where = CLAIM_TEXT.get(cid, ("", ""))[0]
         lines.append(f"| [{cid}](#{cid.lower()}) | {where} | **{f.verdict}** | {f.summary} |")
     return "\n".join(lines)
+
+
+def _appendix_section(appendix: dict[str, Any]) -> str:
+    """README section for the appendix audit, read from appendix.json."""
+    kinds: dict[str, int] = {}
+    for d in appendix["discrepancies"]:
+        kinds[d["kind"]] = kinds.get(d["kind"], 0) + 1
+    rows = "\n".join(f"| {k} | {n} |" for k, n in sorted(kinds.items()))
+    return (
+        "## The printed formulas (appendix audit)\n\n"
+        f"{appendix['checked_entries']} printed entries and formulas checked against the SymPy"
+        f" derivation; {len(appendix['discrepancies'])} discrepancies. Details, corrections and the"
+        " corrected matrices: [appendix.md](appendix.md) ([appendix.json](appendix.json)).\n\n"
+        "| kind | count |\n|---|---|\n" + rows + "\n"
+    )
 
 
 def write_report(
@@ -87,6 +127,13 @@ def write_report(
             "claims": [f.to_json() for f in findings.values()],
         }
         write_json_atomic(staging / "claims.json", claims_json)
+        appendix_md = ""
+        if not cfg.only:
+            from symbolic.appendix_audit import write_appendix_report
+
+            write_appendix_report(staging)
+            appendix = json.loads((staging / "appendix.json").read_text(encoding="utf-8"))
+            appendix_md = _appendix_section(appendix)
         readme = "\n".join(
             [
                 "# selfcal audit report",
@@ -106,6 +153,7 @@ def write_report(
                 "",
                 _summary_table(findings),
                 "",
+                appendix_md,
                 "## Claims",
                 "",
                 *sections,

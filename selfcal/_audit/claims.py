@@ -802,11 +802,24 @@ def claim_C12(cfg: AuditConfig, context: dict[str, Any]) -> Finding:
     max_s = float(np.max(errs_s))
     max_sq = float(np.max(errs_sq))
     symbolic = context.get("appendix_proofs", {})
-    verdict = "confirmed" if max_s <= SCALE_TOL and max_sq <= SCALE_TOL else "refuted"
+    numeric = max_s <= SCALE_TOL and max_sq <= SCALE_TOL
+    proved = not symbolic or (
+        symbolic["kruppa_identity_holds_for_det_K_exponents"] == [2]
+        and symbolic["quadric_projection_is_C_with_s_prime_1"]
+    )
+    verdict = "confirmed" if numeric and proved else "refuted"
     summary = (
         f"least-squares scales from exact data: max |s / (1/det(K)^2) - 1| = {_g(max_s)},"
         f" max |s' - 1| = {_g(max_sq)} (tolerance {_g(SCALE_TOL)}), over {len(rng_K)} K and"
-        f" {cfg.trials} trials" + ("; SymPy proofs in the appendix audit" if symbolic else "")
+        f" {cfg.trials} trials"
+        + (
+            "; SymPy proves F C F^T = s [e']x C [e']x^T exactly for s = det(K)^-k with k in"
+            f" {symbolic['kruppa_identity_holds_for_det_K_exponents']} only (fails for"
+            f" {symbolic['kruppa_identity_fails_for_det_K_exponents']}), and P Omega* P^T = K K^T"
+            f" with s' = 1: {symbolic['quadric_projection_is_C_with_s_prime_1']}"
+            if symbolic
+            else ""
+        )
     )
     return Finding(
         "C12",
