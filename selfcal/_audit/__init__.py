@@ -97,6 +97,25 @@ def _appendix_section(appendix: dict[str, Any]) -> str:
     )
 
 
+def _beyond(cfg: AuditConfig, folder: Path, log: Log) -> dict[str, Any]:
+    """The study beyond the paper (findings B1..), its files in ``folder`` (issue 7)."""
+    from selfcal._beyond import run_beyond
+
+    start = time.perf_counter()
+    result = run_beyond(folder, cfg.seed, cfg.quick)
+    prefix = folder.name
+    markdown = result["markdown"]
+    for finding in result["findings"]:
+        finding["claim"] = finding.get("statement", "")
+        for name in finding["figures"]:
+            markdown = markdown.replace(f"]({name})", f"]({prefix}/{name})")
+        finding["figures"] = [f"{prefix}/{name}" for name in finding["figures"]]
+    log(
+        f"beyond the paper: {len(result['findings'])} findings ({time.perf_counter() - start:.1f} s)"
+    )
+    return {"findings": result["findings"], "markdown": markdown}
+
+
 def write_report(
     cfg: AuditConfig, findings: dict[str, Finding], out: Path, log: Log = _quiet
 ) -> list[Path]:
@@ -119,12 +138,15 @@ def write_report(
             )
         from selfcal import __version__
 
+        beyond: dict[str, Any] = {"findings": [], "markdown": ""}
+        if not cfg.only:
+            beyond = _beyond(cfg, staging / "beyond", log)
         claims_json = {
             "paper": PAPER,
             "version": __version__,
             "seed": cfg.seed,
             "settings": cfg.to_json(),
-            "claims": [f.to_json() for f in findings.values()],
+            "claims": [f.to_json() for f in findings.values()] + beyond["findings"],
         }
         write_json_atomic(staging / "claims.json", claims_json)
         appendix_md = ""
@@ -153,10 +175,26 @@ def write_report(
                 "",
                 _summary_table(findings),
                 "",
+                *(
+                    [
+                        "Beyond the paper (end-to-end calibration from noisy images, gauge study):",
+                        "",
+                        "| finding | verdict | evidence |",
+                        "|---|---|---|",
+                        *(
+                            f"| {b['id']}: {b['claim']} | **{b['verdict']}** | {b['summary']} |"
+                            for b in beyond["findings"]
+                        ),
+                        "",
+                    ]
+                    if beyond["findings"]
+                    else []
+                ),
                 appendix_md,
                 "## Claims",
                 "",
                 *sections,
+                beyond["markdown"],
             ]
         )
         write_text_atomic(staging / "README.md", readme.rstrip() + "\n")
@@ -168,7 +206,7 @@ def write_report(
                 path.replace(target)
                 written.append(target)
         keep = set(written)
-        for sub in ("figures", "data"):
+        for sub in ("figures", "data", "beyond"):
             for old in (out / sub).glob("*") if (out / sub).exists() else []:
                 if old.is_file() and old not in keep:
                     old.unlink()
