@@ -42,6 +42,8 @@ def _q(value: Any) -> Any:
     """One number as an exact ``fmpq``; floats by their exact binary value."""
     if isinstance(value, flint.fmpq):
         return value
+    if isinstance(value, str | bytes):
+        raise ValueError(f"expected a rational number but got the text {value!r} (never parsed)")
     if isinstance(value, bool):
         raise ValueError(f"expected a rational number but got the bool {value!r}")
     if isinstance(value, int | np.integer | flint.fmpz):
@@ -104,8 +106,9 @@ def rotation_from_cayley(w: Any) -> NDArray[Any]:
     eye[...] = zero[..., None, None]
     for i in range(3):
         eye[..., i, i] = zero + 1
-    norm2 = np.asarray((w * w).sum(axis=-1), dtype=object)
-    return np.asarray(eye + 2 * (W + W @ W) / (1 + norm2)[..., None, None], dtype=object)
+    # np.asarray: unbatched object arithmetic returns bare scalars, which cannot be indexed
+    denominator = np.asarray(1 + (w * w).sum(axis=-1), dtype=object)
+    return np.asarray(eye + 2 * (W + W @ W) / denominator[..., None, None], dtype=object)
 
 
 def simulation_from_rationals(

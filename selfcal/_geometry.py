@@ -48,24 +48,25 @@ def cross_matrix(v: Any) -> NDArray[Any]:
     )
 
 
-def _object_function(name: str, x: Any) -> Any:
-    """``cos``, ``sin`` or ``sqrt`` of one number in its own arithmetic (mpmath at the current
-    ``mp.prec``, python-flint ``arb`` at ``flint.ctx.prec``, SymPy exactly)."""
+def _object_math(sample: Any) -> tuple[Any, Any, Any]:
+    """``cos``, ``sin`` and ``sqrt`` in the arithmetic of ``sample``'s type: mpmath (at the
+    current ``mp.prec``), python-flint ``arb`` (at ``flint.ctx.prec``) or SymPy (exact)."""
     import mpmath
 
-    if isinstance(x, mpmath.mpf):
-        return getattr(mpmath, name)(x)
+    if isinstance(sample, mpmath.mpf):
+        return mpmath.cos, mpmath.sin, mpmath.sqrt
     import flint
 
-    if isinstance(x, flint.arb):
-        return getattr(x, name)()
+    if isinstance(sample, flint.arb):
+        return (lambda x: x.cos()), (lambda x: x.sin()), (lambda x: x.sqrt())
     import sympy
 
-    if isinstance(x, sympy.Basic):
-        return getattr(sympy, name)(x)
+    if isinstance(sample, sympy.Basic):
+        return sympy.cos, sympy.sin, sympy.sqrt
     raise ValueError(
-        f"expected mpmath, python-flint arb or SymPy numbers for {name} but got"
-        f" {type(x).__name__} (rational types have no exact {name}: use a Cayley rotation)"
+        "axis, angle: expected float64, or mpmath, python-flint arb or SymPy numbers but got"
+        f" {type(sample).__name__} (rational types have no exact sqrt, cos or sin: build the"
+        " rotation with selfcal.rotation_from_cayley)"
     )
 
 
@@ -87,11 +88,11 @@ def rotation_from_axis_angle(axis: Any, angle: Any) -> NDArray[Any]:
     angle = as_array(angle, "angle", ())
     if axis.dtype == object or angle.dtype == object:
         sample = (axis if axis.dtype == object else angle).flat[0]
+        cos_, sin_, sqrt_ = _object_math(sample)
         zero = sample * 0  # a float64 entry plus this exact zero: the float, exactly
         axis, angle = axis.astype(object) + zero, angle.astype(object) + zero
-        norm = np.frompyfunc(lambda v: _object_function("sqrt", v), 1, 1)((axis * axis).sum(-1))
-        cos = np.frompyfunc(lambda v: _object_function("cos", v), 1, 1)
-        sin = np.frompyfunc(lambda v: _object_function("sin", v), 1, 1)
+        norm = np.frompyfunc(sqrt_, 1, 1)((axis * axis).sum(-1))
+        cos, sin = np.frompyfunc(cos_, 1, 1), np.frompyfunc(sin_, 1, 1)
     else:
         norm = np.linalg.norm(axis, axis=-1)
         cos, sin = np.cos, np.sin

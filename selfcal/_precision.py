@@ -135,6 +135,13 @@ def _bits(value: Any, name: str = "prec") -> int:
     return int(value)
 
 
+def _precisions(prec: Any, max_prec: Any) -> tuple[int, int]:
+    prec, max_prec = _bits(prec), _bits(max_prec, "max_prec")
+    if max_prec < prec:
+        raise ValueError(f"max_prec: expected at least prec = {prec} bits but got {max_prec}")
+    return prec, max_prec
+
+
 @contextmanager
 def working_precision(digits: int) -> Iterator[None]:
     """Run the enclosed mpmath arithmetic at ``digits`` decimal digits (then restore).
@@ -644,26 +651,41 @@ def _arb_rows(M: NDArray[Any]) -> list[list[Any]]:
     return M.tolist()
 
 
-def _eigen_bounds(M: NDArray[Any]) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
+def _eigen_bounds(
+    M: NDArray[Any], last: bool = False
+) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
     """Outward-rounded bounds (lower, upper), each sorted ascending, of the eigenvalues of
-    ``M^T M`` for one matrix (r, c), at the current ``flint.ctx.prec``; None if flint cannot
-    isolate them at this precision.
+    ``M^T M`` for one matrix (r, c), at the current ``flint.ctx.prec``.
 
-    ``acb_mat.eig`` returns c disjoint balls, each certified to hold exactly one eigenvalue of
-    every matrix in the input ball. The true eigenvalues are real (M^T M is symmetric), so
-    each lies in the real part of its ball; and the k-th smallest of c numbers lying in c
-    intervals is at least the k-th smallest lower end and at most the k-th smallest upper end.
-    Rounding to nearest is monotone, so sorting the float64 ends keeps the order statistics,
-    and one nextafter outward makes them rigorous. Eigenvalues of M^T M are >= 0.
+    ``acb_mat.eig(multiple=True)`` returns c balls, certified for every matrix in the input
+    ball, that are pairwise disjoint or identical, a group of k identical balls holding
+    exactly k eigenvalues (with multiplicity): so the eigenvalues can be matched one to one
+    with the balls. The true eigenvalues are real (M^T M is symmetric), so each lies in the
+    real part of its ball; and the k-th smallest of c numbers matched to c intervals is at
+    least the k-th smallest lower end and at most the k-th smallest upper end. Rounding to
+    nearest is monotone, so sorting the float64 ends keeps these order statistics, and one
+    nextafter outward makes them rigorous. Eigenvalues of M^T M are >= 0.
+
+    When flint cannot enclose them at this precision: None, or with ``last`` the bounds that
+    hold for every positive semidefinite matrix (every eigenvalue in [0, trace], the largest
+    at least the largest diagonal entry), so a caller never has to report NaN.
     """
     A = flint.arb_mat(_arb_rows(M))
-    E = flint.acb_mat(A.transpose() * A).eig(nonstop=True)
+    G = A.transpose() * A
+    E = flint.acb_mat(G).eig(nonstop=True, multiple=True)
     lower = np.empty(len(E))
     upper = np.empty(len(E))
     for i, e in enumerate(E):
         re = e.real
         if not re.is_finite():
-            return None
+            if not last:
+                return None
+            cols = G.ncols()
+            trace = sum((G[j, j] for j in range(cols)), flint.arb(0))
+            diagonal = max(float(G[j, j].lower()) for j in range(cols))
+            lower, upper = np.zeros(cols), np.full(cols, _up(float(trace.upper())))
+            lower[-1] = max(0.0, _down(diagonal))
+            return lower, upper
         lower[i] = float(re.lower())
         upper[i] = float(re.upper())
     return np.maximum(_down(np.sort(lower)), 0.0), _up(np.sort(upper))
@@ -687,12 +709,13 @@ def gram_eigenvalue_enclosures(
     -------
     lower, upper : ndarray of float64, shape (..., c)
         Ascending: the k-th smallest eigenvalue of ``M^T M`` lies in ``[lower[k], upper[k]]``
-        (so the k-th largest singular value in ``sqrt`` of the mirrored entries). NaN where
-        flint could not isolate them by ``max_prec``.
+        (so the k-th largest singular value in ``sqrt`` of the mirrored entries). Where flint
+        cannot enclose them by ``max_prec``, the bounds valid for every positive semidefinite
+        matrix (``[0, trace]``): wide, never NaN.
     prec : ndarray of int64, shape (...)
-        Bits at which each matrix succeeded (``-1``: failed).
+        Bits of the last attempt on each matrix.
     """
-    prec, max_prec = _bits(prec), _bits(max_prec, "max_prec")
+    prec, max_prec = _precisions(prec, max_prec)
     M = as_array(M, "M", (None, None))
     batch, cols = M.shape[:-2], M.shape[-1]
     lower = np.full(batch + (cols,), np.nan)
@@ -702,10 +725,10 @@ def gram_eigenvalue_enclosures(
         p = prec
         while p <= max_prec:
             with _arb_precision(p):
-                bounds = _eigen_bounds(M[index])
+                bounds = _eigen_bounds(M[index], last=2 * p > max_prec)
+            used[index] = p
             if bounds is not None:
                 lower[index], upper[index] = bounds
-                used[index] = p
                 break
             p *= 2
     return lower, upper, used
@@ -721,7 +744,8 @@ class ConditionEnclosure:
         Rigorous, outward-rounded bounds; ``upper = +inf`` when the relevant singular value
         could not be told from 0 (an exact null vector, or a matrix too close to singular for
         ``max_prec``), ``lower = upper = +inf`` when it is 0 by theorem (the plain condition
-        number at exact scales, see :func:`monte_carlo_certified`); NaN where flint failed.
+        number at exact scales, see :func:`monte_carlo_certified`). Never NaN for matrices
+        (see :func:`gram_eigenvalue_enclosures`).
     prec : ndarray of int64, shape (...)
         Working precision (bits) of the last attempt on each entry.
     """
@@ -769,15 +793,22 @@ def _json_floats(x: NDArray[np.float64]) -> Any:
 
 def _cond_bounds(
     lower: NDArray[np.float64], upper: NDArray[np.float64], top: int, k: int
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Rigorous bounds of ``sqrt(lambda_top / lambda_k)`` from eigenvalue bounds (..., c)."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        lo = _down(np.sqrt(_down(lower[..., top] / upper[..., k])))
-        hi = _up(np.sqrt(_up(upper[..., top] / lower[..., k])))
-    # a condition number is >= 1; lambda_k = 0 exactly (upper 0) gives +inf below and above
-    lo = np.where(np.isnan(lo), 1.0, np.maximum(lo, 1.0))
-    hi = np.where(lower[..., k] > 0, hi, np.inf)
-    return lo, hi
+) -> tuple[float, float]:
+    """Rigorous bounds of ``sqrt(lambda_top / lambda_k)`` from the eigenvalue bounds (c,) of
+    one matrix. In arb, not float64: the quotient of a huge and a tiny eigenvalue can exceed
+    float64's range, and an overflow to inf would be a false lower bound."""
+    num_lo, num_hi, den_lo, den_hi = lower[top], upper[top], lower[k], upper[k]
+    if den_hi == 0:
+        # lambda_k is exactly 0: sigma_k = 0 and the condition number is +inf (as
+        # selfcal.condition_number reports it), also for the zero matrix
+        return np.inf, np.inf
+    lo = (flint.arb(num_lo) / flint.arb(den_hi)).sqrt().lower()
+    # a condition number is >= 1; a float64 beyond range rounds down to the largest float
+    low = max(1.0, float(_down(float(lo))))
+    if den_lo <= 0:
+        return low, np.inf
+    hi = (flint.arb(num_hi) / flint.arb(den_lo)).sqrt().upper()
+    return low, float(_up(float(hi)))
 
 
 def _kind_columns(kind: str, cols: int, fixed: int | None) -> tuple[int | None, int, int]:
@@ -790,9 +821,9 @@ def _kind_columns(kind: str, cols: int, fixed: int | None) -> tuple[int | None, 
     return column, cols - 2, 0
 
 
-def _tight(lo: NDArray[np.float64], hi: NDArray[np.float64], rtol: float) -> NDArray[np.bool_]:
-    with np.errstate(invalid="ignore"):
-        return np.isfinite(hi) & (hi - lo <= rtol * lo)
+def _tight(lo: float, hi: float, rtol: float) -> bool:
+    """Finite with relative width <= rtol, or exactly +inf (nothing left to resolve)."""
+    return bool(lo == hi or (math.isfinite(hi) and hi - lo <= rtol * lo))
 
 
 def condition_enclosures(
@@ -817,7 +848,7 @@ def condition_enclosures(
     dict
         kind -> :class:`ConditionEnclosure` of shape (...).
     """
-    prec, max_prec = _bits(prec), _bits(max_prec, "max_prec")
+    prec, max_prec = _precisions(prec, max_prec)
     kinds = _names(kinds, "kinds", KINDS)
     M = as_array(M, "M", (None, None))
     columns = {
@@ -839,7 +870,7 @@ def condition_enclosures(
             p = prec
             while p <= max_prec:
                 with _arb_precision(p):
-                    bounds = _eigen_bounds(Mk[index])
+                    bounds = _eigen_bounds(Mk[index], last=2 * p > max_prec)
                 enc.prec[index] = p
                 if bounds is not None:
                     lo, hi = _cond_bounds(bounds[0], bounds[1], top, k)
@@ -913,7 +944,7 @@ def monte_carlo_certified(
         ``"{method}_{kind}"`` -> :class:`ConditionEnclosure` (trials,), plus ``"seed"`` and
         ``"settings"`` (with ``"certified": True`` and the precision bounds).
     """
-    prec, max_prec = _bits(prec), _bits(max_prec, "max_prec")
+    prec, max_prec = _precisions(prec, max_prec)
     plan = _plan(
         n_images,
         trials,
@@ -954,7 +985,7 @@ def monte_carlo_certified(
                         which = "full" if removed is None else "reduced"
                         if which not in cache:
                             Mk = M[row] if removed is None else np.delete(M[row], removed, axis=-1)
-                            cache[which] = _eigen_bounds(Mk)
+                            cache[which] = _eigen_bounds(Mk, last=2 * p > max_prec)
                         bounds = cache[which]
                         out_p[key][trial] = p
                         if bounds is None:
@@ -1052,10 +1083,12 @@ def summary_enclosure(
                 continue
             x = [_ball(float(a), float(b)) for a, b in zip(lo, hi, strict=True)]
             m = sum(x, flint.arb(0)) / n
-            var = sum(((v - m) ** 2 for v in x), flint.arb(0)) / (n - 1)
-            std = var.nonnegative_part().sqrt()
-            lower[index] = max(0.0, _down(float(std.lower())))
-            upper[index] = _up(float(std.upper()))
+            # d * d, not d ** 2: arb's power of a ball reaching below 0 is NaN
+            var = sum(((v - m) * (v - m) for v in x), flint.arb(0)) / (n - 1)
+            # sqrt is increasing: the ends of sqrt(var) are the square roots of var's ends
+            low = var.lower()
+            lower[index] = max(0.0, _down(float(low.sqrt()))) if low > 0 else 0.0
+            upper[index] = _up(float(var.upper().sqrt()))
     return lower, upper
 
 

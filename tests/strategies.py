@@ -514,10 +514,14 @@ def cayley_scenes(
 ) -> CayleyScene:
     """Rational K, nonzero Cayley vectors w and translations t, and a plane (a, d).
 
-    With ``general`` the rotation axes are pairwise non-parallel (exactly): rotations about
-    one common axis lose rank exactly (tests/test_matrices.py::
-    test_same_rotation_axis_loses_rank_exactly), and a Cayley rotation is never a half turn
-    (its angle ``2 atan |w|`` is below pi), so A(s) has rank 5 and B(1) rank 9."""
+    With ``general`` the motions are in general position, exactly: the rotation axes are
+    pairwise non-parallel (rotations about one common axis lose rank,
+    tests/test_matrices.py::test_same_rotation_axis_loses_rank_exactly), and no translation is
+    parallel or perpendicular to its rotation axis (screw and planar motions leave their
+    Kruppa block with rank 2, so two of them leave A with rank 4:
+    test_screw_and_planar_motions_lose_block_rank_exactly; found by the thorough profile from
+    w = (0, 0, 1), t = (0, 0, 1) and w = (0, 1, 0), t = (0, 0, 1)). A Cayley rotation is never
+    a half turn (its angle ``2 atan |w|`` is below pi). Then A(s) has rank 5 and B(1) rank 9."""
     n_images = st.integers(3, 4) if n_images is None else n_images
     n = draw(n_images) if isinstance(n_images, st.SearchStrategy) else n_images
     nonzero = lambda v: any(c != 0 for c in v)  # noqa: E731
@@ -525,6 +529,9 @@ def cayley_scenes(
     if general:
         assume(all(not _cross_is_zero(w[i], w[j]) for i in range(n - 1) for j in range(i)))
     t = np.stack([draw(rational_arrays((3,), -3, 3, 6).filter(nonzero)) for _ in range(n - 1)])
+    if general:
+        for wk, tk in zip(w, t, strict=True):
+            assume(not _cross_is_zero(wk, tk) and sum(wk * tk) != 0)
     a, d = draw(rational_planes())
     return CayleyScene(K=draw(rational_intrinsics()), w=w, t=t, a=a, d=d)
 
