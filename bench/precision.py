@@ -12,8 +12,9 @@ repetitions (the machine is shared; the best one is the least disturbed):
   M^T M, the cost of one certification of a given matrix, at 128 bits), ``chain`` in arb, and
   ``monte_carlo_certified`` end to end, with exact scales and with 50 % scale noise (all
   three kinds: two enclosures per matrix).
-* ``flint_over_mpmath_svd_r_50``: the certification of the *same* 50-digit matrices at 50
-  digits' precision (167 bits) over mpmath ``svd_r`` at 50 digits, for A, for B and both.
+* ``flint_over_mpmath_svd_r_50``: time of the certified plain + effective condition numbers
+  of the *same* 50-digit matrices (flint, at the precision that resolves their rounding-level
+  smallest singular value) over mpmath ``svd_r`` of them at 50 digits, for A, B and both.
 * ``exact``: the rational tier per trial (both matrices built exactly, ranks, null spaces).
 * ``seconds``: whole jobs the audit runs -- the precision ladder (C1, 100 trials, 30/50/100
   digits, certified limit) and the confirmation of fig. 2 (15 levels x 100 trials, all three
@@ -27,7 +28,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import platform
 import sys
@@ -84,7 +84,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
 
     # mpmath, 50 digits
     digits = 50
-    plan = _precision._plan(3, trials, SEED, "monte_carlo", 0, 0.0, "std", True, ("plain",), _precision.METHODS, {})
+    plan = _precision._plan(
+        3, trials, SEED, "monte_carlo", 0, 0.0, "std", True, ("plain",), _precision.METHODS, {}
+    )
     inputs = _precision._inputs(3, trials, SEED, "monte_carlo", 0, {})
     index = np.arange(trials)
 
@@ -94,7 +96,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
 
     t_chain = best(mp_chain, rounds)
     mats = mp_chain()
-    svd = {m: best(lambda m=m: selfcal.singular_values_precise(mats[m], digits), rounds) for m in mats}
+    svd = {
+        m: best(lambda m=m: selfcal.singular_values_precise(mats[m], digits), rounds) for m in mats
+    }
     t_mc = best(lambda: selfcal.monte_carlo_precise(3, trials, SEED, digits=digits), rounds)
     out["mpmath"] = {
         "digits": digits,
@@ -121,7 +125,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     certified = {}
     for label, noise in (("exact_scales", 0.0), ("noise_0.5", 0.5)):
         t = best(
-            lambda noise=noise: selfcal.monte_carlo_certified(3, trials, SEED, scale_noise=noise, kinds=KINDS),
+            lambda noise=noise: selfcal.monte_carlo_certified(
+                3, trials, SEED, scale_noise=noise, kinds=KINDS
+            ),
             rounds,
         )
         certified[f"monte_carlo_certified_{label}_ms"] = per_matrix_ms(t, 2 * trials)
@@ -133,10 +139,17 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         **certified,
     }
 
-    # flint certification vs mpmath svd_r on the same 50-digit matrices, both at 50 digits
-    bits = math.ceil(digits * math.log2(10))
+    # flint vs mpmath svd_r on the same 50-digit matrices: the certified plain and effective
+    # condition numbers (to 12 digits; the plain one needs the rounding-level sigma_min, hence
+    # _flint_bits) against svd_r's singular values at 50 digits
+    bits = _precision._flint_bits(digits)
     flint_50 = {
-        m: best(lambda m=m: selfcal.condition_enclosures(mats[m], ("plain", "effective"), prec=bits, max_prec=8 * bits), rounds)
+        m: best(
+            lambda m=m: selfcal.condition_enclosures(
+                mats[m], ("plain", "effective"), prec=bits, max_prec=4 * bits
+            ),
+            rounds,
+        )
         for m in mats
     }
     out["flint_over_mpmath_svd_r_50"] = {
@@ -145,7 +158,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "flint_B_ms": per_matrix_ms(flint_50["quadric"], trials),
         "A": round(flint_50["kruppa"] / svd["kruppa"], 4),
         "B": round(flint_50["quadric"] / svd["quadric"], 4),
-        "both": round((flint_50["kruppa"] + flint_50["quadric"]) / (svd["kruppa"] + svd["quadric"]), 4),
+        "both": round(
+            (flint_50["kruppa"] + flint_50["quadric"]) / (svd["kruppa"] + svd["quadric"]), 4
+        ),
     }
 
     # exact tier

@@ -16,7 +16,7 @@ Two tiers:
 * **certified** (python-flint ``arb`` ball arithmetic): the same chain, where every number is
   a ball guaranteed to contain the exact value; the singular values come from certified
   eigenvalue enclosures of ``M^T M`` (``acb_mat.eig``), so a condition number is returned as
-  an interval that contains the exact one (:class:`ConditionEnclosure`). Precision is doubled
+  an interval that contains the exact one (:class:`ConditionEnclosure`). Precision is raised
   until the enclosure is tight. Two condition numbers are *certified* to be ordered when their
   intervals do not overlap (:func:`certify_order`). :func:`confirm_monte_carlo` recomputes
   every comparison of a double-precision run this way and counts what is confirmed, what
@@ -96,17 +96,25 @@ MIN_DIGITS = 16
 #: Starting precision of the certified tier, in bits. At 128 bits an effective condition
 #: number up to 1e12 still gets an enclosure of relative width below CERTIFY_RTOL at the first
 #: attempt (eigenvalue radius ~ 2^-128 |M|^2 against sigma^2 >= 1e-24 |M|^2), which covers
-#: every trial of the paper's setting; harder trials are redone at twice the precision.
+#: nearly every trial of the paper's setting; harder trials are redone at a higher precision.
+#: It is also the fastest start: at 64 or 96 bits flint's eigensolver needs more work and most
+#: enclosures are not tight (measured on B: 3.1 ms at 64 bits, 1.7 at 96, 0.9 at 128).
 CERTIFY_PREC = 128
-#: Largest precision the certified tier doubles to, in bits: 8 x CERTIFY_PREC resolves
+#: Largest precision the certified tier raises to, in bits: 8 x CERTIFY_PREC resolves
 #: condition numbers up to ~1e150; beyond, or for an exactly singular matrix, the upper bound
 #: stays +inf (an honest "unbounded"), never a guess.
 CERTIFY_MAX_PREC = 1024
 #: Relative width ``(upper - lower) / lower`` at which a finite enclosure counts as tight and
-#: its precision stops doubling: 2^-40 (~1e-12) resolves every ordering of two condition
-#: numbers that differ in their 12th digit, while staying ~2^13 above float64's own 1-ulp
-#: widening of the bounds (the intervals are returned as outward-rounded float64 pairs).
+#: its precision stops rising: 2^-40 (~1e-12) resolves every ordering of two condition
+#: numbers that differ in their 12th digit, while staying ~2^9 above the few-ulp widening of
+#: the bounds (the intervals are returned as outward-rounded float64 pairs, ~5 ulps wide).
 CERTIFY_RTOL = 2.0**-40
+
+#: Bits the eigenvalue enclosures of flint lose beyond the ratio of the eigenvalues and the
+#: target width (the radius of an eigenvalue ball is a modest multiple of 2^-prec |M^T M|):
+#: added to the estimate of the precision a condition number needs.
+GUARD_BITS = 32
+
 
 KINDS: tuple[str, ...] = tuple(CONDITION_KINDS)
 METHODS: tuple[str, ...] = ("kruppa", "quadric")
@@ -576,6 +584,20 @@ def _matrices(
     return out
 
 
+#: Decimal orders beyond ``digits`` by which the smallest singular value of a matrix built at
+#: ``digits`` digits can fall below sigma_1 when it is 0 in exact arithmetic (its rounding
+#: noise; measured: the exact condition numbers of the 30-, 50- and 100-digit matrices of the
+#: paper's setting reach 10^(digits + 5.7)); one decade of margin.
+ROUNDING_DECADES = 7
+
+
+def _flint_bits(digits: int) -> int:
+    """Starting precision for certified singular values of ``digits``-digit matrices: their
+    Gram eigenvalues span 2 (digits + ROUNDING_DECADES) decades, plus the target width."""
+    decades = 2 * (digits + ROUNDING_DECADES)
+    return math.ceil(decades * math.log2(10) + math.log2(1 / CERTIFY_RTOL)) + GUARD_BITS
+
+
 def monte_carlo_precise(
     n_images: int,
     trials: int,
@@ -589,22 +611,35 @@ def monte_carlo_precise(
     kinds: Sequence[str] = ("plain", "effective"),
     methods: Sequence[str] = METHODS,
     first_trial: int = 0,
+    singular: Literal["mpmath", "flint"] = "mpmath",
     **motion: Any,
 ) -> dict[str, Any]:
-    """:func:`selfcal.monte_carlo`'s trials at ``digits`` decimal digits (mpmath throughout).
+    """:func:`selfcal.monte_carlo`'s trials at ``digits`` decimal digits (mpmath chain).
 
     Same arguments and keys as :func:`selfcal.monte_carlo` (trial ``j`` is the same motion and
     the same scale noise), but the chain is recomputed from the exact float64 draws at the
-    working precision and the singular values come from mpmath's ``svd_r`` at that precision.
-    Costs about 20 ms per 3-image trial at 50 digits (see ``bench/precision.py``).
+    working precision.
+
+    Parameters
+    ----------
+    singular : {"mpmath", "flint"}
+        How the singular values of the ``digits``-digit matrices are taken: ``"mpmath"``,
+        mpmath's ``svd_r`` at ``digits`` digits (the reference; about 40 ms per 3-image trial
+        at 50 digits, see ``bench/precision.py``); ``"flint"``, the certified enclosures of
+        :func:`condition_enclosures` of those same matrices, at a precision that resolves a
+        singular value at their rounding level (10^-digits sigma_1, see
+        :data:`ROUNDING_DECADES`), reported by their midpoints: the exact condition numbers
+        of the ``digits``-digit matrices to about 12 significant digits, faster.
 
     Returns
     -------
     dict
         ``"{method}_{kind}"`` -> object array (trials,) of ``mpmath.mpf``, plus ``"seed"`` and
-        ``"settings"`` (with ``"precision_digits"``).
+        ``"settings"`` (with ``"precision_digits"`` and ``"singular"``).
     """
     digits = _digits(digits)
+    if singular not in ("mpmath", "flint"):
+        raise ValueError(f"singular: expected 'mpmath' or 'flint' but got {singular!r}")
     plan = _plan(
         n_images,
         trials,
@@ -623,10 +658,20 @@ def monte_carlo_precise(
     with working_precision(digits):
         mats = _matrices(plan, inputs, np.arange(plan.trials), "mpmath")
         for method, M in mats.items():
-            for kind, value in condition_numbers_precise(M, digits, plan.kinds).items():
+            if singular == "mpmath":
+                values = condition_numbers_precise(M, digits, plan.kinds)
+            else:
+                found = condition_enclosures(
+                    M, plan.kinds, prec=_flint_bits(digits), max_prec=4 * _flint_bits(digits)
+                )
+                values = {
+                    kind: np.asarray(np.frompyfunc(mpmath.mpf, 1, 1)(enc.midpoint), dtype=object)
+                    for kind, enc in found.items()
+                }
+            for kind, value in values.items():
                 out[f"{method}_{kind}"] = value
     out["seed"] = plan.seed
-    out["settings"] = {**plan.settings(), "precision_digits": digits}
+    out["settings"] = {**plan.settings(), "precision_digits": digits, "singular": singular}
     return out
 
 
@@ -703,7 +748,7 @@ def gram_eigenvalue_enclosures(
         python-flint ``arb`` balls (the enclosures then hold for every matrix in the balls).
     prec, max_prec : int
         Starting and largest working precision in bits; the precision of a matrix is doubled
-        until flint isolates all c eigenvalues.
+        until flint encloses all c eigenvalues.
 
     Returns
     -------
@@ -826,6 +871,54 @@ def _tight(lo: float, hi: float, rtol: float) -> bool:
     return bool(lo == hi or (math.isfinite(hi) and hi - lo <= rtol * lo))
 
 
+def _needed_bits(
+    bounds: tuple[NDArray[np.float64], NDArray[np.float64]], top: int, k: int, rtol: float
+) -> int:
+    """Bits an enclosure of lambda_k of relative width rtol needs: its radius is about
+    2^-prec lambda_max, so prec >= log2(lambda_max / lambda_k) + log2(1 / rtol) + guard. The
+    upper end of lambda_k stands in for it (a lower estimate of the bits: never too many)."""
+    lam_max, lam_k = bounds[1][top], bounds[1][k]
+    if not (lam_k > 0 and math.isfinite(lam_max)):
+        return 0
+    return math.ceil(math.log2(lam_max / lam_k) + math.log2(1 / rtol)) + GUARD_BITS
+
+
+def _next_prec(p: int, wanted: int, max_prec: int) -> int:
+    """Raise the precision at least 1.25-fold, to ``wanted`` if more, capped at ``max_prec``."""
+    return min(max_prec, max(wanted, p + max(p // 4, 32)))
+
+
+def _enclose(
+    M: NDArray[Any],
+    kinds: Sequence[str],
+    columns: Mapping[str, int | None],
+    p: int,
+    last: bool,
+    rtol: float,
+) -> dict[str, tuple[float, float, bool, int]]:
+    """One attempt at precision ``p`` (set by the caller) on one matrix (r, c): kind ->
+    (lower, upper, tight, bits wanted next). One eigen-enclosure of M^T M serves plain and
+    effective, one of the reduced matrix serves dehomogenised."""
+    cols = M.shape[-1]
+    cache: dict[int | None, Any] = {}
+    out: dict[str, tuple[float, float, bool, int]] = {}
+    for kind in kinds:
+        removed, top, k = _kind_columns(kind, cols, columns.get(kind))
+        if removed not in cache:
+            cache[removed] = _eigen_bounds(
+                M if removed is None else np.delete(M, removed, axis=-1), last
+            )
+        bounds = cache[removed]
+        if bounds is None:
+            out[kind] = (np.nan, np.nan, False, 2 * p)
+            continue
+        lo, hi = _cond_bounds(bounds[0], bounds[1], top, k)
+        out[kind] = (lo, hi, _tight(lo, hi, rtol), _needed_bits(bounds, top, k, rtol))
+        if kind == "plain":
+            out["_plain_lambda_min_lower"] = (float(bounds[0][0]), 0.0, False, 0)
+    return out
+
+
 def condition_enclosures(
     M: Any,
     kinds: Sequence[str] = KINDS,
@@ -837,8 +930,9 @@ def condition_enclosures(
 ) -> dict[str, ConditionEnclosure]:
     """Certified condition-number intervals of given matrices (..., r, c), several kinds.
 
-    Each matrix's precision is doubled from ``prec`` until its interval is finite with
-    relative width at most ``rtol``, or ``max_prec`` is passed (the interval is then what that
+    Each matrix's precision is raised from ``prec`` (at least 1.25-fold, or straight to the
+    estimate of the bits its eigenvalue ratio needs) until its interval is finite with
+    relative width at most ``rtol``, or ``max_prec`` is reached (the interval is then what that
     precision gives: still rigorous, maybe wide or unbounded above). For ``M`` float64 or
     mpmath the intervals hold for the matrix with exactly those entries; for ``arb`` balls,
     for every matrix in the balls.
@@ -855,29 +949,29 @@ def condition_enclosures(
         kind: _check_kind(kind, fixed if kind == "dehomogenised" else None, M.shape)
         for kind in kinds
     }
-    batch, cols = M.shape[:-2], M.shape[-1]
+    batch = M.shape[:-2]
     out = {
         kind: ConditionEnclosure(
             np.full(batch, np.nan), np.full(batch, np.nan), np.full(batch, -1, dtype=np.int64)
         )
         for kind in kinds
     }
-    for kind in kinds:
-        removed, top, k = _kind_columns(kind, cols, columns[kind])
-        Mk = M if removed is None else np.delete(M, removed, axis=-1)
-        enc = out[kind]
-        for index in np.ndindex(*batch):
-            p = prec
-            while p <= max_prec:
-                with _arb_precision(p):
-                    bounds = _eigen_bounds(Mk[index], last=2 * p > max_prec)
-                enc.prec[index] = p
-                if bounds is not None:
-                    lo, hi = _cond_bounds(bounds[0], bounds[1], top, k)
-                    enc.lower[index], enc.upper[index] = lo, hi
-                    if _tight(lo, hi, rtol):
-                        break
-                p *= 2
+    for index in np.ndindex(*batch):
+        todo, p = list(kinds), prec
+        while todo:
+            with _arb_precision(p):
+                found = _enclose(M[index], todo, columns, p, p >= max_prec, rtol)
+            wanted = 0
+            for kind in list(todo):
+                lo, hi, tight, bits = found[kind]
+                enc = out[kind]
+                enc.lower[index], enc.upper[index], enc.prec[index] = lo, hi, p
+                if tight:
+                    todo.remove(kind)
+                wanted = max(wanted, bits)
+            if p >= max_prec:
+                break
+            p = _next_prec(p, wanted, max_prec)
     return out
 
 
@@ -930,7 +1024,8 @@ def monte_carlo_certified(
     arithmetic on the exact float64 draws, so each interval contains the exact condition
     number of that trial's matrix (the one the double run approximates). Trials whose
     interval is not yet finite and tight (relative width ``rtol``) are recomputed, chain and
-    all, at twice the precision, up to ``max_prec`` bits.
+    all, at a higher precision (at least 1.25-fold, or the estimate of the bits their
+    eigenvalue ratio needs), up to ``max_prec`` bits.
 
     With exact scales (``scale_noise == 0``) A(s) and B(1) have the exact null vectors
     vech(K K^T) and vech(Omega*) (the exact tier proves it, :mod:`selfcal._exact`), so the
@@ -966,45 +1061,38 @@ def monte_carlo_certified(
     pending = {key: np.ones(plan.trials, dtype=bool) for key in keys}
     exact_scales = plan.scale_noise == 0
     p = prec
-    while p <= max_prec and any(v.any() for v in pending.values()):
+    while any(v.any() for v in pending.values()):
         todo = np.flatnonzero(np.logical_or.reduce([pending[key] for key in keys]))
+        last = p >= max_prec
+        wanted = 0
         with _arb_precision(p):
             mats = _matrices(plan, inputs, todo, "arb")
             for method in plan.methods:
-                M = mats[method]
-                cols = M.shape[-1]
                 for row, trial in enumerate(todo):
-                    # one eigen-enclosure of M^T M serves plain and effective, one of the
-                    # reduced matrix serves dehomogenised
-                    cache: dict[str, Any] = {}
-                    for kind in plan.kinds:
+                    kinds_here = [k for k in plan.kinds if pending[(method, k)][trial]]
+                    if not kinds_here:
+                        continue
+                    found = _enclose(mats[method][row], kinds_here, {}, p, last, rtol)
+                    for kind in kinds_here:
                         key = (method, kind)
-                        if not pending[key][trial]:
-                            continue
-                        removed, top, k = _kind_columns(kind, cols, None)
-                        which = "full" if removed is None else "reduced"
-                        if which not in cache:
-                            Mk = M[row] if removed is None else np.delete(M[row], removed, axis=-1)
-                            cache[which] = _eigen_bounds(Mk, last=2 * p > max_prec)
-                        bounds = cache[which]
+                        lo, hi, tight, bits = found[kind]
                         out_p[key][trial] = p
-                        if bounds is None:
-                            continue
-                        if kind == "plain" and exact_scales:
-                            if bounds[0][0] > 0:
+                        if kind == "plain" and exact_scales and np.isfinite(lo):
+                            if found["_plain_lambda_min_lower"][0] > 0:
                                 raise RuntimeError(
                                     f"{method} trial {plan.first_trial + trial}: the certified"
                                     " smallest eigenvalue of M^T M excludes 0, but at exact"
                                     " scales M has an exact null vector; the chain is wrong"
                                 )
-                            out_lo[key][trial] = out_hi[key][trial] = np.inf
-                            pending[key][trial] = False
-                            continue
-                        lo, hi = _cond_bounds(bounds[0], bounds[1], top, k)
+                            lo, hi, tight = np.inf, np.inf, True
                         out_lo[key][trial], out_hi[key][trial] = lo, hi
-                        if _tight(lo, hi, rtol):
+                        if tight:
                             pending[key][trial] = False
-        p *= 2
+                        else:
+                            wanted = max(wanted, bits)
+        if last:
+            break
+        p = _next_prec(p, wanted, max_prec)
     out: dict[str, Any] = {
         f"{m}_{k}": ConditionEnclosure(out_lo[(m, k)], out_hi[(m, k)], out_p[(m, k)])
         for m, k in keys
@@ -1406,6 +1494,7 @@ def precision_ladder(
     kinds: Sequence[str] = ("plain", "effective"),
     normalize: bool = True,
     certify: bool = True,
+    singular: Literal["mpmath", "flint"] = "flint",
     **motion: Any,
 ) -> dict[str, Any]:
     """Condition numbers of the same trials at double and at higher working precisions.
@@ -1415,7 +1504,10 @@ def precision_ladder(
     chain from the same float64 draws: double is :func:`selfcal.monte_carlo`'s pipeline (the
     reference ``simulate`` -> ``kruppa_matrix`` / ``quadric_matrix`` -> ``row_normalize`` ->
     ``condition_number``), each ``d`` in ``digits`` is :func:`monte_carlo_precise` at ``d``
-    digits. With ``certify``, :func:`monte_carlo_certified` adds the exact values' intervals
+    digits (its mpmath chain; ``singular`` picks how the singular values of the ``d``-digit
+    matrices are taken: ``"flint"``, their exact values by certified enclosures, the default
+    because it is 3 to 4 times faster, or ``"mpmath"``, ``svd_r`` at ``d`` digits; the two
+    agree on every number that means something). With ``certify``, :func:`monte_carlo_certified` adds the exact values' intervals
     (the limit the ladder climbs towards; ``[inf, inf]`` for the plain kind, whose exact
     smallest singular value is 0).
 
@@ -1463,6 +1555,7 @@ def precision_ladder(
             experiment=experiment,
             normalize=normalize,
             kinds=kinds,
+            singular=singular,
             **motion,
         )
         rungs.append(
