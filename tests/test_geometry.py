@@ -33,9 +33,12 @@ ROTATION_FACTOR = 16
 #: entry's error is at most gamma_9 ~ 9 eps times the same product taken in absolute values.
 PRODUCT_FACTOR = 16
 #: Quantities computed from F, e' or P inherit the rounding of F = K^-T [t]x R K^-1, amplified
-#: by its cancellation kappa_F (see tests/test_matrices.py); measured: the least-squares scale
-#: is within 2.5 eps (1 + kappa_F) of 1/det(K)^2 over 3000 draws.
-SCALE_FACTOR = 16
+#: by its cancellation kappa_F (see tests/test_matrices.py), and the products F C F^T and
+#: [e']x C [e']x^T by their own cancellation (size of their terms over their size); measured:
+#: the least-squares scale is within 4.5 eps times that amplification of 1/det(K)^2 over 2000
+#: draws. First order: two matrix products (gamma_6 each) per side, two dot products (gamma_6
+#: each), a division and the determinant (gamma_3): about 30 eps; 32.
+SCALE_FACTOR = 32
 #: Omega* = H^-1 diag(1,1,1,0) H^-T goes through a LAPACK inverse, whose error is about
 #: eps cond(H) relative to |H^-1|; measured: |Omega*_UL - K K^T| <= 0.04 eps cond(H) |K K^T|.
 QUADRIC_FACTOR = 16
@@ -143,9 +146,15 @@ def test_least_squares_scale_from_F_and_e_is_one_over_det_K_squared(scene, data)
     s_ls = lhs @ rhs / (rhs @ rhs)
     expected = 1 / np.linalg.det(scene.K) ** 2
     kF = _kappa_F(scene.K, scene.R[k], scene.t[k], F)
+    # cancellation inside the two products: the size of their terms over their own size
+    c_lhs = np.linalg.norm(selfcal.vech(np.abs(F) @ np.abs(C) @ np.abs(F).T)) / np.linalg.norm(lhs)
+    c_rhs = np.linalg.norm(selfcal.vech(np.abs(E) @ np.abs(C) @ np.abs(E).T)) / np.linalg.norm(rhs)
+    amplification = (1 + kF) * (c_lhs + c_rhs)
     error = abs(s_ls - expected) / expected
-    LEDGER.record("least-squares scale vs 1/det(K)^2, / (eps (1 + kappa_F))", error, EPS * (1 + kF))
-    assert error <= SCALE_FACTOR * EPS * (1 + kF)
+    LEDGER.record(
+        "least-squares scale vs 1/det(K)^2, / (eps amplification)", error, EPS * amplification
+    )
+    assert error <= SCALE_FACTOR * EPS * amplification
     assert scene.sim.s[0, k] == pytest.approx(expected, rel=PRODUCT_FACTOR * EPS)
 
 

@@ -9,6 +9,7 @@ from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 import selfcal
+from selfcal import _generated as gen
 from selfcal._geometry import inverse_intrinsics
 from tests.strategies import (
     EPS,
@@ -42,20 +43,24 @@ IDENTITY_FACTOR = 16
 RESIDUAL_FACTOR = 16
 #: LAPACK's SVD is backward stable (computed singular values are exact for M + E with
 #: ||E||_2 <= p(r, c) eps ||M||_2), and every entry of a row-normalised matrix carries the
-#: rounding of its data amplified twice: by the cancellation inside F or P (1 + kappa_F, see
-#: RESIDUAL_FACTOR) and by the cancellation between the row's terms, |row of (|L| + |s||R|)|
-#: over |row of A| (normalisation scales a row that nearly cancels back up to 1, rounding
-#: included). So a singular value that is 0 in exact arithmetic comes out below
+#: rounding of its data (F, e', P, see _kruppa_entry_sizes) relative to the row's norm:
+#: normalisation scales a small or cancelling row back up to 1, its rounding included. So a singular value that is 0 in exact arithmetic comes out below
 #: SV_ROUNDING_FACTOR eps sigma_1 times that amplification (its largest value over the rows);
 #: measured at most 1.25 eps sigma_1 before amplification over 16000 draws; 8 leaves margin.
 SV_ROUNDING_FACTOR = 8
-#: General position, numerically: over the strategies' domain (tests/strategies.py) the nonzero
-#: spectrum of the row-normalised matrices has sigma_1 / sigma_r below these bounds (measured
-#: worst, range edges included: one block 2.4e7, A 2.8e9, B 6.0e11; the size grows like the
-#: focal length squared), each with a margin of at least 16.
-KAPPA_BLOCK = 1e9
-KAPPA_A = 1e11
-KAPPA_B = 1e13
+#: General position, numerically: the nonzero spectrum of the row-normalised matrices has
+#: sigma_1 / sigma_r below these multiples of f^2, f = max(fx, fy): the unknowns span
+#: vech(K K^T) from f^2 down to c33 = 1, so the conditioning grows like f^2. Measured worst
+#: over 3000 draws from the strategies (tests/strategies.py, general position): one block 4,
+#: A 102, B 7.6e3 times f^2; the bounds leave a factor of 16-20.
+KAPPA_BLOCK_PER_F2 = 64.0
+KAPPA_A_PER_F2 = 2e3
+KAPPA_B_PER_F2 = 1.5e5
+
+
+def kappa_bound(per_f2: float, K: np.ndarray) -> float:
+    """The general-position bound on sigma_1 / sigma_r for intrinsics K (K33 = 1)."""
+    return per_f2 * max(abs(K[..., 0, 0]).max(), abs(K[..., 1, 1]).max()) ** 2
 
 
 def gap_threshold(kappa: float, amplification: float) -> float:
@@ -90,27 +95,62 @@ def _kappa_P(sim: selfcal.Simulation) -> np.ndarray:
     return terms.max(axis=(-2, -1)) / np.abs(sim.P).max(axis=(-2, -1))
 
 
-def _row_amplification(M: np.ndarray, L: np.ndarray, R: np.ndarray, s, kappa) -> np.ndarray:
-    """Per row of the stacked M = L - s R (unnormalised): (1 + kappa of its pair) times
-    |row of (|L| + |s| |R|)| / |row of M| (see SV_ROUNDING_FACTOR)."""
-    terms = np.abs(L) + np.abs(np.asarray(s))[..., None, None] * np.abs(R)
-    terms = terms.reshape(-1, terms.shape[-1])
-    ratio = np.linalg.norm(terms, axis=-1) / np.linalg.norm(M, axis=-1)
-    return np.repeat(1 + np.asarray(kappa), 6) * ratio
+def _cross_term(kernel, x: np.ndarray, dx: np.ndarray) -> np.ndarray:
+    """First-order growth of a quadratic kernel with nonnegative coefficients: k(x + dx) -
+    k(x) - k(dx), the bound on |k(x + delta) - k(x)| for |delta| <= dx elementwise."""
+    return kernel(x + dx) - kernel(x) - kernel(dx)
+
+
+def _kruppa_entry_sizes(sim: selfcal.Simulation) -> np.ndarray:
+    """(m, 6, 6): what each entry of A(s) can be off by, per unit eps. F = K^-T [t]x R K^-1
+    evaluated in floating point is within gamma |K^-T| |[t]x| |R| |K^-1| elementwise (and
+    e' = K t within gamma |K| |t|); through the quadratic entries of L(F) and R(e) that is the
+    cross term of the kernels at (|F|, that bound), plus the rounding of the entries
+    themselves, |L|(|F|) + |s| |R|(|e|). L has nonnegative coefficients and every entry of R is
+    one monomial, so |L|(x) = L(x) and |R|(x) = |R(x)| for x >= 0."""
+    Ki = inverse_intrinsics(sim.K)
+    TF = (
+        np.abs(np.swapaxes(Ki, -1, -2))
+        @ np.abs(selfcal.cross_matrix(sim.t))
+        @ np.abs(sim.R)
+        @ np.abs(Ki)
+    )
+    Te = (np.abs(sim.K) @ np.abs(sim.t)[..., None])[..., 0]
+    F, e, s = np.abs(sim.F[0]), np.abs(sim.e[0]), np.abs(sim.s[0])[:, None, None]
+
+    def abs_R(x):
+        return np.abs(gen.kruppa_R(x))
+
+    return (
+        gen.kruppa_L(F)
+        + _cross_term(gen.kruppa_L, F, TF[0])
+        + s * (abs_R(e) + _cross_term(abs_R, e, Te[0]))
+    )
+
+
+def _quadric_entry_sizes(sim: selfcal.Simulation) -> np.ndarray:
+    """(m, 6, 10): the same for B(s') with P = K [R | t] H (within gamma |K| |[R|t]| |H|); L is
+    exact, R(P) has nonnegative coefficients."""
+    Rt = np.concatenate([sim.R, sim.t[..., None]], axis=-1)
+    TP = np.abs(sim.K) @ np.abs(Rt) @ np.abs(sim.H)
+    P, s = np.abs(sim.P[0]), np.abs(sim.s_quadric[0])[:, None, None]
+    return gen.quadric_L(P) + s * (gen.quadric_R(P) + _cross_term(gen.quadric_R, P, TP[0]))
+
+
+def _row_amplification(M: np.ndarray, sizes: np.ndarray) -> np.ndarray:
+    """Per row of the stacked, unnormalised M: |row of the entry sizes| / |row of M|, the
+    factor by which row normalisation magnifies the row's rounding (see SV_ROUNDING_FACTOR)."""
+    return np.linalg.norm(sizes.reshape(M.shape), axis=-1) / np.linalg.norm(M, axis=-1)
 
 
 def _kruppa_rank_inputs(sim: selfcal.Simulation):
     A = selfcal.kruppa_matrix(sim.F, sim.e, sim.s)[0]
-    L, R = selfcal.kruppa_blocks(sim.F[0], sim.e[0])
-    amplification = _row_amplification(A, L, R, sim.s[0], _kappa_F(sim)[0])
-    return selfcal.row_normalize(A), amplification
+    return selfcal.row_normalize(A), _row_amplification(A, _kruppa_entry_sizes(sim))
 
 
 def _quadric_rank_inputs(sim: selfcal.Simulation):
     B = selfcal.quadric_matrix(sim.P, sim.s_quadric)[0]
-    L, R = selfcal.quadric_blocks(sim.P[0])
-    amplification = _row_amplification(B, L, R, sim.s_quadric[0], _kappa_P(sim)[0])
-    return selfcal.row_normalize(B), amplification
+    return selfcal.row_normalize(B), _row_amplification(B, _quadric_entry_sizes(sim))
 
 
 def _assert_rank(
@@ -257,19 +297,25 @@ def test_one_kruppa_block_at_its_true_scale_has_rank_3(scene, pair):
     k = pair % (scene.n_images - 1)
     A, amplification = _kruppa_rank_inputs(scene.sim)
     rows = slice(6 * k, 6 * k + 6)
-    _assert_rank(A[rows], 3, KAPPA_BLOCK, amplification[rows].max(), "one Kruppa block")
+    _assert_rank(
+        A[rows],
+        3,
+        kappa_bound(KAPPA_BLOCK_PER_F2, scene.K),
+        amplification[rows].max(),
+        "one Kruppa block",
+    )
 
 
 @given(st.one_of(scenes(), PAPER_SCENES))
 def test_stacked_kruppa_matrix_has_rank_5(scene):
     A, amplification = _kruppa_rank_inputs(scene.sim)
-    _assert_rank(A, 5, KAPPA_A, amplification.max(), "A(s)")
+    _assert_rank(A, 5, kappa_bound(KAPPA_A_PER_F2, scene.K), amplification.max(), "A(s)")
 
 
 @given(st.one_of(scenes(), PAPER_SCENES))
 def test_stacked_quadric_matrix_has_rank_9(scene):
     B, amplification = _quadric_rank_inputs(scene.sim)
-    _assert_rank(B, 9, KAPPA_B, amplification.max(), "B(1)")
+    _assert_rank(B, 9, kappa_bound(KAPPA_B_PER_F2, scene.K), amplification.max(), "B(1)")
 
 
 def test_rank_thresholds_separate_rounding_from_general_position():
@@ -277,11 +323,12 @@ def test_rank_thresholds_separate_rounding_from_general_position():
     sim = selfcal.simulate(3, 1, 7)
     A, amplification = _kruppa_rank_inputs(sim)
     B, amplification_B = _quadric_rank_inputs(sim)
-    assert gap_threshold(KAPPA_A, amplification.max()) > 10
-    assert gap_threshold(KAPPA_B, amplification_B.max()) > 10
-    _assert_rank(A, 5, KAPPA_A, amplification.max(), "A(s)")
+    kappa_A = kappa_bound(KAPPA_A_PER_F2, sim.K)
+    assert gap_threshold(kappa_A, amplification.max()) > 1e3
+    assert gap_threshold(kappa_bound(KAPPA_B_PER_F2, sim.K), amplification_B.max()) > 10
+    _assert_rank(A, 5, kappa_A, amplification.max(), "A(s)")
     with pytest.raises(AssertionError):
-        _assert_rank(A, 4, KAPPA_A, amplification.max(), "A(s) is not of rank 4", record=False)
+        _assert_rank(A, 4, kappa_A, amplification.max(), "A(s) is not of rank 4", record=False)
     # same rotation axis: rank 4, so the rank-5 assertion must fail
     axis = np.array([[0.3, -0.5, 0.8], [0.3, -0.5, 0.8]])
     R = selfcal.rotation_from_axis_angle(axis, np.array([0.7, 2.1]))
@@ -291,7 +338,7 @@ def test_rank_thresholds_separate_rounding_from_general_position():
     A, amplification = _kruppa_rank_inputs(degenerate)
     with pytest.raises(AssertionError):
         _assert_rank(
-            A, 5, KAPPA_A, amplification.max(), "same axis: A(s) is not of rank 5", record=False
+            A, 5, kappa_A, amplification.max(), "same axis: A(s) is not of rank 5", record=False
         )
 
 
@@ -306,12 +353,10 @@ def test_translation_scale_leaves_the_normalised_kruppa_matrix_unchanged(scene, 
     scaled = selfcal.simulation_from_motion(scene.K, sim.R, sim.t * lam[None, :, None])
     A1 = selfcal.row_normalize(selfcal.kruppa_matrix(sim.F, sim.e, sim.s))[0]
     A2 = selfcal.row_normalize(selfcal.kruppa_matrix(scaled.F, scaled.e, scaled.s))[0]
-    # each entry of a normalised row carries the rounding of the row's terms relative to the
-    # row's norm (cancellation between L and s R), times the cancellation inside F
-    L, R = selfcal.kruppa_blocks(sim.F[0], sim.e[0])
+    # each entry of a normalised row carries the rounding of the data relative to the row's
+    # norm (see _row_amplification); A(lambda t) is lambda_k^2 A(t) up to that rounding
     raw = selfcal.kruppa_matrix(sim.F, sim.e, sim.s)[0]
-    terms = (np.abs(L) + np.abs(sim.s[0])[:, None, None] * np.abs(R)).reshape(-1, 6).max(axis=-1)
-    amplification = np.repeat(1 + _kappa_F(sim)[0], 6) * terms / np.linalg.norm(raw, axis=-1)
+    amplification = _row_amplification(raw, _kruppa_entry_sizes(sim))
     difference = np.abs(A1 - A2).max(axis=-1)
     LEDGER.record(
         "normalised A(lambda t) - A(t), / (eps amplification)", difference, EPS * amplification
