@@ -200,7 +200,6 @@ def test_gram_eigenvalue_enclosures_contain_the_squared_singular_values(M):
 
 
 def test_enclosures_take_arb_balls_and_hold_for_the_whole_ball():
-    flint.ctx.prec = 53
     M = np.array([[flint.arb(1.0), flint.arb(0.0)], [flint.arb(0.0), flint.arb("0.5 +/- 0.01")]], dtype=object)
     enc = selfcal.condition_enclosure(M, "plain")
     # every matrix in the ball has cond = 1 / m22 with m22 in [0.49, 0.51]
@@ -261,14 +260,14 @@ def test_perturbed_scales_on_objects_are_the_double_ones_exactly_drawn():
 
 def test_row_normalize_keeps_arb_balls_balls():
     """Regression: mpmath.sqrt of an arb ball silently returned a float64."""
-    flint.ctx.prec = 200
+    old, flint.ctx.prec = flint.ctx.prec, 200
     try:
         M = np.array([[flint.arb(3), flint.arb(4)]], dtype=object)
         out = selfcal.row_normalize(M)
         assert all(isinstance(v, flint.arb) for v in out.flat)
         assert out[0, 0].contains(flint.arb(3) / 5) and out[0, 0].rad() < 1e-55
     finally:
-        flint.ctx.prec = 53
+        flint.ctx.prec = old
 
 
 def test_rotation_from_axis_angle_on_objects_matches_float64():
@@ -373,6 +372,64 @@ def test_monte_carlo_certified_mirrors_monte_carlo_arguments():
         selfcal.monte_carlo_certified(3, 2, 0, scale_noise=-0.1)
     with pytest.raises(ValueError, match=r"methods: expected distinct names"):
         selfcal.monte_carlo_certified(3, 2, 0, methods=("kruppa", "kruppa"))
+
+
+def test_flint_singular_values_of_the_digit_matrices_agree_with_svd_r():
+    """monte_carlo_precise(singular="flint") certifies the condition numbers of the same
+    d-digit matrices that svd_r decomposes: the effective ones agree to svd_r's accuracy, the
+    plain ones (the rounding level of sigma_min) are both at least 10^(d - 4)."""
+    kw = dict(digits=30, experiment="C1", kinds=("plain", "effective"))
+    ref = selfcal.monte_carlo_precise(3, 3, 4, **kw)
+    fast = selfcal.monte_carlo_precise(3, 3, 4, singular="flint", **kw)
+    assert fast["settings"]["singular"] == "flint"
+    for method in ("kruppa", "quadric"):
+        a, b = (_mpf_floats(r[f"{method}_effective"]) for r in (ref, fast))
+        assert np.all(np.abs(a / b - 1) <= ROUNDED_VALUE_FACTOR * EPS)
+        for run in (ref, fast):
+            assert np.all(np.log10(_mpf_floats(run[f"{method}_plain"])) >= 30 - PLAIN_NOISE_DECADES)
+    with pytest.raises(ValueError, match="singular: expected 'mpmath' or 'flint'"):
+        selfcal.monte_carlo_precise(3, 1, 0, singular="numpy")
+
+
+def test_precision_tiers_are_safe_across_threads(monkeypatch):
+    """mpmath's and flint's precisions are process-wide: the module's lock keeps threads at
+    different precisions from changing each other's (control: without it, the same jobs go
+    wrong -- other values, or mpmath's SVD failing mid-way)."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from selfcal import _precision
+
+    M = np.random.default_rng(0).standard_normal((12, 10))
+    jobs = [20, 80] * 4
+
+    def run(digits):
+        return list(selfcal.singular_values(M, precision=digits))
+
+    serial = [run(d) for d in jobs]
+    with ThreadPoolExecutor(max_workers=4) as pool:
+        assert list(pool.map(run, jobs)) == serial
+
+    class NoLock:
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc):
+            return False
+
+    monkeypatch.setattr(_precision, "_LOCK", NoLock())
+    dps, wrong = mpmath.mp.dps, 0
+    try:
+        for _ in range(5):
+            try:
+                with ThreadPoolExecutor(max_workers=4) as pool:
+                    wrong += list(pool.map(run, jobs)) != serial
+            except (RuntimeError, ZeroDivisionError, ValueError):
+                wrong += 1
+            if wrong:
+                break
+    finally:
+        mpmath.mp.dps = dps  # unguarded workdps blocks can leave the global precision changed
+    assert wrong
 
 
 # --- confirmation -------------------------------------------------------------------------------
