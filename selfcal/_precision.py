@@ -81,6 +81,7 @@ __all__ = [
     "confirm_orderings",
     "confirm_summaries",
     "confirm_monte_carlo",
+    "json_from_confirmation",
     "precision_ladder",
     "plot_precision_ladder",
 ]
@@ -1343,6 +1344,20 @@ def confirm_summaries(
     return OrderingCounts.from_orders(order, precise, certified)
 
 
+def json_from_confirmation(result: Mapping[str, Any]) -> dict[str, Any]:
+    """The counts of :func:`confirm_monte_carlo`'s result, JSON-ready (kind -> per_trial,
+    per_level, mean, spread as :meth:`OrderingCounts.to_json`; the certified runs left out)."""
+    out: dict[str, Any] = {}
+    for kind, entry in result.items():
+        if kind == "certified":
+            continue
+        out[kind] = {
+            name: [c.to_json() for c in value] if isinstance(value, list) else value.to_json()
+            for name, value in entry.items()
+        }
+    return out
+
+
 def _stack_enclosures(items: Sequence[ConditionEnclosure]) -> ConditionEnclosure:
     return ConditionEnclosure(
         np.stack([e.lower for e in items]),
@@ -1607,6 +1622,7 @@ def precision_ladder(
             "scale_noise": 0.0,
             "normalize": bool(normalize),
             "kinds": list(kinds),
+            "singular": singular,
             **sim.settings,
         },
         "precisions": ["double"] + [f"{d} digits" for d in digit_list],

@@ -517,6 +517,9 @@ def test_confirm_monte_carlo_recomputes_the_same_trials(paper_runs):
     # the certified runs are the fixture's (same trials): identical intervals
     same = result["certified"][1]["quadric_effective"]
     assert np.array_equal(same.lower, paper_runs[0.7][2]["quadric_effective"].lower)
+    data = selfcal.json_from_confirmation(result)
+    assert set(data) == set(KINDS) and len(data["plain"]["per_level"]) == 2
+    assert json.loads(dumps_json(data))["effective"]["per_trial"]["certified_confirmed"] == 12
     # reuse without recomputation, and bad input
     again = selfcal.confirm_monte_carlo(runs, kinds=["effective"], certified=result["certified"])
     assert again["effective"]["per_trial"].to_json() == result["effective"]["per_trial"].to_json()
