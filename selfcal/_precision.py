@@ -689,6 +689,19 @@ def _up(x: Any) -> Any:
     return np.nextafter(x, np.inf)
 
 
+def _float_down(x: Any) -> float:
+    """The largest float64 <= the exact arb ``x`` (float() rounds to nearest: step down only
+    when it went up, so exact values such as 0 stay exact)."""
+    f = float(x)
+    return f if flint.arb(f) <= x else float(np.nextafter(f, -np.inf))
+
+
+def _float_up(x: Any) -> float:
+    """The smallest float64 >= the exact arb ``x``."""
+    f = float(x)
+    return f if flint.arb(f) >= x else float(np.nextafter(f, np.inf))
+
+
 def _arb_rows(M: NDArray[Any]) -> list[list[Any]]:
     if M.dtype == object:
         return [
@@ -708,9 +721,10 @@ def _eigen_bounds(
     exactly k eigenvalues (with multiplicity): so the eigenvalues can be matched one to one
     with the balls. The true eigenvalues are real (M^T M is symmetric), so each lies in the
     real part of its ball; and the k-th smallest of c numbers matched to c intervals is at
-    least the k-th smallest lower end and at most the k-th smallest upper end. Rounding to
-    nearest is monotone, so sorting the float64 ends keeps these order statistics, and one
-    nextafter outward makes them rigorous. Eigenvalues of M^T M are >= 0.
+    least the k-th smallest lower end and at most the k-th smallest upper end. The ends are
+    rounded outward to float64 (down for lower ends, up for upper ends; exact ends, 0 say, stay
+    exact), which is monotone, so sorting them keeps these order statistics. Eigenvalues of
+    M^T M are >= 0.
 
     When flint cannot enclose them at this precision: None, or with ``last`` the bounds that
     hold for every positive semidefinite matrix (every eigenvalue in [0, trace], the largest
@@ -729,12 +743,12 @@ def _eigen_bounds(
             cols = G.ncols()
             trace = sum((G[j, j] for j in range(cols)), flint.arb(0))
             diagonal = max(float(G[j, j].lower()) for j in range(cols))
-            lower, upper = np.zeros(cols), np.full(cols, _up(float(trace.upper())))
-            lower[-1] = max(0.0, _down(diagonal))
+            lower, upper = np.zeros(cols), np.full(cols, _float_up(trace.upper()))
+            lower[-1] = max(0.0, float(_down(diagonal)))
             return lower, upper
-        lower[i] = float(re.lower())
-        upper[i] = float(re.upper())
-    return np.maximum(_down(np.sort(lower)), 0.0), _up(np.sort(upper))
+        lower[i] = _float_down(re.lower())
+        upper[i] = _float_up(re.upper())
+    return np.maximum(np.sort(lower), 0.0), np.sort(upper)
 
 
 def gram_eigenvalue_enclosures(
@@ -881,7 +895,7 @@ def _needed_bits(
     lam_max, lam_k = bounds[1][top], bounds[1][k]
     if not (lam_k > 0 and math.isfinite(lam_max)):
         return 0
-    return math.ceil(math.log2(lam_max / lam_k) + math.log2(1 / rtol)) + GUARD_BITS
+    return math.ceil(math.log2(lam_max) - math.log2(lam_k) + math.log2(1 / rtol)) + GUARD_BITS
 
 
 def _next_prec(p: int, wanted: int, max_prec: int) -> int:
