@@ -20,7 +20,14 @@ Two tiers:
   until the enclosure is tight. Two condition numbers are *certified* to be ordered when their
   intervals do not overlap (:func:`certify_order`). :func:`confirm_monte_carlo` recomputes
   every comparison of a double-precision run this way and counts what is confirmed, what
-  flips, and what is certified.
+  flips, and what is certified. It costs about 1 ms per matrix (all three kinds), 5 to 10
+  times less than mpmath's ``svd_r`` alone at 50 digits (``bench/precision.py``), so the
+  audit confirms every comparison with it.
+
+At exact scales A(s) and B(1) have an exact null vector, so their plain condition number is
++inf exactly: the double value (~1e17 to 1e21) and every high-precision value (~10^digits)
+measure rounding. :func:`precision_ladder` shows it; the certified tier reports ``[inf, inf]``
+and such comparisons as undecided.
 
 mpmath's and python-flint's working precisions are process-wide settings: the functions here
 set and restore them under one lock, so they may be called from several threads (they then
@@ -625,7 +632,7 @@ def monte_carlo_precise(
     ----------
     singular : {"mpmath", "flint"}
         How the singular values of the ``digits``-digit matrices are taken: ``"mpmath"``,
-        mpmath's ``svd_r`` at ``digits`` digits (the reference; about 40 ms per 3-image trial
+        mpmath's ``svd_r`` at ``digits`` digits (the reference; about 18 ms per 3-image trial
         at 50 digits, see ``bench/precision.py``); ``"flint"``, the certified enclosures of
         :func:`condition_enclosures` of those same matrices, at a precision that resolves a
         singular value at their rounding level (10^-digits sigma_1, see
