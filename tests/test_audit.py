@@ -50,6 +50,24 @@ def test_quick_audit_writes_every_claim(quick_report: Path) -> None:
     readme = (quick_report / "README.md").read_text()
     for cid in CLAIM_IDS:
         assert f"### {cid}:" in readme
+    for section in ("## The printed formulas", "## Precision ladder", "Beyond the paper"):
+        assert section in readme
+
+
+def test_double_comparisons_are_recomputed_with_certified_numbers(quick_report: Path) -> None:
+    data = json.loads((quick_report / "claims.json").read_text())
+    claims = {c["id"]: c for c in data["claims"]}
+    for cid in ("C1", "C2", "C3", "C4"):
+        totals = claims[cid]["evidence"]["high_precision"]["totals"]
+        for kind, t in totals.items():
+            assert t["compared"] > 0, (cid, kind)
+            assert t["confirmed"] + t["flipped"] + t["undecided"] == t["compared"]
+    # the plain kind at exact scales has exact value +inf for both methods: never decided
+    assert claims["C1"]["evidence"]["high_precision"]["totals"]["plain"]["undecided"] > 0
+    ladder = data["precision"]["ladder"]
+    assert ladder["seed"] == data["seed"]
+    plain = [r["log10_median"] for r in ladder["summary"]["kruppa_plain"]]
+    assert plain == sorted(plain)  # grows with the working precision: rounding noise
 
 
 def test_report_numbers_come_from_the_data(quick_report: Path) -> None:

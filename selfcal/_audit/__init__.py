@@ -14,9 +14,11 @@ from typing import Any
 
 from selfcal._audit.claims import CLAIMS, Finding
 from selfcal._audit.config import CLAIM_IDS, CLAIM_TEXT, AuditConfig
+from selfcal._audit.precision import confirm_findings, ladder_data, ladder_markdown
 from selfcal._audit.render import finding_markdown, plot_finding, write_raw
 from selfcal._audit.sweeps import execution
-from selfcal._io import write_json_atomic, write_text_atomic
+from selfcal._io import dumps_json, write_json_atomic, write_text_atomic
+from selfcal._precision import plot_precision_ladder
 
 __all__ = ["AuditConfig", "config_from_args", "run_claims", "write_report", "run_audit", "PAPER"]
 
@@ -54,6 +56,13 @@ def _appendix_context() -> dict[str, Any]:
     }
 
 
+def _confirm(findings: dict[str, Finding], log: Log) -> None:
+    """Certified recomputation of the double-precision comparisons (issue 4)."""
+    start = time.perf_counter()
+    confirm_findings(findings)
+    log(f"high-precision confirmation ({time.perf_counter() - start:.1f} s)")
+
+
 def run_claims(cfg: AuditConfig, log: Log = _quiet) -> dict[str, Finding]:
     """Run the experiments of the selected claims (all by default); C14 reads the others."""
     selected = list(cfg.only) or list(CLAIM_IDS)
@@ -61,16 +70,18 @@ def run_claims(cfg: AuditConfig, log: Log = _quiet) -> dict[str, Finding]:
     if {"C12", "C13"} & set(selected):
         context.update(_appendix_context())
     findings: dict[str, Finding] = {}
-    order = [c for c in CLAIM_IDS if c in selected and c != "C14"] + (
-        ["C14"] if "C14" in selected else []
-    )
+    order = [c for c in CLAIM_IDS if c in selected]
     for i, cid in enumerate(order, 1):
+        if cid == "C14":
+            _confirm(findings, log)  # the synthesis reads the confirmed evidence
         start = time.perf_counter()
         finding = CLAIMS[cid](cfg, context)
         finding.claim = CLAIM_TEXT[cid][1]
         findings[cid] = finding
         context["findings"][cid] = finding
         log(f"[{i}/{len(order)}] {cid} {finding.verdict} ({time.perf_counter() - start:.1f} s)")
+    if "C14" not in order:
+        _confirm(findings, log)
     return findings
 
 
@@ -139,14 +150,26 @@ def write_report(
         from selfcal import __version__
 
         beyond: dict[str, Any] = {"findings": [], "markdown": ""}
+        precision: dict[str, Any] = {}
+        ladder_md = ""
         if not cfg.only:
             beyond = _beyond(cfg, staging / "beyond", log)
+            start = time.perf_counter()
+            ladder = ladder_data(cfg)
+            plot_precision_ladder(ladder, staging / "figures" / "precision_ladder.png")
+            write_text_atomic(staging / "data" / "precision_ladder.json", dumps_json(ladder))
+            ladder_md = ladder_markdown(ladder, "figures/precision_ladder.png")
+            precision = {
+                "ladder": {k: v for k, v in ladder.items() if k not in ("values", "exact")}
+            }
+            log(f"precision ladder ({time.perf_counter() - start:.1f} s)")
         claims_json = {
             "paper": PAPER,
             "version": __version__,
             "seed": cfg.seed,
             "settings": cfg.to_json(),
             "claims": [f.to_json() for f in findings.values()] + beyond["findings"],
+            "precision": precision,
         }
         write_json_atomic(staging / "claims.json", claims_json)
         appendix_md = ""
@@ -191,6 +214,7 @@ def write_report(
                     else []
                 ),
                 appendix_md,
+                ladder_md,
                 "## Claims",
                 "",
                 *sections,

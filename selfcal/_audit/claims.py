@@ -62,6 +62,9 @@ class Finding:
     evidence: dict[str, Any]
     raw: dict[str, dict[str, Any]] = field(default_factory=dict)
     figures: list[str] = field(default_factory=list)
+    #: monte_carlo runs whose comparisons the precision stage re-does (label -> runs; one run:
+    #: per-trial orderings, several: per-level summaries). Not serialised.
+    confirm_runs: dict[str, list[dict[str, Any]]] = field(default_factory=dict)
 
     def to_json(self) -> dict[str, Any]:
         return {
@@ -91,6 +94,7 @@ def _ordering_sweep(cfg: AuditConfig, experiment: str, n_images: int) -> dict[st
     for setting in settings_grid(cfg):
         result = run(cfg, experiment, setting, n_images=n_images)
         if setting.is_default:
+            default_run = result
             raw_default = {
                 "trial": np.arange(cfg.trials),
                 **{f"{m}_{k}": result[f"{m}_{k}"] for m in ("kruppa", "quadric") for k in KINDS},
@@ -99,7 +103,7 @@ def _ordering_sweep(cfg: AuditConfig, experiment: str, n_images: int) -> dict[st
             cell = ordering_cell(result, kind)
             cell.update(setting=setting.to_json(), holds=cell["quadric_larger"] == cell["trials"])
             cells.append(cell)
-    return {"cells": cells, "raw_default": raw_default}
+    return {"cells": cells, "raw_default": raw_default, "default_run": default_run}
 
 
 def _ordering_summary(cells: list[dict[str, Any]], n_text: str) -> tuple[str, str]:
@@ -128,6 +132,7 @@ def _ordering_summary(cells: list[dict[str, Any]], n_text: str) -> tuple[str, st
 def _claim_ordering(cfg: AuditConfig, cid: str, counts: tuple[int, ...]) -> Finding:
     evidence: dict[str, Any] = {"per_image_count": {}}
     raw: dict[str, dict[str, Any]] = {}
+    confirm: dict[str, list[dict[str, Any]]] = {}
     all_cells = []
     for n in counts:
         sweep = _ordering_sweep(cfg, cid, n)
@@ -136,6 +141,7 @@ def _claim_ordering(cfg: AuditConfig, cid: str, counts: tuple[int, ...]) -> Find
         all_cells.extend(sweep["cells"])
         evidence["per_image_count"][str(n)] = sweep["cells"]
         raw[f"{cid}_per_trial_n{n}"] = sweep["raw_default"]
+        confirm[f"{n} images, exact scales"] = [sweep["default_run"]]
     n_text = " and ".join(str(n) for n in counts) + " images"
     verdict, summary = _ordering_summary(all_cells, n_text)
     evidence["rounding_floor_cond"] = ROUNDING_FLOOR_COND
@@ -143,7 +149,7 @@ def _claim_ordering(cfg: AuditConfig, cid: str, counts: tuple[int, ...]) -> Find
         "C1": "3 images, exact scales: cond(B) > cond(A) in every trial",
         "C3": "4 and 5 images, exact scales: cond(B) > cond(A) always",
     }[cid]
-    return Finding(cid, title, "", verdict, summary, evidence, raw)
+    return Finding(cid, title, "", verdict, summary, evidence, raw, confirm_runs=confirm)
 
 
 # ------------------------------------------------------------------------------ noisy scales
@@ -186,8 +192,10 @@ def _noise_sweep(cfg: AuditConfig, experiment: str, n_images: int) -> dict[str, 
     idx = np.minimum((draws * cfg.trials).astype(np.intp), cfg.trials - 1)
     cells = []
     curves: dict[str, Any] = {}
+    default_runs: dict[str, list[dict[str, Any]]] = {}
     for setting in grid:
         for law in cfg.noise_laws:
+            level_runs = []
             stats_by_kind: dict[str, dict[str, list[float]]] = {
                 k: {
                     "mean_kruppa": [],
@@ -205,6 +213,7 @@ def _noise_sweep(cfg: AuditConfig, experiment: str, n_images: int) -> dict[str, 
                 r = run(
                     cfg, experiment, setting, n_images=n_images, scale_noise=level, noise_law=law
                 )
+                level_runs.append(r)
                 for kind in KINDS:
                     s = stats_by_kind[kind]
                     for m in ("kruppa", "quadric"):
@@ -248,6 +257,7 @@ def _noise_sweep(cfg: AuditConfig, experiment: str, n_images: int) -> dict[str, 
                     }
                 )
                 if setting.is_default:
+                    default_runs[law] = level_runs
                     curves[f"{law}_{kind}"] = {
                         "level": list(cfg.noise_levels),
                         **{
@@ -256,12 +266,13 @@ def _noise_sweep(cfg: AuditConfig, experiment: str, n_images: int) -> dict[str, 
                             if not k.startswith(("rounding", "mean_res", "std_res"))
                         },
                     }
-    return {"cells": cells, "curves": curves}
+    return {"cells": cells, "curves": curves, "default_runs": default_runs}
 
 
 def _claim_noise(cfg: AuditConfig, cid: str, counts: tuple[int, ...]) -> Finding:
     evidence: dict[str, Any] = {"per_image_count": {}, "curves": {}}
     raw: dict[str, dict[str, Any]] = {}
+    confirm: dict[str, list[dict[str, Any]]] = {}
     cells = []
     for n in counts:
         sweep = _noise_sweep(cfg, cid, n)
@@ -270,6 +281,8 @@ def _claim_noise(cfg: AuditConfig, cid: str, counts: tuple[int, ...]) -> Finding
         evidence["curves"][str(n)] = sweep["curves"]
         for name, curve in sweep["curves"].items():
             raw[f"{cid}_noise_curve_n{n}_{name}"] = curve
+        for law, runs in sweep["default_runs"].items():
+            confirm[f"{n} images, {law} law"] = runs
     verdict = verdict_from_cells(cells)
     meaningful = [c for c in cells if c["meaningful"]]
     default = [c for c in cells if c["setting"]["factor"] == "default" and c["noise_law"] == "std"]
@@ -291,7 +304,7 @@ def _claim_noise(cfg: AuditConfig, cid: str, counts: tuple[int, ...]) -> Finding
         "C2": "3 images, noisy scales: mean and variance of cond(B) exceed those of cond(A)",
         "C4": "4 and 5 images, noisy scales: as C2",
     }[cid]
-    return Finding(cid, title, "", verdict, summary, evidence, raw)
+    return Finding(cid, title, "", verdict, summary, evidence, raw, confirm_runs=confirm)
 
 
 # ------------------------------------------------------------------------ number of images

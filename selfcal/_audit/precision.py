@@ -1,0 +1,123 @@
+"""High-precision confirmation of the audit's double-precision comparisons, and the precision
+ladder (issue 4): which of the paper's numbers mean anything."""
+
+from __future__ import annotations
+
+import functools
+from typing import Any
+
+from selfcal._audit.claims import Finding
+from selfcal._audit.config import AuditConfig
+from selfcal._executor import run_sweep
+from selfcal._precision import confirm_monte_carlo, json_from_confirmation, precision_ladder
+
+__all__ = ["confirm_findings", "ladder_data", "ladder_markdown", "CONFIRMED_CLAIMS"]
+
+#: Claims whose comparisons are re-done with certified (arb) condition numbers: the per-trial
+#: orderings of C1 and C3, and the per-level means and spreads of C2 and C4, at the paper's
+#: setting (the runs each claim marks in ``Finding.confirm_runs``).
+CONFIRMED_CLAIMS = ("C1", "C2", "C3", "C4")
+
+
+def _totals(counts: dict[str, Any], keys: tuple[str, ...]) -> dict[str, int]:
+    out = {"compared": 0, "confirmed": 0, "flipped": 0, "undecided": 0, "certified": 0}
+    for key in keys:
+        for name in out:
+            out[name] += int(counts[key][name])
+    return out
+
+
+def _confirmation(runs: list[dict[str, Any]]) -> dict[str, Any]:
+    return json_from_confirmation(confirm_monte_carlo(runs))
+
+
+def confirm_findings(findings: dict[str, Finding]) -> None:
+    """Recompute every marked comparison of the findings with certified condition numbers, and
+    add the counts (confirmed, flipped, certified) to their evidence and summary."""
+    for cid in CONFIRMED_CLAIMS:
+        finding = findings.get(cid)
+        if finding is None or not finding.confirm_runs:
+            continue
+        per_run: dict[str, Any] = {}
+        totals: dict[str, dict[str, int]] = {}
+        labels = list(finding.confirm_runs)
+        tasks = [functools.partial(_confirmation, finding.confirm_runs[label]) for label in labels]
+        # certified arithmetic holds the GIL: processes, one per core
+        results = run_sweep(tasks, local="processes") if len(tasks) > 1 else [t() for t in tasks]
+        for label, counts in zip(labels, results, strict=True):
+            runs = finding.confirm_runs[label]
+            per_run[label] = counts
+            keys = ("per_trial",) if len(runs) == 1 else ("mean", "spread")
+            for kind, c in counts.items():
+                t = _totals(c, keys)
+                acc = totals.setdefault(kind, dict.fromkeys(t, 0))
+                for name, value in t.items():
+                    acc[name] += value
+        finding.evidence["high_precision"] = {"runs": per_run, "totals": totals}
+        what = (
+            "per-trial orderings"
+            if all(len(r) == 1 for r in finding.confirm_runs.values())
+            else "per-level mean and spread orderings"
+        )
+        finding.summary += (
+            "; certified recomputation of the "
+            + what
+            + ": "
+            + ", ".join(
+                f"{kind} {t['confirmed']}/{t['compared']} confirmed, {t['flipped']} flipped,"
+                f" {t['certified']} certified"
+                for kind, t in totals.items()
+            )
+        )
+
+
+def ladder_data(cfg: AuditConfig) -> dict[str, Any]:
+    """The precision ladder of the C1 setting (same trials at double, 30, 50, 100 digits)."""
+    return precision_ladder(
+        cfg.images, cfg.trials, cfg.seed, digits=cfg.precision_digits, experiment="C1"
+    )
+
+
+def ladder_markdown(data: dict[str, Any], figure: str) -> str:
+    """README section for the ladder, every number read from ``data``."""
+    labels = data["precisions"]
+    header = "| quantity | " + " | ".join(labels) + " | exact (certified) |"
+    rows = [header, "|" + "---|" * (len(labels) + 2)]
+    for key, rungs in data["summary"].items():
+        exact = data.get("exact", {}).get(key)
+        if exact is None:
+            exact_text = "-"
+        elif all(v == "inf" for v in exact["lower"]):
+            exact_text = "+inf (exact null vector)"
+        else:
+            err = rungs[0].get("max_relative_error")
+            exact_text = "finite" + (
+                f"; double's max rel. error {err:.2g}" if err is not None else ""
+            )
+        cells = [f"10^{r['log10_median']:.1f}" for r in rungs]
+        rows.append(
+            f"| median {key.replace('_', ' ')} | " + " | ".join(cells) + f" | {exact_text} |"
+        )
+    verdicts = []
+    for key, rungs in data["summary"].items():
+        steps = [r["median_log10_step"] for r in rungs[1:]]
+        moves = max(steps) if steps else 0.0
+        verdicts.append(
+            f"{key.replace('_', ' ')}: {'grows with the precision (rounding noise)' if moves > 1 else 'stable'}"
+            f" (largest median |log10 step| {moves:.2g})"
+        )
+    return "\n".join(
+        [
+            "## Precision ladder (C1 setting: exact scales, row-normalised)",
+            "",
+            f"The same {data['settings']['trials']} trials (seed {data['seed']}) recomputed from the"
+            " same draws at each working precision; the exact values are certified arb enclosures.",
+            "",
+            *rows,
+            "",
+            "; ".join(verdicts) + ".",
+            "",
+            f"![precision ladder]({figure})",
+            "",
+        ]
+    )
