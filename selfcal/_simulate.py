@@ -36,7 +36,8 @@ PAPER_K: NDArray[np.float64] = np.array([[1200.0, 0.2, 512.0], [0.0, 1200.0, 384
 #: The plane at infinity in the projective frame, section 3.3.
 PAPER_A: NDArray[np.float64] = np.array([-0.0057, 0.002, -0.2374])
 #: The last entry of H, section 3.3 ("d = 0.2^2").
-PAPER_D: float = 0.2**2
+#: (0.2**2 in floating point is 0.04000000000000001; the paper means 0.2^2 = 1/25 exactly.)
+PAPER_D: float = 0.04
 
 PairsMode = Literal["first", "all"]
 
