@@ -111,16 +111,21 @@ def test_fundamental_matrix_satisfies_the_epipolar_constraint(scene, points, dat
     xk = K @ (R @ X + t[:, None])
     residual = np.abs(np.einsum("ip,ij,jp->p", xk, F, x1))
     kF = _kappa_F(K, R, t, F)
-    scale = np.einsum("ip,ij,jp->p", np.abs(xk), np.abs(F), np.abs(x1)) * (1 + kF)
+    # sizes of the computed points (their own rounding is relative to these) and of F
+    size_x1 = np.abs(K) @ np.abs(X)
+    size_xk = np.abs(K) @ (np.abs(R) @ np.abs(X) + np.abs(t)[:, None])
+    scale = np.einsum("ip,ij,jp->p", size_xk, np.abs(F), size_x1) * (1 + kF)
     LEDGER.record("x_k^T F x_1, / (eps (1 + kappa_F) scale)", residual, EPS * scale)
     assert np.all(residual <= PRODUCT_FACTOR * EPS * scale)
-    # e'^T F = 0 and F e = 0 (e = image of camera k's centre in image 1)
+    # e'^T F = 0 and F e = 0 (e = image of camera k's centre in image 1, computed here)
     e_k = scene.sim.e[0, k]
     e_1 = K @ (-R.T @ t)
+    size_ek = np.abs(K) @ np.abs(t)
+    size_e1 = np.abs(K) @ (np.abs(R.T) @ np.abs(t))
     left = np.abs(e_k @ F)
     right = np.abs(F @ e_1)
-    assert np.all(left <= PRODUCT_FACTOR * EPS * (1 + kF) * (np.abs(e_k) @ np.abs(F)))
-    assert np.all(right <= PRODUCT_FACTOR * EPS * (1 + kF) * (np.abs(F) @ np.abs(e_1)))
+    assert np.all(left <= PRODUCT_FACTOR * EPS * (1 + kF) * (size_ek @ np.abs(F)))
+    assert np.all(right <= PRODUCT_FACTOR * EPS * (1 + kF) * (np.abs(F) @ size_e1))
 
 
 @given(scenes(), st.data())
