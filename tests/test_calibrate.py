@@ -17,9 +17,10 @@ from tests.strategies import EPS, LEDGER, intrinsics, make_scene, nonzero_scalar
 #: puts the computed null vector within (backward error ~ p eps sigma_1) / sigma_(c-1), i.e.
 #: a small multiple of eps kappa with kappa = sigma_1 / sigma_(c-1) of the equilibrated
 #: matrix; the closed-form factorisation C = K K^T adds a modest factor. Measured: the
-#: relative error of K is at most 47 eps kappa (A) and 12 eps kappa (B) over 16000 draws;
-#: 512 leaves a factor of 10.
-CALIBRATE_FACTOR = 512
+#: relative error of K is at most 0.08 eps kappa over the Hypothesis thorough profile (general
+#: position), and at most 47 eps kappa (A) / 12 eps kappa (B) over 16000 unconstrained draws
+#: (near-degenerate motions included); 64 covers both.
+CALIBRATE_FACTOR = 64
 #: intrinsics_from_conic on C = lambda K K^T built in float64: K K^T has rounding of a few eps
 #: times |K|^2 in every entry, so the closed form returns K to a few eps times the squared
 #: condition number of K relative to |K| (the factorisation loses up to cond(K) and the
