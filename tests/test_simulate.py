@@ -30,7 +30,9 @@ def test_simulate_defaults_are_the_papers_setting():
     sim = selfcal.simulate(3, 4, 1)
     assert np.array_equal(sim.K, selfcal.PAPER_K)
     assert selfcal.PAPER_K.tolist() == [[1200.0, 0.2, 512.0], [0.0, 1200.0, 384.0], [0.0, 0.0, 1.0]]
-    assert selfcal.PAPER_A.tolist() == [-0.0057, 0.002, -0.2374] and selfcal.PAPER_D == 0.2**2
+    assert (
+        selfcal.PAPER_A.tolist() == [-0.0057, 0.002, -0.2374] and selfcal.PAPER_D == 0.04
+    )  # "d = 0.2^2"
     assert np.array_equal(sim.H[3], np.append(selfcal.PAPER_A, selfcal.PAPER_D))
     assert sim.pairs == ((1, 2), (1, 3))
     assert sim.trials == 4 and sim.n_images == 3 and sim.seed == 1
