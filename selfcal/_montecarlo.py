@@ -44,8 +44,15 @@ from selfcal._geometry import (
 )
 from selfcal._linalg import CONDITION_KINDS, FIXED_COLUMN, row_normalize
 from selfcal._matrices import kruppa_matrix, quadric_matrix
-from selfcal._random import BLOCK_TRIALS, trial_draws
-from selfcal._simulate import _draw_plane, image_pairs, perturb_scales, simulate
+from selfcal._random import BLOCK_TRIALS
+from selfcal._simulate import (
+    _draw_plane,
+    _motion_draws,
+    image_pairs,
+    pair_motions,
+    perturb_scales,
+    simulate,
+)
 from selfcal._validation import positive_int
 
 __all__ = ["monte_carlo", "DEFAULT_CHUNK_TRIALS", "METHODS", "MOTION_PARAMETERS"]
@@ -108,32 +115,25 @@ def _motion(plan: _Plan, start: int, stop: int) -> dict[str, Any]:
     checks that continuous random draws cannot trip (a zero translation, two images with one
     centre for ``pairs="all"``); a zero row would still be caught by the row normalisation."""
     seed, experiment = plan.seed, plan.experiment
-    lo, hi = plan.angle_low, plan.angle_high
-    axes, angles, translations = [], [], []
-    for image in range(2, plan.n_images + 1):
-        axes.append(trial_draws(seed, experiment, "axis", image, (3,), start, stop))
-        u = trial_draws(seed, experiment, "angle", image, (), start, stop, "uniform")
-        angles.append(lo + (hi - lo) * u)
-        z = trial_draws(seed, experiment, "translation", image, (3,), start, stop)
-        if plan.translation_law == "sphere":
-            z = z / np.linalg.norm(z, axis=-1, keepdims=True)
-        translations.append(plan.translation_scale * z)
-    R = rotation_from_axis_angle(np.stack(axes, axis=1), np.stack(angles, axis=1))
-    t = np.stack(translations, axis=1)
+    axes, angles, t = _motion_draws(
+        plan.n_images,
+        seed,
+        experiment,
+        plan.angle_low,
+        plan.angle_high,
+        plan.translation_scale,
+        plan.translation_law,
+        start,
+        stop,
+    )
+    R = rotation_from_axis_angle(axes, angles)
     K = plan.K
     out: dict[str, Any] = {}
     if "kruppa" in plan.methods:
         if plan.pairs == "first":
             R_pair, t_pair = R, t
         else:
-            index = image_pairs(plan.n_images, "all")
-            eye = np.broadcast_to(np.eye(3), R.shape[:-3] + (1, 3, 3))
-            R_all = np.concatenate([eye, R], axis=-3)
-            t_all = np.concatenate([np.zeros(t.shape[:-2] + (1, 3)), t], axis=-2)
-            i = np.array([p[0] - 1 for p in index])
-            j = np.array([p[1] - 1 for p in index])
-            R_pair = R_all[..., j, :, :] @ np.swapaxes(R_all[..., i, :, :], -1, -2)
-            t_pair = t_all[..., j, :] - (R_pair @ t_all[..., i, :, None])[..., 0]
+            R_pair, t_pair, *_ = pair_motions(R, t, image_pairs(plan.n_images, "all"))
         Kinv = plan.K_inverse
         out["F"] = np.swapaxes(Kinv, -1, -2) @ cross_matrix(t_pair) @ R_pair @ Kinv
         out["e"] = epipole_from_motion(K, t_pair)

@@ -119,6 +119,25 @@ class Simulation:
         return int(self.R.shape[-3]) + 1
 
 
+def pair_motions(
+    R: NDArray[Any], t: NDArray[Any], index: tuple[tuple[int, int], ...]
+) -> tuple[NDArray[Any], NDArray[Any], NDArray[Any], NDArray[np.intp], NDArray[np.intp]]:
+    """Relative motions of the image pairs ``index`` (1-based (i, j)) from the motions (R, t)
+    of images 2..n relative to image 1: ``R_ij = R_j R_i^T``, ``t_ij = t_j - R_ij t_i``.
+
+    Returns ``R_pair, t_pair`` and, for checks, ``t_all`` (every image's t, image 1's = 0) and
+    the 0-based image indices ``i, j`` of each pair.
+    """
+    eye = np.broadcast_to(np.eye(3, dtype=R.dtype), R.shape[:-3] + (1, 3, 3))
+    R_all = np.concatenate([eye, R], axis=-3)
+    t_all = np.concatenate([np.zeros(t.shape[:-2] + (1, 3), dtype=t.dtype), t], axis=-2)
+    i = np.array([p[0] - 1 for p in index])
+    j = np.array([p[1] - 1 for p in index])
+    R_pair = R_all[..., j, :, :] @ np.swapaxes(R_all[..., i, :, :], -1, -2)
+    t_pair = t_all[..., j, :] - (R_pair @ t_all[..., i, :, None])[..., 0]
+    return R_pair, t_pair, t_all, i, j
+
+
 def simulation_from_motion(
     K: Any,
     R: Any,
@@ -163,13 +182,7 @@ def simulation_from_motion(
     if pairs == "first":
         R_pair, t_pair = R, t
     else:
-        eye = np.broadcast_to(np.eye(3, dtype=R.dtype), R.shape[:-3] + (1, 3, 3))
-        R_all = np.concatenate([eye, R], axis=-3)
-        t_all = np.concatenate([np.zeros(t.shape[:-2] + (1, 3), dtype=t.dtype), t], axis=-2)
-        i = np.array([p[0] - 1 for p in index])
-        j = np.array([p[1] - 1 for p in index])
-        R_pair = R_all[..., j, :, :] @ np.swapaxes(R_all[..., i, :, :], -1, -2)
-        t_pair = t_all[..., j, :] - (R_pair @ t_all[..., i, :, None])[..., 0]
+        R_pair, t_pair, t_all, i, j = pair_motions(R, t, index)
         if t_pair.dtype != object:
             # images i and j with one centre: t_pair is rounding, not a translation (F noise)
             size = np.abs(t_all[..., j, :]).max(axis=-1) + np.abs(t_all[..., i, :]).max(axis=-1)
