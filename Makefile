@@ -22,6 +22,7 @@ audit: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) bench/run.py
+	$(PY) bench/precision.py
 
 codegen: $(STAMP)
 	$(PY) -m symbolic.codegen

@@ -26,6 +26,7 @@ from selfcal._exact import (
     rotation_from_cayley,
     simulation_from_rationals,
 )
+from selfcal._executor import merge_monte_carlo, run_sweep, split_monte_carlo
 from selfcal._geometry import (
     cross_matrix,
     dual_quadric_from_homography,
@@ -113,7 +114,10 @@ __all__ = [
     "kruppa_blocks",
     "kruppa_matrix",
     "kruppa_scale_from_intrinsics",
+    "merge_monte_carlo",
     "monte_carlo",
+    "run_sweep",
+    "split_monte_carlo",
     "monte_carlo_certified",
     "monte_carlo_precise",
     "null_space_exact",
