@@ -15,6 +15,8 @@ $(STAMP): pyproject.toml
 
 test: $(STAMP)
 	$(PY) -m symbolic.codegen --check
+	$(PY) -m ruff check selfcal symbolic tests bench
+	$(PY) -m mypy
 	$(PY) -m pytest
 
 audit: $(STAMP)
