@@ -5,6 +5,10 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -21,7 +25,13 @@ from selfcal._beyond._crosscheck import (
 from selfcal._beyond._crosscheck_run import AGREEMENT_TOL, SPECIAL_RIG
 from selfcal._beyond._experiment import METHODS, run_end_to_end
 from selfcal._beyond._gauge import GAUGE_TOL_FACTOR, UNITS, matrices_in_gauge
-from selfcal._beyond._methods import REFINE_TOL, _theta, kruppa_residuals
+from selfcal._beyond._methods import (
+    REFINE_TOL,
+    _theta,
+    kruppa_residuals,
+    refine_kruppa,
+    refine_quadric,
+)
 from selfcal._beyond._reconstruct import normalizing_intrinsics, projective_reconstruction
 from selfcal._beyond._scene import OTHER_RIG, PAPER_RIG, pixels_with_noise, scene_from_config
 from selfcal._beyond._stats import stratified_spearman
@@ -34,7 +44,7 @@ from selfcal._io import dumps_json
 from selfcal._validation import EPS
 from tests.strategies import log_uniform, scenes
 
-#: Levenberg-Marquardt stops when the relative step falls below REFINE_TOL; the minimiser's
+#: The refinement stops when the relative step falls below REFINE_TOL; the minimiser's
 #: error is then about that step times the condition number of the residuals' Jacobian, which
 #: is below 1e2 at the truth on these rigs (checked as a premise in the test). 1e3 REFINE_TOL
 #: covers that with margin; a wrong local solution or an unconverged refinement errs by >1e-3.
@@ -295,6 +305,67 @@ def test_end_to_end_is_reproducible() -> None:
     for key, value in a.items():
         if isinstance(value, np.ndarray):
             assert np.array_equal(value, b[key], equal_nan=True), key
+
+
+# The stage of the determinism regression below: the zero-noise quadric refinement of the
+# "other" rig with the default run's seed and trial count. Its trial 16 refines to a nearly
+# degenerate Jacobian (fx -> 0), where MINPACK ("lm", the refinement's former minimiser) read one
+# element past the Jacobian: with it, MALLOC_PERTURB_=1 and =77 gave different outputs
+# (valid_refined_quadric[16] False vs True).
+_HEAP_STAGE = """
+import hashlib, json, sys
+import numpy as np
+from selfcal._beyond._experiment import run_end_to_end
+from selfcal._beyond._scene import OTHER_RIG
+data = run_end_to_end(OTHER_RIG, 40, 20060104, levels=(0.0,), methods=("quadric",))
+digest = hashlib.sha256()
+for key in sorted(k for k in data if k != "meta"):
+    digest.update(key.encode())
+    digest.update(np.ascontiguousarray(data[key]).tobytes())
+fresh = np.empty(4096)  # a fresh heap block: its bytes show the fill MALLOC_PERTURB_ sets
+json.dump({"stage": digest.hexdigest(), "heap": hashlib.sha256(fresh.tobytes()).hexdigest()}, sys.stdout)
+"""
+
+
+def test_refinement_does_not_depend_on_uninitialised_heap_memory() -> None:
+    """The same stage in two processes whose heaps hold different bytes (glibc's
+    MALLOC_PERTURB_ fills allocated and freed blocks with a pattern) gives identical arrays."""
+    root = Path(__file__).resolve().parents[1]
+    procs = []
+    for pattern in ("1", "77"):
+        env = {**os.environ, "MALLOC_PERTURB_": pattern, "PYTHONPATH": str(root)}
+        procs.append(subprocess.Popen(
+            [sys.executable, "-c", _HEAP_STAGE], cwd=root, env=env,
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        ))
+    outs = []
+    for proc in procs:
+        stdout, stderr = proc.communicate(timeout=120)
+        assert proc.returncode == 0, stderr
+        outs.append(json.loads(stdout))
+    if outs[0]["heap"] == outs[1]["heap"]:  # control: the two heaps must really differ
+        pytest.skip("MALLOC_PERTURB_ is not honoured here (not glibc): the heaps cannot be varied")
+    assert outs[0]["stage"] == outs[1]["stage"]
+
+
+def test_refinement_does_not_run_minpack(monkeypatch) -> None:
+    """The root cause of the heap dependence, pinned on any platform: SciPy 1.17's MINPACK
+    (``least_squares(method="lm")``) reads past the end of the Jacobian, so the refinement of
+    more than one unknown must not call it (_methods.REFINE_METHOD)."""
+    from scipy.optimize import _minpack
+
+    def refuse(*args: object) -> None:
+        raise AssertionError("the refinement called MINPACK's lmder")
+
+    monkeypatch.setattr(_minpack, "_lmder", refuse)
+    scene = scene_from_config(OTHER_RIG, 1, 5)
+    sim = selfcal.simulation_from_motion(scene.K, scene.R, scene.t, pairs="all")
+    K0 = normalizing_intrinsics(OTHER_RIG.width, OTHER_RIG.height)
+    kruppa = refine_kruppa(sim.F[0], sim.e[0], K0)
+    x = pixels_with_noise(scene, 0.0, 5)
+    _, P, _ = projective_reconstruction(sim.F[:, 0], x, K0)
+    quadric = refine_quadric(P[0, 1:], K0, np.zeros(3))
+    assert kruppa.nfev > 1 and quadric.nfev > 1  # both iterated (the patched lmder was reachable)
 
 
 @pytest.mark.thorough

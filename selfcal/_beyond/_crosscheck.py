@@ -73,6 +73,9 @@ def focal_from_fundamental_kruppa(F: Any, principal_point: Any) -> tuple[float, 
         r, J = kruppa_residuals(np.array([q[0], q[0], 0.0, 0.0, 0.0]), G[None], E)
         return r, (J[:, 0] + J[:, 1])[:, None]
 
+    # MINPACK ("lm") is safe here, unlike in _methods.REFINE_METHOD: with one unknown its qrfac
+    # never recomputes a column norm (that loop runs over the columns after the pivot), so the
+    # read past the Jacobian cannot happen
     fit = least_squares(
         lambda q: fun(q)[0], np.array([np.sqrt(u[0])]), jac=lambda q: fun(q)[1], method="lm",
         xtol=REFINE_TOL, ftol=REFINE_TOL, gtol=REFINE_TOL,

@@ -14,6 +14,9 @@ scale factors estimated (not given, unlike the paper's section 3.3).
 * Nonlinear refinement of each with :func:`scipy.optimize.least_squares` on its own
   scale-free residuals (each side divided by its Frobenius norm, so the scale is eliminated):
   over the five entries of K for Kruppa, over K and the plane at infinity for the quadric.
+  The minimiser is SciPy's trust-region method ``"trf"`` (without bounds: a Levenberg-Marquardt
+  trust region whose subproblem is solved exactly from an SVD of the Jacobian), not MINPACK's
+  ``"lm"``: see :data:`REFINE_METHOD`.
 
 The "normalised" variants run the same code in Pollefeys' normalised image coordinates
 ``x_N = K_N^-1 x`` (``F_N = K_N^T F K_N``, ``e'_N = K_N^-1 e'``, ``P_N = K_N^-1 P``) and map
@@ -51,6 +54,7 @@ __all__ = [
     "ALTERNATION_MAX_ITER",
     "ALTERNATION_TOL",
     "POLLEFEYS_WEIGHTS",
+    "REFINE_METHOD",
 ]
 
 #: Most rounds of the scale / null-vector alternation. Measured on the rigs of the experiment:
@@ -82,16 +86,33 @@ POLLEFEYS_WEIGHTS: dict[str, float] = {
     "principal": 1 / 0.1,
 }
 
+#: The minimiser of the refinement, :func:`scipy.optimize.least_squares` ``method``. Not
+#: ``"lm"``: the C port of MINPACK in the installed SciPy (1.17.1) reads past the end of the
+#: Jacobian. Its ``qrfac`` recomputes a pivot column's norm as ``enorm(m - j, a + (j + 1) +
+#: lda k)``, one element more than the column holds below row j (seen in the binary; valgrind:
+#: "invalid read of size 8, 0 bytes after a block of size 1536", the 24 x 8 quadric Jacobian).
+#: The recomputation runs when a column nearly cancels (a near-degenerate Jacobian); for the
+#: last column the extra element is whatever the heap holds there, so the same seed gave
+#: different refined quadric results from run to run (an off-by-one in MINPACK is fixed
+#: upstream by scipy/scipy#24323). ``"trf"`` is NumPy and LAPACK code without it; with the
+#: tolerances below it reaches the same minima (measured on the paper's rig at 1 and 2 px:
+#: the converged Kruppa costs agree with ``"lm"`` to a relative 3e-13).
+REFINE_METHOD = "trf"
+
 #: Tolerances of the nonlinear refinement (relative change of parameters and cost): the
 #: residuals are differences of unit-norm matrices, computed to ~10 eps; 1e4 eps stops the
-#: Levenberg-Marquardt iteration once it is at the rounding floor of a problem with a
-#: condition number up to ~1e3, and makes the zero-noise solution exact to ~1e-12.
+#: iteration once it is at the rounding floor of a problem with a condition number up to
+#: ~1e3, and makes the zero-noise solution exact to ~1e-12. Only ``ftol`` and ``xtol`` are
+#: used: ``"trf"``'s ``gtol`` bounds the absolute gradient ``||J^T r||_inf`` (MINPACK's is a
+#: scale-free cosine), which in pixel units is tiny far from the minimum (measured: stops at
+#: 1e-3 relative error in K at zero noise), so it is switched off (``gtol=None``).
 REFINE_TOL = 1e4 * EPS
 
 #: Evaluations of the residual (and Jacobian) allowed per refinement. Measured on the rigs of
-#: the experiment: the normalised routes converge in a median of 3-60 evaluations; the pixel
-#: routes, badly scaled, often take several hundred. 100 bounds the run time; a refinement
-#: stopped there keeps its last iterate and is reported as not converged.
+#: the experiment (default run): median 6-9 evaluations, 90th percentile 15-53, except the
+#: pixel-coordinate quadric on the paper's rig, badly scaled, whose median reaches the cap.
+#: 100 bounds the run time; a refinement stopped there keeps its last iterate and is
+#: reported as not converged.
 REFINE_MAX_NFEV = 100
 
 #: Largest |eigenvalue| of a rank-3-enforced Omega* of the wrong sign, relative to the largest,
@@ -331,7 +352,8 @@ class Refinement:
     valid : bool
         K is finite with C positive definite.
     converged : bool
-        MINPACK reported convergence (status > 0) within :data:`REFINE_MAX_NFEV` evaluations.
+        ``least_squares`` reported convergence (status > 0: the ``ftol`` or ``xtol`` test of
+        :data:`REFINE_TOL`) within :data:`REFINE_MAX_NFEV` evaluations.
     nfev : int
     """
 
@@ -413,14 +435,14 @@ def _least_squares(fun: Any, start: NDArray[np.float64]) -> Any:
         return cache["J"]
 
     return least_squares(
-        residual, start, jac=jacobian, method="lm", x_scale="jac",
-        xtol=REFINE_TOL, ftol=REFINE_TOL, gtol=REFINE_TOL, max_nfev=REFINE_MAX_NFEV,
+        residual, start, jac=jacobian, method=REFINE_METHOD, x_scale="jac",
+        xtol=REFINE_TOL, ftol=REFINE_TOL, gtol=None, max_nfev=REFINE_MAX_NFEV,
     )
 
 
 def refine_kruppa(F: Any, e: Any, K_init: Any) -> Refinement:
-    """Levenberg-Marquardt on the scale-free Kruppa residuals of one trial
-    (:func:`kruppa_residuals`, analytic Jacobian), over the five entries of K.
+    """Trust-region least squares (:data:`REFINE_METHOD`) on the scale-free Kruppa residuals
+    of one trial (:func:`kruppa_residuals`, analytic Jacobian), over the five entries of K.
 
     Parameters
     ----------
@@ -440,8 +462,9 @@ def refine_kruppa(F: Any, e: Any, K_init: Any) -> Refinement:
 
 
 def refine_quadric(P: Any, K_init: Any, b_init: Any) -> Refinement:
-    """Levenberg-Marquardt on the scale-free dual-quadric residuals of one trial
-    (:func:`quadric_residuals`, analytic Jacobian), over K and the plane at infinity (b, 1).
+    """Trust-region least squares (:data:`REFINE_METHOD`) on the scale-free dual-quadric
+    residuals of one trial (:func:`quadric_residuals`, analytic Jacobian), over K and the plane
+    at infinity (b, 1).
 
     Parameters
     ----------

@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 
 from selfcal._beyond._gauge import GAUGES
+from selfcal._beyond._methods import REFINE_METHOD
 from selfcal._beyond._report import fmt, save_figure
 
 __all__ = ["figure_error_vs_noise", "figure_condition_vs_error", "figure_gauge_table", "markdown"]
@@ -147,8 +148,8 @@ def markdown(ctx: dict[str, Any]) -> str:
         " eight-point (`cv2.findFundamentalMat`, `FM_8POINT`) on all image pairs, a projective reconstruction"
         " (canonical cameras from F12, triangulation, resection, "
         f"{ctx['reconstruction_rounds']} rounds of re-triangulation and re-resection), the scale factors"
-        " estimated (not given), linear steps, then Levenberg-Marquardt refinement"
-        " (`scipy.optimize.least_squares`) on each route's own scale-free residuals.",
+        " estimated (not given), linear steps, then a trust-region least-squares refinement"
+        f" (`scipy.optimize.least_squares`, method `{REFINE_METHOD}`) on each route's own scale-free residuals.",
         "",
         "Rigs: " + "; ".join(
             f"**{c}**: {runs[c]['meta']['config']['n_images']} images of {runs[c]['meta']['config']['width']}x"
@@ -181,7 +182,7 @@ def markdown(ctx: dict[str, Any]) -> str:
     lines += ["### B2 and B5: which route calibrates better, and does normalisation matter?", "",
               "Median relative error (RMS of the five parameters over the mean focal length) of the refined"
               " estimate; in parentheses the failure rate (no positive-definite C) and the share not"
-              " converged (linear: the scale alternation; refined: Levenberg-Marquardt within its evaluation"
+              " converged (linear: the scale alternation; refined: the least-squares refinement within its evaluation"
               " cap, the last iterate kept).", ""]
     for cname, data in runs.items():
         levels = data["meta"]["levels"]
