@@ -194,6 +194,18 @@ def write_report(
                 " report names), `ill-posed` (the quantity is undefined or meaningless as stated),"
                 " `inconclusive`.",
                 "",
+                "Each claim about condition numbers is measured with three kinds (the paper does not"
+                " say which it used): `plain` = sigma_max/sigma_min (MATLAB's cond; at exact scales"
+                " sigma_min is 0, so the double value is rounding noise and the kind is marked"
+                " ill-posed there), `effective` = sigma_max/sigma_(c-1) (the conditioning of the null"
+                " vector), `dehomogenised` = sigma_max/sigma_min without the column of c33 = 1 (the"
+                " least-squares problem of a linear calibration with K33 = 1). Every open choice of"
+                " the paper is swept one at a time around the default on the same motions; a cell is a"
+                " (setting, kind) pair. 'Certified recomputation': the comparisons at the paper's"
+                " setting recomputed from the same draws with python-flint arb enclosures;"
+                " `confirmed` = same order as double, `flipped` = opposite, `undecided` = the"
+                " intervals overlap or both exact values are +inf, `certified` = intervals disjoint.",
+                "",
                 "## Summary",
                 "",
                 _summary_table(findings),

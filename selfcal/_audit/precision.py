@@ -65,7 +65,7 @@ def confirm_findings(findings: dict[str, Finding]) -> None:
             + ": "
             + ", ".join(
                 f"{kind} {t['confirmed']}/{t['compared']} confirmed, {t['flipped']} flipped,"
-                f" {t['certified']} certified"
+                f" {t['undecided']} undecided, {t['certified']} certified"
                 for kind, t in totals.items()
             )
         )

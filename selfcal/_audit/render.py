@@ -416,6 +416,8 @@ TABLES: dict[str, Callable[[Finding], str]] = {
 
 def finding_markdown(finding: Finding, where: str, seed: int, raw_files: list[str]) -> str:
     lines = [
+        f'<a id="{finding.id.lower()}"></a>',
+        "",
         f"### {finding.id}: {finding.title}",
         "",
         f"*Claim ({where})*: {finding.claim}",
