@@ -129,6 +129,30 @@ def _ratio(num: NDArray[np.float64], den: NDArray[np.float64]) -> NDArray[np.flo
     return out
 
 
+def check_kind(kind: Any, fixed: Any, shape: tuple[int, ...]) -> int | None:
+    """Validate ``kind`` / ``fixed`` for matrices of ``shape``; the removed column or None."""
+    rows, cols = shape[-2:]
+    if kind not in CONDITION_KINDS:
+        raise ValueError(f"kind: expected one of {sorted(CONDITION_KINDS)} but got {kind!r}")
+    if fixed is not None and kind != "dehomogenised":
+        raise ValueError(f"fixed: only meaningful for kind='dehomogenised' but got kind={kind!r}")
+    if kind == "dehomogenised":
+        column = FIXED_COLUMN if fixed is None else fixed
+        if (
+            isinstance(column, bool)
+            or not isinstance(column, int | np.integer)
+            or not 0 <= column < cols
+        ):
+            raise ValueError(f"fixed: expected a column index in [0, {cols}) but got {column!r}")
+        return int(column)
+    if kind == "effective" and (rows < cols - 1 or cols < 2):
+        raise ValueError(
+            f"M: the effective condition number needs at least c - 1 = {cols - 1} rows and 2"
+            f" columns but got shape {shape}"
+        )
+    return None
+
+
 def condition_number(
     M: Any,
     kind: ConditionKind = "plain",
@@ -170,29 +194,12 @@ def condition_number(
 
         return condition_number_precise(M, kind, precision, fixed=fixed)
     M = as_array(M, "M", (None, None), allow_object=False)
-    rows, cols = M.shape[-2:]
-    if kind not in CONDITION_KINDS:
-        raise ValueError(f"kind: expected one of {sorted(CONDITION_KINDS)} but got {kind!r}")
-    if fixed is not None and kind != "dehomogenised":
-        raise ValueError(f"fixed: only meaningful for kind='dehomogenised' but got kind={kind!r}")
-    if kind == "dehomogenised":
-        column = FIXED_COLUMN if fixed is None else fixed
-        if (
-            isinstance(column, bool)
-            or not isinstance(column, int | np.integer)
-            or not 0 <= column < cols
-        ):
-            raise ValueError(f"fixed: expected a column index in [0, {cols}) but got {column!r}")
-        M = np.delete(M, column, axis=-1)
-        sv = singular_values(M)
+    column = check_kind(kind, fixed, M.shape)
+    cols = M.shape[-1]
+    if column is not None:
+        sv = singular_values(np.delete(M, column, axis=-1))
         return _ratio(sv[..., 0], sv[..., -1])
-    if kind == "effective":
-        if rows < cols - 1 or cols < 2:
-            raise ValueError(
-                f"M: the effective condition number needs at least c - 1 = {cols - 1} rows and 2"
-                f" columns but got shape {M.shape}"
-            )
-        sv = singular_values(M)
-        return _ratio(sv[..., 0], sv[..., cols - 2])
     sv = singular_values(M)
+    if kind == "effective":
+        return _ratio(sv[..., 0], sv[..., cols - 2])
     return _ratio(sv[..., 0], sv[..., -1])

@@ -53,7 +53,7 @@ from selfcal._simulate import (
     perturb_scales,
     simulate,
 )
-from selfcal._validation import positive_int
+from selfcal._validation import distinct_names, positive_int
 
 __all__ = ["monte_carlo", "DEFAULT_CHUNK_TRIALS", "METHODS", "MOTION_PARAMETERS"]
 
@@ -201,17 +201,7 @@ def _chunk(plan: _Plan, start: int, stop: int) -> dict[str, NDArray[np.float64]]
     return out
 
 
-def _names(values: Any, name: str, allowed: Sequence[str]) -> tuple[str, ...]:
-    if isinstance(values, str) or not isinstance(values, Sequence) or not values:
-        raise ValueError(
-            f"{name}: expected a non-empty sequence from {list(allowed)} but got {values!r}"
-        )
-    for value in values:
-        if value not in allowed:
-            raise ValueError(f"{name}: expected names from {list(allowed)} but got {value!r}")
-    if len(set(values)) != len(values):
-        raise ValueError(f"{name}: expected distinct names but got {list(values)}")
-    return tuple(values)
+_names = distinct_names
 
 
 def _plan(

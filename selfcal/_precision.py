@@ -50,7 +50,7 @@ import mpmath
 import numpy as np
 from numpy.typing import NDArray
 
-from selfcal._linalg import CONDITION_KINDS, FIXED_COLUMN, row_normalize
+from selfcal._linalg import CONDITION_KINDS, FIXED_COLUMN, check_kind, row_normalize
 from selfcal._matrices import kruppa_matrix, quadric_matrix
 from selfcal._simulate import (
     PAPER_A,
@@ -62,7 +62,7 @@ from selfcal._simulate import (
     simulate,
     simulation_from_motion,
 )
-from selfcal._validation import as_array, positive_int
+from selfcal._validation import as_array, distinct_names, positive_int
 
 __all__ = [
     "DEFAULT_DIGITS",
@@ -209,28 +209,7 @@ def _mpmath_matrices(M: Any) -> NDArray[Any]:
     return np.asarray(np.frompyfunc(mpmath.mpf, 1, 1)(array), dtype=object)
 
 
-def _check_kind(kind: Any, fixed: Any, shape: tuple[int, ...]) -> int | None:
-    """Validate ``kind`` / ``fixed`` for matrices of ``shape``; the removed column or None."""
-    rows, cols = shape[-2:]
-    if kind not in CONDITION_KINDS:
-        raise ValueError(f"kind: expected one of {sorted(CONDITION_KINDS)} but got {kind!r}")
-    if fixed is not None and kind != "dehomogenised":
-        raise ValueError(f"fixed: only meaningful for kind='dehomogenised' but got kind={kind!r}")
-    if kind == "dehomogenised":
-        column = FIXED_COLUMN if fixed is None else fixed
-        if (
-            isinstance(column, bool)
-            or not isinstance(column, int | np.integer)
-            or not 0 <= column < cols
-        ):
-            raise ValueError(f"fixed: expected a column index in [0, {cols}) but got {column!r}")
-        return int(column)
-    if kind == "effective" and (rows < cols - 1 or cols < 2):
-        raise ValueError(
-            f"M: the effective condition number needs at least c - 1 = {cols - 1} rows and 2"
-            f" columns but got shape {shape}"
-        )
-    return None
+_check_kind = check_kind
 
 
 def _svd_mpmath(M: NDArray[Any]) -> NDArray[Any]:
@@ -521,17 +500,7 @@ class _Plan:
         }
 
 
-def _names(values: Any, name: str, allowed: Sequence[str]) -> tuple[str, ...]:
-    if isinstance(values, str) or not isinstance(values, Sequence) or not values:
-        raise ValueError(
-            f"{name}: expected a non-empty sequence from {list(allowed)} but got {values!r}"
-        )
-    for value in values:
-        if value not in allowed:
-            raise ValueError(f"{name}: expected names from {list(allowed)} but got {value!r}")
-    if len(set(values)) != len(values):
-        raise ValueError(f"{name}: expected distinct names but got {list(values)}")
-    return tuple(values)
+_names = distinct_names
 
 
 def _plan(

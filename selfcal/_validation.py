@@ -3,6 +3,7 @@ names what was expected and what came."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -96,3 +97,17 @@ def camera_matrix(K: Any) -> NDArray[Any]:
             f"K11 = {K[where][0, 0]}, K22 = {K[where][1, 1]}{_at(bad)}"
         )
     return K
+
+
+def distinct_names(values: Any, name: str, allowed: Any) -> tuple[str, ...]:
+    """A non-empty tuple of distinct names from ``allowed``, or a ``ValueError`` naming what came."""
+    if isinstance(values, str) or not isinstance(values, Sequence) or not values:
+        raise ValueError(
+            f"{name}: expected a non-empty sequence from {list(allowed)} but got {values!r}"
+        )
+    for value in values:
+        if value not in allowed:
+            raise ValueError(f"{name}: expected names from {list(allowed)} but got {value!r}")
+    if len(set(values)) != len(values):
+        raise ValueError(f"{name}: expected distinct names but got {list(values)}")
+    return tuple(values)
