@@ -1,10 +1,9 @@
-"""The predicted-error stage of the audit (selfcal/audit/_covariance.py): B7, C14 re-judged."""
+"""The predicted-error data of the audit (selfcal/audit/_covariance.py): parts, noise keys,
+sizes, and the validation's intervals."""
 
 from __future__ import annotations
 
 import json
-from functools import cache
-from typing import Any
 
 import numpy as np
 import pytest
@@ -12,50 +11,65 @@ import pytest
 from selfcal.audit import _covariance as ac
 
 
-@cache
-def _quick() -> tuple[dict[str, Any], dict[str, Any]]:
-    data = ac.covariance_data(20060104, quick=True)
-    return data, ac.covariance_findings(data)
-
-
-def test_quick_stage_produces_b7_of_the_finding_shape() -> None:
-    data, summary = _quick()
-    b7 = summary["B7"]
-    assert set(b7) == {"id", "title", "statement", "verdict", "summary", "evidence", "figures"}
-    assert b7["id"] == "B7"
-    assert b7["verdict"] in ("confirmed", "conditional", "refuted", "inconclusive")
-    assert summary["c14_verdict"] in ("confirmed", "conditional", "refuted", "inconclusive")
+def test_parts_cover_every_rig_and_merge_in_their_order() -> None:
+    parts = ac.covariance_parts(quick=True)
     size = ac.COVARIANCE_SIZES["quick"]
-    assert len(data["cells"]) == len(size["rigs"]) * size["geometries"] * 2 * len(size["sigmas"])
-    json.dumps({"data": data, "summary": summary}, allow_nan=False)
+    assert [p for p in parts if p[0] == "validation"] == [
+        ("validation", rig, float(s)) for rig in size["rigs"] for s in size["sigmas"]
+    ]
+    firsts = [int(p[2]) for p in parts if p[0] == "ranking"]
+    assert firsts == list(range(0, size["geometries"], size["chunk"]))
+    with pytest.raises(ValueError, match="'validation' or 'ranking'"):
+        ac.covariance_part(20060104, True, ("nonsense", "other", 0.0))
 
 
-def test_every_share_carries_its_interval_and_the_report_reads_the_data() -> None:
-    data, summary = _quick()
-    a = summary["agreement"]
-    assert a["low"] <= a["share"] <= a["high"]
-    for row in summary["c14"].values():
-        if row["share"] is not None:
-            assert row["low"] <= row["share"] <= row["high"]
-    text = ac.covariance_markdown(summary, data, "rho 0.47")
-    assert f"{a['agree']} of {a['trials']} geometries" in text
-    assert "B1's condition-number rho: rho 0.47" in text
-    assert text.strip().splitlines()[-1].startswith("**C14 re-judged")
+def test_quick_data_has_every_cell_and_geometry_and_is_json() -> None:
+    data = ac.covariance_data(20060104, quick=True)
+    size = ac.COVARIANCE_SIZES["quick"]
+    assert len(data["cells"]) == len(size["rigs"]) * 2 * len(size["sigmas"])
+    assert [g["geometry"] for g in data["geometries"]] == list(range(size["geometries"]))
+    assert all(c["draws"] == size["validation_draws"] for c in data["cells"])
+    json.dumps(data, allow_nan=False)
 
 
-def test_intervals_are_exact_binomial_and_chi_square() -> None:
-    assert ac._clopper_pearson(0, 0) == (None, None)
-    low, high = ac._clopper_pearson(5, 10)
-    assert low == pytest.approx(0.187, abs=1e-3) and high == pytest.approx(0.813, abs=1e-3)
-    assert ac._clopper_pearson(10, 10)[1] == 1.0
-    lo, hi = ac._ratio_interval(1.0, 1000)
-    assert lo < 1.0 < hi and hi - lo < 0.1
+def test_a_part_does_not_depend_on_the_other_parts() -> None:
+    """Parts keyed by (seed, experiment, rig, camera, trial): computing one alone gives the
+    numbers it has in the whole run."""
+    data = ac.covariance_data(20060104, quick=True)
+    last = ac.covariance_parts(quick=True)[-1]
+    alone = ac.covariance_part(20060104, True, last)["geometries"]
+    assert alone == data["geometries"][-len(alone):]
+
+
+def test_the_noise_of_a_geometry_does_not_depend_on_the_chunk() -> None:
+    from selfcal.beyond._scene import OTHER_RIG, scene_from_config
+
+    scene = scene_from_config(OTHER_RIG, 4, 20060104)
+    whole = ac._noise(scene, 20060104, "covariance/ranking", range(0, 4), 7)
+    part = ac._noise(scene, 20060104, "covariance/ranking", range(2, 4), 7)
+    np.testing.assert_array_equal(whole[2:], part)
+    other_seed = ac._noise(scene, 20060105, "covariance/ranking", range(2, 4), 7)
+    assert not np.array_equal(part, other_seed)
+
+
+def test_ratio_interval_is_chi_square() -> None:
+    lo, hi = ac.ratio_interval(1.0, ac.VALIDATION_DRAWS)
+    # observed RMS over 1000 draws: relative standard error 1 / sqrt(2000) ~ 0.022
+    assert lo < 1.0 < hi
+    assert hi - lo == pytest.approx(2 * 1.96 / np.sqrt(2 * ac.VALIDATION_DRAWS), rel=0.05)
+
+
+def test_zero_noise_misses_are_told_apart_by_size() -> None:
+    assert ac.zero_noise_class(1200.0 * (1 + 1e-9), 1200.0) == "exact"
+    assert ac.zero_noise_class(1200.0 * 1.005, 1200.0) == "short"
+    assert ac.zero_noise_class(1582.6, 1200.0) == "far"
+    assert ac.zero_noise_class(float("nan"), 1200.0) is None
 
 
 @pytest.mark.thorough
 def test_first_order_matches_1000_draws_on_a_well_conditioned_geometry() -> None:
-    """1000 noise draws at 0.1 px, the five-image rig, the dual quadric in normalised
-    coordinates: predicted / observed RMS of fx within the band (the audit uses fewer draws)."""
+    """1000 noise draws at 0.1 px, the five-image rig's second geometry, the dual quadric in
+    normalised coordinates: predicted / observed RMS of fx within the band."""
     import selfcal
     from selfcal.beyond._scene import OTHER_RIG, pixels_with_noise, scene_from_config
 

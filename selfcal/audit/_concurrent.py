@@ -27,7 +27,7 @@ from selfcal.audit._stages import (
     appendix_stage,
     beyond_stage,
     conformance_stage,
-    covariance_stage,
+    covariance_part_stage,
     critical_stage,
     ladder_stage,
 )
@@ -100,8 +100,13 @@ class ConcurrentStages(Stages):
             self._futures["critical"] = pool.submit(critical_stage, cfg, self._root / "critical")
         if "ladder" in wanted:
             self._futures["ladder"] = pool.submit(ladder_stage, cfg)
+        self._covariance: list[Future[Any]] = []
         if "covariance" in wanted:
-            self._futures["covariance"] = pool.submit(covariance_stage, cfg)
+            from selfcal.audit._covariance import covariance_parts
+
+            self._covariance = [
+                pool.submit(covariance_part_stage, cfg, part) for part in covariance_parts(cfg.quick)
+            ]
         if "conformance" in wanted:
             self._futures["conformance"] = pool.submit(conformance_stage, cfg)
         if "appendix" in wanted:
@@ -127,7 +132,11 @@ class ConcurrentStages(Stages):
         return self._result("ladder")
 
     def covariance(self, cfg: AuditConfig) -> dict[str, Any]:
-        return self._result("covariance")
+        from selfcal.audit._covariance import covariance_merge
+
+        if not self._covariance:
+            raise ValueError(f"stage: expected one of {sorted(self._futures)} but got 'covariance'")
+        return covariance_merge(cfg.seed, cfg.quick, [f.result() for f in self._covariance])
 
     def conformance(self, cfg: AuditConfig) -> dict[str, Any]:
         return self._result("conformance")
@@ -146,6 +155,6 @@ class ConcurrentStages(Stages):
 
     def close(self) -> None:
         """Cancel what has not started and remove the scratch folder."""
-        for future in self._futures.values():
+        for future in [*self._futures.values(), *self._covariance]:
             future.cancel()
         shutil.rmtree(self._root, ignore_errors=True)

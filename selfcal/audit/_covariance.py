@@ -1,111 +1,177 @@
-"""The predicted calibration error: first-order covariance against Monte Carlo, finding B7 and
-the re-judgement of C14 by an intrinsic-in-pixels measure.
+"""The predicted calibration error: the data of finding B7 and of the re-judgement of C14.
 
-For fixed rig geometries (the end-to-end study's rigs, :mod:`selfcal.beyond`), the first-order
-standard deviation of fx, ``sigma * ||d fx / d x||`` at the noise-free images
-(:func:`selfcal.calibrate_images`), is compared with the RMS error of fx over noise draws of the
-same geometry, per (rig, geometry, method, sigma). Then, across geometries: Spearman's rho of
-predicted against observed error per (rig, method) (beside B1's condition-number rho), the
-share of geometries in which the method predicted to be better is the one observed to be better
-(B7), and the share in which Kruppa's predicted error is lower (C14, the paper's headline, re-
-judged in pixels, per rig and image coordinates).
+Two measurements of the first-order standard deviation of fx, ``sigma * ||d fx / d x||`` at the
+noise-free images (:func:`selfcal.calibrate_images`; Hartley and Zisserman, sec. 5.2), against
+the RMS error of fx over noise draws of the same geometry (the end-to-end study's rigs,
+:mod:`selfcal.beyond`):
+
+* validation: one fixed geometry per rig (the rig's first), every noise level of
+  :data:`SIGMAS`, :data:`VALIDATION_DRAWS` draws per (rig, method, sigma) cell;
+* ranking: :data:`RANKING_GEOMETRIES` geometries per rig at :data:`RANKING_SIGMA`, each with
+  :data:`RANKING_DRAWS` draws, for Spearman's rho of predicted against observed error, the
+  per-geometry agreement of the two methods' orderings (B7), the share of geometries in which
+  Kruppa's predicted error is lower (C14 re-judged) and the ratio against the motion's spread
+  (where first order breaks down).
+
+The work is cut into parts (:func:`covariance_parts`) that read nothing of each other, run
+anywhere (:func:`covariance_part`) and are put together in a fixed order
+(:func:`covariance_merge`), so a pool of processes gives the same bytes as one process. Every
+noise draw is keyed by (seed, experiment, rig, camera, trial) with trial = geometry x draws +
+draw (:func:`selfcal._random.trial_draws`). Findings and rendering:
+:mod:`selfcal.audit._covariance_report`.
 """
 
 from __future__ import annotations
 
-import time
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.stats import beta
+from scipy.stats import chi2
 
 from selfcal._images import calibrate_images
-from selfcal.beyond._scene import (
-    OTHER_RIG,
-    PAPER_RIG,
-    RigConfig,
-    pixels_with_noise,
-    scene_from_config,
-)
-from selfcal.beyond._stats import BOOTSTRAP_RESAMPLES, CONFIDENCE, stratified_spearman
+from selfcal._random import trial_draws
+from selfcal.beyond._scene import OTHER_RIG, PAPER_RIG, RigConfig, Scene, scene_from_config
+from selfcal.beyond._stats import CONFIDENCE
 
 __all__ = [
     "COVARIANCE_SIZES",
     "RATIO_BAND",
+    "RANKING_SIGMA",
     "SIGMAS",
     "covariance_data",
-    "covariance_findings",
-    "covariance_markdown",
+    "covariance_merge",
+    "covariance_part",
+    "covariance_parts",
+    "ratio_interval",
+    "zero_noise_class",
 ]
 
 #: Pixel noise levels of the validation (px).
 SIGMAS = (0.1, 0.25, 0.5, 1.0)
 
-#: Validation holds in a cell when the ratio predicted / observed RMS error of fx lies in this
-#: band (first order within 25 %): judged on the ratio's interval (observed RMS over R draws has
-#: relative standard error ~1 / sqrt(2 R), the interval is chi-square based), so a cell with few
-#: draws is not failed for its sampling noise alone.
+#: A cell agrees with first order when the ratio predicted / observed RMS error of fx is
+#: consistent with this band (first order within 25 %), judged on the ratio's interval (the
+#: observed RMS over R draws has relative standard error ~1 / sqrt(2 R); the interval is
+#: chi-square based), so a cell is not failed for its sampling noise alone.
 RATIO_BAND = (0.8, 1.25)
 
-#: The validation is claimed for sigma up to this level (px), in at least this share of cells.
-VALIDATION_MAX_SIGMA = 0.5
-VALIDATION_SHARE = 0.9
-
-#: B7 is confirmed when the lower end of the interval of the agreement share reaches this value
-#: (the prediction picks the better method in 4 of 5 geometries at least); conditional when it
-#: only beats a coin (0.5).
-AGREEMENT_TARGET = 0.8
+#: Noise draws per validation cell: the ratio's 95 % interval is then about +-4.4 %, narrow
+#: next to the band's 25 %.
+VALIDATION_DRAWS = 1000
 
 #: The noise level of the ranking, B7 and the C14 re-judgement (px).
 RANKING_SIGMA = 0.5
 
-#: Work per run: geometries per rig, noise draws per (geometry, sigma), rigs. The default is as
-#: small as a verdict allows: 30 draws per cell (the thorough test uses 1000, see
-#: tests/test_audit_covariance.py) and three geometries per rig, each needing the Jacobian of
-#: four routes (measured at the default seed on the 2-core machine: 6.4 s unloaded, 61 s at
-#: load average 8); quick is a smoke test.
+#: Geometries per rig of the ranking: Spearman's rho of 20 pairs has a bootstrap interval of
+#: about +-0.2 near rho = 0.8, narrow enough to tell 0.8 from B1's 0.47.
+RANKING_GEOMETRIES = 20
+
+#: Noise draws per ranking geometry: the observed RMS to about +-14 % (95 %).
+RANKING_DRAWS = 100
+
+#: Geometries per ranking part: a part is a few seconds of work, so the two cores stay busy.
+RANKING_CHUNK = 5
+
+#: Work per run. The default is the size described above (measured on the 2-core machine at
+#: the default seed: about 70 s of CPU, spread over the pool); quick is a smoke test.
 COVARIANCE_SIZES: dict[str, dict[str, Any]] = {
-    "default": {"geometries": 3, "draws": 30, "rigs": ("paper", "other"), "sigmas": SIGMAS},
-    "quick": {"geometries": 2, "draws": 12, "rigs": ("other",), "sigmas": (0.25, 1.0)},
+    "default": {
+        "rigs": ("paper", "other"), "sigmas": SIGMAS, "validation_draws": VALIDATION_DRAWS,
+        "geometries": RANKING_GEOMETRIES, "ranking_draws": RANKING_DRAWS,
+        "ranking_sigma": RANKING_SIGMA, "chunk": RANKING_CHUNK,
+    },
+    "quick": {
+        "rigs": ("other",), "sigmas": (0.25, 1.0), "validation_draws": 40,
+        "geometries": 4, "ranking_draws": 12, "ranking_sigma": 0.25, "chunk": 2,
+    },
 }
 
 METHODS = ("kruppa", "quadric")
 COORDINATES = {"normalised": True, "pixels": False}
-_RIGS = {"paper": PAPER_RIG, "other": OTHER_RIG}
+RIGS: dict[str, RigConfig] = {"paper": PAPER_RIG, "other": OTHER_RIG}
 
-Progress = Callable[[str], None]
-
-
-def _quiet(_: str) -> None:
-    return None
+Part = tuple[str, str, float]
 
 
-def _clopper_pearson(k: int, n: int) -> tuple[float | None, float | None]:
-    """Exact binomial interval of a share k / n at :data:`CONFIDENCE`."""
-    if n == 0:
-        return None, None
-    alpha = 1 - CONFIDENCE
-    low = 0.0 if k == 0 else float(beta.ppf(alpha / 2, k, n - k + 1))
-    high = 1.0 if k == n else float(beta.ppf(1 - alpha / 2, k + 1, n - k))
-    return low, high
-
-
-def _ratio_interval(ratio: float, draws: int) -> tuple[float, float]:
+def ratio_interval(ratio: float, draws: int) -> tuple[float, float]:
     """Interval of predicted / observed RMS: observed^2 * R / true^2 ~ chi^2(R) under a
     Gaussian first-order error, so the ratio's interval is ratio * sqrt(chi2 quantiles / R)."""
-    from scipy.stats import chi2
-
     alpha = 1 - CONFIDENCE
     lo = ratio * np.sqrt(chi2.ppf(alpha / 2, draws) / draws)
     hi = ratio * np.sqrt(chi2.ppf(1 - alpha / 2, draws) / draws)
     return float(lo), float(hi)
 
 
+def _size(quick: bool) -> dict[str, Any]:
+    return COVARIANCE_SIZES["quick" if quick else "default"]
+
+
+def covariance_parts(quick: bool) -> list[Part]:
+    """The independent parts of a run, in the order :func:`covariance_merge` expects:
+    ``("validation", rig, sigma)`` and ``("ranking", rig, first geometry)``."""
+    size = _size(quick)
+    parts: list[Part] = []
+    for rig in size["rigs"]:
+        parts += [("validation", rig, float(s)) for s in size["sigmas"]]
+        parts += [("ranking", rig, float(g)) for g in range(0, size["geometries"], size["chunk"])]
+    return parts
+
+
+def _noise(scene: Scene, seed: int, experiment: str, geometries: range, draws: int) -> NDArray[np.float64]:
+    """Standard normal pixel noise (len(geometries), draws, n, N, 2); trial = g * draws + r."""
+    _, n, N, _ = scene.x.shape
+    start, stop = geometries.start * draws, geometries.stop * draws
+    z = np.stack(
+        [
+            trial_draws(seed, experiment, f"pixel-noise/{scene.config.name}", cam, (N, 2), start, stop)
+            for cam in range(1, n + 1)
+        ],
+        axis=1,
+    )
+    return z.reshape(len(geometries), draws, n, N, 2)
+
+
+#: Relative standard error of the normalised median absolute deviation (1.4826 MAD) of R
+#: Gaussian draws is MAD_RELATIVE_SE / sqrt(R): its asymptotic variance is 1.36 sigma^2 / R
+#: (efficiency 37 %; Rousseeuw and Croux, JASA 1993).
+MAD_RELATIVE_SE = 1.166
+
+#: 1 / Phi^-1(3/4): the median absolute deviation of a Gaussian times this is its standard
+#: deviation.
+MAD_TO_SIGMA = 1.482602218505602
+
+#: Normal quantile of the two-sided :data:`CONFIDENCE` interval of the robust spread.
+_Z = 1.959963984540054
+
+#: The linear step is exact at zero noise when its fx is within this relative distance of the
+#: truth: exact routes give rounding times conditioning (measured at the default seed: below
+#: 1e-7 relative).
+ZERO_NOISE_TOL = 1e-6
+
+#: A zero-noise miss above this relative size is another fixed point of the scale / null-vector
+#: alternation, not its stopping rule's residue (which grows with the conditioning). Measured
+#: at the default seed over the 40 ranking geometries: residues up to 0.5 % (the alternations
+#: that stop by tolerance or at their round cap), misses of 25-77 % (alternations converged
+#: elsewhere), nothing between; 5 % sits in that gap.
+FIXED_POINT_MISS = 0.05
+
+
+def zero_noise_class(fx0: float, fx_true: float) -> str | None:
+    """``"exact"``, ``"short"`` (the alternation stopped short of the true fixed point) or
+    ``"far"`` (it settled on another fixed point) for the linear step's fx at zero noise."""
+    if not np.isfinite(fx0):
+        return None
+    miss = abs(fx0 - fx_true) / abs(fx_true)
+    if miss <= ZERO_NOISE_TOL:
+        return "exact"
+    return "short" if miss <= FIXED_POINT_MISS else "far"
+
+
 def _predicted(x: NDArray[np.float64], config: RigConfig) -> dict[str, NDArray[np.float64]]:
-    """Predicted std of fx per unit sigma, per (method, coordinates), for every geometry (NaN
-    where the chain has no derivative: no fixed point, no definite conic, a critical motion)."""
+    """Per (method, coordinates), for every geometry: the predicted std of fx per unit sigma
+    (NaN where the chain has no derivative: no fixed point, no definite conic, a critical
+    motion) and, under ``"{method}_{coords}_fx"``, the linear step's fx at zero noise."""
     out = {}
     for method in METHODS:
         for coords, normalized in COORDINATES.items():
@@ -114,315 +180,132 @@ def _predicted(x: NDArray[np.float64], config: RigConfig) -> dict[str, NDArray[n
             )
             assert res.std is not None
             out[f"{method}_{coords}"] = np.where(res.valid, res.std[..., 0], np.nan)
+            out[f"{method}_{coords}_fx"] = np.where(res.valid, res.params[..., 0], np.nan)
     return out
 
 
-def covariance_data(seed: int, quick: bool, progress: Progress = _quiet) -> dict[str, Any]:
-    """Run the validation and the comparison; JSON-safe data (lists), no rendering."""
-    size = COVARIANCE_SIZES["quick" if quick else "default"]
-    G, R = size["geometries"], size["draws"]
-    cells: list[dict[str, Any]] = []
-    per_geometry: list[dict[str, Any]] = []
-    start = time.perf_counter()  # for the progress lines only, never in the data
-    for rig in size["rigs"]:
-        config = _RIGS[rig]
-        scene = scene_from_config(config, G, seed)
-        fx_true = float(config.K[0][0])
-        predicted = _predicted(scene.x, config)
-        progress(f"covariance: {rig} predicted ({time.perf_counter() - start:.1f} s)")
-        for sigma in size["sigmas"]:
-            draws = np.stack(
-                [pixels_with_noise(scene, sigma, seed, experiment=f"covariance/{r}") for r in range(R)],
-                axis=1,
-            )  # (G, R, n, N, 2)
-            for method in METHODS:
-                res = calibrate_images(
-                    draws, method, image_size=(config.width, config.height), normalized=True
-                )
-                err = np.where(res.valid, res.params[..., 0] - fx_true, np.nan)  # (G, R)
-                for g in range(G):
-                    ok = np.isfinite(err[g])
-                    observed = float(np.sqrt(np.mean(err[g][ok] ** 2))) if ok.any() else None
-                    pred = predicted[f"{method}_normalised"][g]
-                    pred = float(sigma * pred) if np.isfinite(pred) else None
-                    ratio = pred / observed if pred is not None and observed else None
-                    low, high = _ratio_interval(ratio, int(ok.sum())) if ratio else (None, None)
-                    within = (
-                        None if ratio is None
-                        else bool(low is not None and high is not None
-                                  and high >= RATIO_BAND[0] and low <= RATIO_BAND[1])
-                    )
-                    cells.append({
-                        "rig": rig, "geometry": g, "method": method, "sigma": float(sigma),
-                        "predicted_rms_fx": pred, "observed_rms_fx": observed, "ratio": ratio,
-                        "ratio_low": low, "ratio_high": high, "within_band": within,
-                        "valid_draws": int(ok.sum()), "draws": R,
-                    })
-            progress(f"covariance: {rig} sigma {sigma} ({time.perf_counter() - start:.1f} s)")
-        for g in range(G):
-            row: dict[str, Any] = {"rig": rig, "geometry": g,
-                                   "aim_spread": float(scene.extra["aim_spread"][g])}
-            for name, values in predicted.items():
-                v = values[g]
-                row[f"predicted_{name}"] = float(RANKING_SIGMA * v) if np.isfinite(v) else None
-            for method in METHODS:
-                c = next(c for c in cells if c["rig"] == rig and c["geometry"] == g
-                         and c["method"] == method and c["sigma"] == _nearest(size["sigmas"]))
-                row[f"observed_{method}"] = c["observed_rms_fx"]
-            per_geometry.append(row)
+def _errors(
+    x: NDArray[np.float64], z: NDArray[np.float64], sigma: float, config: RigConfig, method: str
+) -> NDArray[np.float64]:
+    """Error of fx (G, R) over the draws, NaN where the conic is not definite."""
+    res = calibrate_images(
+        x[:, None] + sigma * z, method, image_size=(config.width, config.height), normalized=True
+    )
+    return np.where(res.valid, res.params[..., 0] - float(config.K[0][0]), np.nan)
+
+
+def _opt(v: float) -> float | None:
+    return float(v) if np.isfinite(v) else None
+
+
+def _cell(pred: float, err: NDArray[np.float64], fx0: float, fx_true: float) -> dict[str, Any]:
+    """One prediction against its Monte Carlo errors: the RMS (bias included; chi-square
+    interval of the ratio) and the robust spread :data:`MAD_TO_SIGMA` x MAD around the median (the first-order
+    spread; normal interval from :data:`MAD_RELATIVE_SE`), the median error and the linear
+    step's error at zero noise. None where undefined."""
+    e = err[np.isfinite(err)]
+    valid = int(e.size)
+    p = _opt(pred)
+    rms = float(np.sqrt(np.mean(e**2))) if valid else None
+    o = rms if rms else None
+    ratio = p / o if p is not None and o is not None else None
+    low: float | None = None
+    high: float | None = None
+    within: bool | None = None
+    if ratio is not None:
+        low, high = ratio_interval(ratio, valid)
+        within = bool(high >= RATIO_BAND[0] and low <= RATIO_BAND[1])
+    median = float(np.median(e)) if valid else None
+    mad = float(MAD_TO_SIGMA * np.median(np.abs(e - median))) if median is not None else None
+    robust = p / mad if p is not None and mad else None
+    half = _Z * MAD_RELATIVE_SE / np.sqrt(max(valid, 1))
+    r_low = robust / (1 + half) if robust else None
+    # fewer than ~6 valid draws: the spread's interval reaches zero, the ratio's has no top
+    r_high = robust / (1 - half) if robust and half < 1 else None
+    r_within = (
+        None if r_low is None
+        else bool((r_high is None or r_high >= RATIO_BAND[0]) and r_low <= RATIO_BAND[1])
+    )
+    zero = _opt(fx0 - fx_true)
+    return {"predicted_rms_fx": p, "observed_rms_fx": o, "ratio": ratio, "ratio_low": low,
+            "ratio_high": high, "within_band": within, "median_error": median,
+            "robust_spread": mad, "robust_ratio": robust, "robust_low": r_low,
+            "robust_high": r_high, "robust_within": r_within, "zero_noise_error": zero,
+            "zero_noise": zero_noise_class(fx0, fx_true), "valid_draws": valid}
+
+
+def _validation_part(seed: int, size: dict[str, Any], rig: str, sigma: float) -> dict[str, Any]:
+    config = RIGS[rig]
+    scene = scene_from_config(config, 1, seed)
+    R = size["validation_draws"]
+    z = _noise(scene, seed, "covariance/validation", range(0, 1), R)
+    fx_true = float(config.K[0][0])
+    cells = []
+    for method in METHODS:
+        res = calibrate_images(scene.x, method, sigma=1.0, image_size=(config.width, config.height))
+        assert res.std is not None
+        pred = sigma * res.std[0, 0] if res.valid[0] else np.nan
+        fx0 = res.params[0, 0] if res.valid[0] else np.nan
+        err = _errors(scene.x, z, sigma, config, method)
+        cells.append({"rig": rig, "geometry": 0, "method": method, "sigma": float(sigma),
+                      "aim_spread": float(scene.extra["aim_spread"][0]),
+                      **_cell(pred, err[0], fx0, fx_true), "draws": R})
+    return {"cells": cells}
+
+
+def _ranking_part(seed: int, size: dict[str, Any], rig: str, first: int) -> dict[str, Any]:
+    config = RIGS[rig]
+    scene_all = scene_from_config(config, size["geometries"], seed)
+    picked = range(first, min(first + size["chunk"], size["geometries"]))
+    x = scene_all.x[picked.start:picked.stop]
+    sigma, R = size["ranking_sigma"], size["ranking_draws"]
+    fx_true = float(config.K[0][0])
+    predicted = _predicted(x, config)
+    z = _noise(scene_all, seed, "covariance/ranking", picked, R)
+    errors = {m: _errors(x, z, sigma, config, m) for m in METHODS}
+    rows = []
+    for k, g in enumerate(picked):
+        row: dict[str, Any] = {"rig": rig, "geometry": g,
+                               "aim_spread": float(scene_all.extra["aim_spread"][g]), "draws": R}
+        for method in METHODS:
+            for coords in COORDINATES:
+                v = predicted[f"{method}_{coords}"][k]
+                row[f"predicted_{method}_{coords}"] = float(sigma * v) if np.isfinite(v) else None
+        for m in METHODS:
+            cell = _cell(sigma * predicted[f"{m}_normalised"][k], errors[m][k],
+                         predicted[f"{m}_normalised_fx"][k], fx_true)
+            row[f"observed_{m}"] = cell.pop("observed_rms_fx")
+            cell.pop("predicted_rms_fx")
+            row.update({f"{key}_{m}": value for key, value in cell.items()})
+        rows.append(row)
+    return {"geometries": rows}
+
+
+def covariance_part(seed: int, quick: bool, part: Part) -> dict[str, Any]:
+    """Compute one part of :func:`covariance_parts` (JSON-safe)."""
+    kind, rig, value = part
+    size = _size(quick)
+    if kind == "validation":
+        return _validation_part(seed, size, rig, value)
+    if kind == "ranking":
+        return _ranking_part(seed, size, rig, int(value))
+    raise ValueError(f"part: expected 'validation' or 'ranking' but got {kind!r}")
+
+
+def covariance_merge(seed: int, quick: bool, results: list[dict[str, Any]]) -> dict[str, Any]:
+    """Put the parts' results (in the order of :func:`covariance_parts`) together."""
+    size = _size(quick)
+    cells = [c for r in results for c in r.get("cells", [])]
+    geometries = [g for r in results for g in r.get("geometries", [])]
     return {
         "size": {k: (list(v) if isinstance(v, tuple) else v) for k, v in size.items()},
-        "seed": int(seed), "cells": cells, "geometries": per_geometry,
-        "ranking_sigma": _nearest(size["sigmas"]),
+        "seed": int(seed), "cells": cells, "geometries": geometries,
+        "ranking_sigma": float(size["ranking_sigma"]),
     }
 
 
-def _nearest(sigmas: Any) -> float:
-    return float(min(sigmas, key=lambda s: abs(s - RANKING_SIGMA)))
-
-
-def _validation(cells: list[dict[str, Any]]) -> dict[str, Any]:
-    judged = [c for c in cells if c["sigma"] <= VALIDATION_MAX_SIGMA and c["within_band"] is not None]
-    k = sum(bool(c["within_band"]) for c in judged)
-    undefined = [c for c in cells if c["within_band"] is None]
-    outside = [c for c in cells if c["within_band"] is False]
-    low, high = _clopper_pearson(k, len(judged))
-    return {
-        "cells_judged": len(judged), "cells_within": k, "share": k / len(judged) if judged else None,
-        "share_low": low, "share_high": high,
-        "holds": bool(judged) and k / len(judged) >= VALIDATION_SHARE,
-        "undefined_cells": len(undefined),
-        "outside": [{key: c[key] for key in ("rig", "geometry", "method", "sigma", "ratio")} for c in outside],
-    }
-
-
-def _ranking(data: dict[str, Any], seed: int) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for rig in data["size"]["rigs"]:
-        rows = [r for r in data["geometries"] if r["rig"] == rig]
-        for method in METHODS:
-            pairs = [(r[f"predicted_{method}_normalised"], r[f"observed_{method}"]) for r in rows]
-            pairs = [(p, o) for p, o in pairs if p is not None and o is not None]
-            if len(pairs) < 3:
-                out[f"{rig}_{method}"] = {"rho": None, "low": None, "high": None, "n": len(pairs)}
-                continue
-            p, o = np.array(pairs).T
-            out[f"{rig}_{method}"] = stratified_spearman(
-                p, o, np.zeros(p.size), seed=seed, key=f"covariance/{rig}/{method}"
-            )
-    return out
-
-
-def _agreement(data: dict[str, Any]) -> dict[str, Any]:
-    agree = total = 0
-    for r in data["geometries"]:
-        p = (r["predicted_kruppa_normalised"], r["predicted_quadric_normalised"])
-        o = (r["observed_kruppa"], r["observed_quadric"])
-        if None in p or None in o or p[0] == p[1] or o[0] == o[1]:
-            continue
-        total += 1
-        agree += (p[0] < p[1]) == (o[0] < o[1])
-    low, high = _clopper_pearson(agree, total)
-    return {"agree": agree, "trials": total, "share": agree / total if total else None,
-            "low": low, "high": high}
-
-
-def _c14(data: dict[str, Any]) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for rig in data["size"]["rigs"]:
-        rows = [r for r in data["geometries"] if r["rig"] == rig]
-        for coords in COORDINATES:
-            k = n = undefined = 0
-            for r in rows:
-                a, b = r[f"predicted_kruppa_{coords}"], r[f"predicted_quadric_{coords}"]
-                if a is None and b is None:
-                    undefined += 1
-                    continue
-                n += 1
-                # a route without a derivative (no fixed point, no definite conic) is the worse
-                k += (b is None) or (a is not None and a < b)
-            low, high = _clopper_pearson(k, n)
-            out[f"{rig}_{coords}"] = {"kruppa_lower": k, "trials": n, "share": k / n if n else None,
-                                      "low": low, "high": high, "undefined": undefined}
-    return out
-
-
-def covariance_findings(data: dict[str, Any]) -> dict[str, Any]:
-    """The summaries, B7 and the C14 re-judgement from :func:`covariance_data`'s output."""
-    seed = data["seed"]
-    validation = _validation(data["cells"])
-    ranking = _ranking(data, seed)
-    agreement = _agreement(data)
-    c14 = _c14(data)
-    low = agreement["low"]
-    if low is None:
-        verdict = "inconclusive"
-    elif low >= AGREEMENT_TARGET:
-        verdict = "confirmed"
-    elif low > 0.5:
-        verdict = "conditional"
-    else:
-        verdict = "inconclusive" if (agreement["high"] or 0) > 0.5 else "refuted"
-    shares = [v for v in c14.values() if v["share"] is not None]
-    kruppa_better = [v for v in shares if v["low"] is not None and v["low"] > 0.5]
-    quadric_better = [v for v in shares if v["high"] is not None and v["high"] < 0.5]
-    if shares and len(kruppa_better) == len(shares):
-        c14_verdict = "confirmed"
-    elif shares and len(quadric_better) == len(shares):
-        c14_verdict = "refuted"
-    elif kruppa_better or quadric_better:
-        c14_verdict = "conditional"
-    else:
-        c14_verdict = "inconclusive"
-    b7 = {
-        "id": "B7",
-        "title": "The predicted error picks the better method",
-        "statement": (
-            "Per trial, the method with the lower predicted error (first-order covariance of fx,"
-            " in pixels) is the one with the lower observed error."
-        ),
-        "verdict": verdict,
-        "summary": (
-            f"agreement in {agreement['agree']} of {agreement['trials']} geometries"
-            + (f" (share {agreement['share']:.2f}, {CONFIDENCE:.0%} CI [{agreement['low']:.2f},"
-               f" {agreement['high']:.2f}])" if agreement["share"] is not None else "")
-            + f"; first order within {RATIO_BAND} in {validation['cells_within']} of"
-            f" {validation['cells_judged']} cells up to {VALIDATION_MAX_SIGMA} px"
-        ),
-        "evidence": {"deciding": {"text": _deciding_text(agreement, validation)},
-                     "agreement": agreement, "validation": validation, "ranking": ranking,
-                     "c14": c14, "c14_verdict": c14_verdict, "size": data["size"],
-                     "bootstrap_resamples": BOOTSTRAP_RESAMPLES},
-        "figures": [],
-    }
-    return {"B7": b7, "c14": c14, "c14_verdict": c14_verdict, "validation": validation,
-            "ranking": ranking, "agreement": agreement}
-
-
-def _deciding_text(agreement: dict[str, Any], validation: dict[str, Any]) -> str:
-    """B7's sentence for the report's bottom line (at most ~30 words)."""
-    share = (
-        f" ({CONFIDENCE:.0%} CI {agreement['low']:.2f}-{agreement['high']:.2f})"
-        if agreement["share"] is not None
-        else ""
+def covariance_data(seed: int, quick: bool) -> dict[str, Any]:
+    """Every part, one after another, merged: JSON-safe data (lists), no rendering."""
+    return covariance_merge(
+        seed, quick, [covariance_part(seed, quick, p) for p in covariance_parts(quick)]
     )
-    return (
-        f"The lower predicted error picks the better method in {agreement['agree']} of"
-        f" {agreement['trials']} geometries{share}; first order holds in"
-        f" {validation['cells_within']} of {validation['cells_judged']} cells up to"
-        f" {VALIDATION_MAX_SIGMA} px."
-    )
-
-
-def _breakdown(data: dict[str, Any]) -> str:
-    """Where first order breaks down: the cells whose ratio interval misses the band, by
-    method and noise level, with the aim spread of their geometries (small: near-critical)."""
-    spread = {(g["rig"], g["geometry"]): g["aim_spread"] for g in data["geometries"]}
-    outside = [c for c in data["cells"] if c["within_band"] is False]
-    if not outside:
-        return "Every cell with a prediction is consistent with the band."
-    parts = []
-    for method in METHODS:
-        for sigma in data["size"]["sigmas"]:
-            hit = [c for c in outside if c["method"] == method and c["sigma"] == sigma]
-            if hit:
-                where = ", ".join(
-                    f"{c['rig']}/{c['geometry']} (aim spread {spread[(c['rig'], c['geometry'])]:.2f},"
-                    f" ratio {_fmt(c['ratio'])})" for c in hit
-                )
-                parts.append(f"{method} at {sigma} px: {where}")
-    total = sum(1 for c in data["cells"] if c["within_band"] is not None)
-    return (
-        f"First order breaks down in {len(outside)} of {total} cells with a prediction: "
-        + "; ".join(parts) + "."
-    )
-
-
-def _fmt(v: float | None, digits: int = 2) -> str:
-    return "n/a" if v is None else f"{v:.{digits}f}"
-
-
-def covariance_markdown(summary: dict[str, Any], data: dict[str, Any], b1_rho: str | None = None) -> str:
-    """The report section (every number from ``summary`` and ``data``)."""
-    v, a, c14 = summary["validation"], summary["agreement"], summary["c14"]
-    lines = [
-        '<a id="b7"></a>',
-        "",
-        "## B7: the predicted error (first-order covariance of K) and C14 re-judged",
-        "",
-        f"**B7** ({summary['B7']['verdict']}): {summary['B7']['statement']} {summary['B7']['summary']}.",
-        "",
-        f"Draws per cell: {data['size']['draws']}; geometries per rig: {data['size']['geometries']}.",
-        "",
-        f"First order against Monte Carlo: the ratio predicted / observed RMS error of fx is"
-        f" consistent with {RATIO_BAND} in {v['cells_within']} of {v['cells_judged']} cells up to"
-        f" {VALIDATION_MAX_SIGMA} px (share {_fmt(v['share'])}, CI [{_fmt(v['share_low'])},"
-        f" {_fmt(v['share_high'])}]); {v['undefined_cells']} cells have no prediction (the chain"
-        " has no derivative there).",
-        "",
-        _breakdown(data),
-        "",
-        "| rig | geometry | method | sigma (px) | predicted | observed | ratio | CI |",
-        "|---|---|---|---|---|---|---|---|",
-    ]
-    for c in data["cells"]:
-        lines.append(
-            f"| {c['rig']} | {c['geometry']} | {c['method']} | {c['sigma']} |"
-            f" {_fmt(c['predicted_rms_fx'])} | {_fmt(c['observed_rms_fx'])} | {_fmt(c['ratio'])} |"
-            f" [{_fmt(c['ratio_low'])}, {_fmt(c['ratio_high'])}] |"
-        )
-    lines += ["", "Spearman's rho of predicted against observed error across geometries"
-              f" (sigma {data['ranking_sigma']} px)" + (f"; B1's condition-number rho: {b1_rho}" if b1_rho else "") + ":", "",
-              "| rig, method | rho | CI | n |", "|---|---|---|---|"]
-    for key, r in summary["ranking"].items():
-        lines.append(f"| {key} | {_fmt(r['rho'])} | [{_fmt(r['low'])}, {_fmt(r['high'])}] | {r['n']} |")
-    lines += [
-        "",
-        f"**B7 ({summary['B7']['verdict']}).** The method predicted to calibrate better is the one"
-        f" observed to calibrate better in {a['agree']} of {a['trials']} geometries"
-        f" (CI [{_fmt(a['low'])}, {_fmt(a['high'])}]).",
-        "",
-        "C14 by the predicted error: share of geometries in which Kruppa's predicted error of fx"
-        " is lower than the dual quadric's.",
-        "",
-        "| rig, coordinates | Kruppa lower | share | CI |",
-        "|---|---|---|---|",
-    ]
-    for key, r in c14.items():
-        lines.append(f"| {key} | {r['kruppa_lower']} of {r['trials']} | {_fmt(r['share'])} |"
-                     f" [{_fmt(r['low'])}, {_fmt(r['high'])}] |")
-    verdict = summary["c14_verdict"]
-    sentence = {
-        "confirmed": "by the predicted error in pixels, Kruppa calibrates better in every rig and coordinate system measured.",
-        "refuted": "by the predicted error in pixels, the dual quadric calibrates better in every rig and coordinate system measured.",
-        "conditional": "by the predicted error in pixels, which method calibrates better depends on the rig and the coordinates (table above).",
-        "inconclusive": "by the predicted error in pixels, neither method is better by more than the sampling uncertainty.",
-    }[verdict]
-    lines += ["", f"**C14 re-judged ({verdict}):** {sentence}", ""]
-    return "\n".join(lines)
-
-
-def covariance_stage(
-    seed: int, quick: bool, beyond_findings: list[dict[str, Any]], data_dir: Any,
-    progress: Progress = _quiet,
-    data: dict[str, Any] | None = None,
-) -> tuple[dict[str, Any], str, str]:
-    """The audit stage: run (unless ``data``, :func:`covariance_data`'s result, is given), write
-    ``covariance.json`` into ``data_dir``, return the finding B7, its report section and the
-    one-sentence C14 re-judgement."""
-    from pathlib import Path
-
-    from selfcal._io import write_json_atomic
-
-    if data is None:
-        data = covariance_data(seed, quick, progress)
-    summary = covariance_findings(data)
-    folder = Path(data_dir)
-    folder.mkdir(parents=True, exist_ok=True)
-    write_json_atomic(folder / "covariance.json", {"data": data, "summary": summary})
-    b1 = next((f for f in beyond_findings if f.get("id") == "B1"), None)
-    section = covariance_markdown(summary, data, b1["summary"] if b1 else None)
-    finding = dict(summary["B7"])
-    finding["claim"] = finding["statement"]
-    c14_line = section.strip().splitlines()[-1].replace("**C14 re-judged", "**Re-judged by the predicted error")
-    return finding, section, c14_line

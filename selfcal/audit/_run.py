@@ -246,12 +246,12 @@ def write_report(
             if cfg.only:
                 beyond["findings"] = [b for b in beyond["findings"] if b["id"] in beyond_ids]
         if "covariance" in wanted_stages(cfg):
-            from selfcal.audit._covariance import covariance_stage
+            from selfcal.audit._covariance_report import covariance_stage
 
             start = time.perf_counter()
             b7, b7_markdown, c14_line = covariance_stage(
-                cfg.seed, cfg.quick, beyond["findings"], staging / "data", log,
-                data=stages.covariance(cfg),
+                cfg.seed, cfg.quick, beyond["findings"], staging / "data",
+                data=stages.covariance(cfg), figures_dir=staging / "figures",
             )
             log(f"predicted error, B7 ({time.perf_counter() - start:.1f} s)")
             if "C14" in findings:

@@ -27,6 +27,7 @@ __all__ = [
     "ladder_stage",
     "appendix_stage",
     "covariance_stage",
+    "covariance_part_stage",
     "conformance_stage",
 ]
 
@@ -78,6 +79,13 @@ def covariance_stage(cfg: AuditConfig) -> dict[str, Any]:
     from selfcal.audit._covariance import covariance_data
 
     return covariance_data(cfg.seed, cfg.quick)
+
+
+def covariance_part_stage(cfg: AuditConfig, part: tuple[str, str, float]) -> dict[str, Any]:
+    """One part of finding B7's data (:func:`selfcal.audit._covariance.covariance_part`)."""
+    from selfcal.audit._covariance import covariance_part
+
+    return covariance_part(cfg.seed, cfg.quick, part)
 
 
 def conformance_stage(cfg: AuditConfig) -> dict[str, Any]:

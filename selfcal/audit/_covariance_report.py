@@ -1,0 +1,430 @@
+"""Finding B7, the re-judgement of C14 and their report section, from the data of
+:mod:`selfcal.audit._covariance` (the first-order covariance of K against Monte Carlo).
+
+Everything here reads the data and computes no calibration: the validation share over the cells
+up to :data:`VALIDATION_MAX_SIGMA` (exact binomial interval), Spearman's rho of predicted against
+observed error per (rig, method) with its bootstrap interval (beside B1's condition-number rho),
+the share of geometries in which the method predicted to be better is the one observed to be
+better (B7), the share in which Kruppa's predicted error is lower (C14, per rig and image
+coordinates; an interval holding 1/2 is a tie), and where first order breaks down against the
+spread of the camera aims (small: near a fixating capture, critical for Kruppa, B6).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy.stats import beta
+
+from selfcal.audit._covariance import (
+    COORDINATES,
+    FIXED_POINT_MISS,
+    MAD_TO_SIGMA,
+    METHODS,
+    RATIO_BAND,
+    ZERO_NOISE_TOL,
+)
+from selfcal.beyond._stats import BOOTSTRAP_RESAMPLES, CONFIDENCE, stratified_spearman
+
+__all__ = [
+    "VALIDATION_MAX_SIGMA",
+    "VALIDATION_SHARE",
+    "covariance_findings",
+    "covariance_markdown",
+    "covariance_stage",
+    "plot_covariance",
+]
+
+#: The validation is claimed for sigma up to this level (px), in at least this share of cells.
+VALIDATION_MAX_SIGMA = 0.5
+VALIDATION_SHARE = 0.9
+
+#: B7 is confirmed when the lower end of the interval of the agreement share reaches this value
+#: (the prediction picks the better method in 4 of 5 geometries at least); conditional when it
+#: only beats a coin (0.5).
+AGREEMENT_TARGET = 0.8
+
+#: Spearman's rho the predictor is asked to reach per (rig, method) across geometries.
+RHO_TARGET = 0.8
+
+FIGURE = "covariance_ratio.png"
+
+
+def clopper_pearson(k: int, n: int) -> tuple[float | None, float | None]:
+    """Exact binomial interval of a share k / n at :data:`CONFIDENCE`."""
+    if n == 0:
+        return None, None
+    alpha = 1 - CONFIDENCE
+    low = 0.0 if k == 0 else float(beta.ppf(alpha / 2, k, n - k + 1))
+    high = 1.0 if k == n else float(beta.ppf(1 - alpha / 2, k + 1, n - k))
+    return low, high
+
+
+def _validation(cells: list[dict[str, Any]]) -> dict[str, Any]:
+    judged = [c for c in cells if c["sigma"] <= VALIDATION_MAX_SIGMA and c["within_band"] is not None]
+    k = sum(bool(c["within_band"]) for c in judged)
+    low, high = clopper_pearson(k, len(judged))
+    robust = [c for c in cells if c["sigma"] <= VALIDATION_MAX_SIGMA and c["robust_within"] is not None]
+    k_robust = sum(bool(c["robust_within"]) for c in robust)
+    r_low, r_high = clopper_pearson(k_robust, len(robust))
+    return {
+        "robust_judged": len(robust), "robust_within": k_robust,
+        "robust_share": k_robust / len(robust) if robust else None,
+        "robust_low": r_low, "robust_high": r_high,
+        "cells_judged": len(judged), "cells_within": k, "share": k / len(judged) if judged else None,
+        "share_low": low, "share_high": high,
+        "holds": bool(judged) and k / len(judged) >= VALIDATION_SHARE,
+        "undefined_cells": sum(1 for c in cells if c["within_band"] is None),
+        "outside": [{key: c[key] for key in ("rig", "method", "sigma", "ratio")}
+                    for c in cells if c["within_band"] is False],
+    }
+
+
+def _ranking(data: dict[str, Any], seed: int) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for rig in data["size"]["rigs"]:
+        rows = [r for r in data["geometries"] if r["rig"] == rig]
+        for method in METHODS:
+            pairs = [(r[f"predicted_{method}_normalised"], r[f"observed_{method}"]) for r in rows]
+            pairs = [(p, o) for p, o in pairs if p is not None and o is not None]
+            if len(pairs) < 3:
+                out[f"{rig}_{method}"] = {"rho": None, "low": None, "high": None, "n": len(pairs),
+                                          "meets_target": None}
+                continue
+            p, o = np.array(pairs).T
+            r = stratified_spearman(p, o, np.zeros(p.size), seed=seed, key=f"covariance/{rig}/{method}")
+            r["meets_target"] = None if r["rho"] is None else bool(r["rho"] >= RHO_TARGET)
+            out[f"{rig}_{method}"] = r
+    return out
+
+
+def _spread(data: dict[str, Any]) -> dict[str, Any]:
+    """Per (rig, method), at the ranking noise level: the geometries whose ratio is consistent
+    with the band, and the median aim spread of those inside and outside it."""
+    out: dict[str, Any] = {}
+    for rig in data["size"]["rigs"]:
+        rows = [r for r in data["geometries"] if r["rig"] == rig]
+        for method in METHODS:
+            judged = [r for r in rows if r[f"within_band_{method}"] is not None]
+            inside = [r["aim_spread"] for r in judged if r[f"within_band_{method}"]]
+            outside = [r["aim_spread"] for r in judged if not r[f"within_band_{method}"]]
+            low, high = clopper_pearson(len(inside), len(judged))
+            out[f"{rig}_{method}"] = {
+                "within": len(inside), "judged": len(judged), "low": low, "high": high,
+                "median_spread_within": float(np.median(inside)) if inside else None,
+                "median_spread_outside": float(np.median(outside)) if outside else None,
+            }
+    return out
+
+
+def _zero_noise(data: dict[str, Any]) -> dict[str, Any]:
+    """Per (rig, method), over the ranking geometries: how the linear step ends at zero noise
+    (exact, stopped short, another fixed point; :func:`selfcal.audit._covariance.zero_noise_class`)
+    and the largest miss of fx (px) of those on another fixed point."""
+    out: dict[str, Any] = {}
+    for rig in data["size"]["rigs"]:
+        rows = [r for r in data["geometries"] if r["rig"] == rig]
+        for method in METHODS:
+            judged = [r for r in rows if r[f"zero_noise_{method}"] is not None]
+            far = [abs(r[f"zero_noise_error_{method}"]) for r in judged if r[f"zero_noise_{method}"] == "far"]
+            count = {c: sum(r[f"zero_noise_{method}"] == c for r in judged) for c in ("exact", "short", "far")}
+            low, high = clopper_pearson(count["far"], len(judged))
+            out[f"{rig}_{method}"] = {**count, "judged": len(judged), "far_low": low, "far_high": high,
+                                      "largest_far_miss": max(far) if far else None}
+    return out
+
+
+def _agreement(data: dict[str, Any]) -> dict[str, Any]:
+    agree = total = 0
+    for r in data["geometries"]:
+        p = (r["predicted_kruppa_normalised"], r["predicted_quadric_normalised"])
+        o = (r["observed_kruppa"], r["observed_quadric"])
+        if None in p or None in o or p[0] == p[1] or o[0] == o[1]:
+            continue
+        total += 1
+        agree += (p[0] < p[1]) == (o[0] < o[1])
+    low, high = clopper_pearson(agree, total)
+    return {"agree": agree, "trials": total, "share": agree / total if total else None,
+            "low": low, "high": high}
+
+
+def _c14(data: dict[str, Any]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for rig in data["size"]["rigs"]:
+        rows = [r for r in data["geometries"] if r["rig"] == rig]
+        for coords in COORDINATES:
+            k = n = undefined = 0
+            for r in rows:
+                a, b = r[f"predicted_kruppa_{coords}"], r[f"predicted_quadric_{coords}"]
+                if a is None and b is None:
+                    undefined += 1
+                    continue
+                n += 1
+                # a route without a derivative (no fixed point, no definite conic) is the worse
+                k += (b is None) or (a is not None and a < b)
+            low, high = clopper_pearson(k, n)
+            out[f"{rig}_{coords}"] = {"kruppa_lower": k, "trials": n, "share": k / n if n else None,
+                                      "low": low, "high": high, "undefined": undefined}
+    return out
+
+
+def _verdict_of_share(low: float | None, high: float | None) -> str:
+    if low is None or high is None:
+        return "inconclusive"
+    if low >= AGREEMENT_TARGET:
+        return "confirmed"
+    if low > 0.5:
+        return "conditional"
+    return "inconclusive" if high > 0.5 else "refuted"
+
+
+def _c14_verdict(c14: dict[str, Any]) -> str:
+    shares = [v for v in c14.values() if v["share"] is not None]
+    kruppa_better = [v for v in shares if v["low"] > 0.5]
+    quadric_better = [v for v in shares if v["high"] < 0.5]
+    if shares and len(kruppa_better) == len(shares):
+        return "confirmed"
+    if shares and len(quadric_better) == len(shares):
+        return "refuted"
+    if kruppa_better or quadric_better:
+        return "conditional"
+    return "inconclusive"
+
+
+def covariance_findings(data: dict[str, Any]) -> dict[str, Any]:
+    """The summaries, B7 and the C14 re-judgement from the merged data."""
+    validation = _validation(data["cells"])
+    ranking = _ranking(data, data["seed"])
+    agreement = _agreement(data)
+    spread = _spread(data)
+    zero_noise = _zero_noise(data)
+    c14 = _c14(data)
+    c14_verdict = _c14_verdict(c14)
+    verdict = _verdict_of_share(agreement["low"], agreement["high"])
+    b7 = {
+        "id": "B7",
+        "title": "The predicted error picks the better method",
+        "statement": (
+            "Per trial, the method with the lower predicted error (first-order covariance of fx,"
+            " in pixels) is the one with the lower observed error."
+        ),
+        "verdict": verdict,
+        "summary": (
+            f"agreement in {agreement['agree']} of {agreement['trials']} geometries"
+            + (f" (share {agreement['share']:.2f}, {CONFIDENCE:.0%} CI [{agreement['low']:.2f},"
+               f" {agreement['high']:.2f}])" if agreement["share"] is not None else "")
+            + f"; first order within {RATIO_BAND} in {validation['cells_within']} of"
+            f" {validation['cells_judged']} cells up to {VALIDATION_MAX_SIGMA} px"
+        ),
+        "evidence": {"deciding": {"text": _deciding_text(agreement, validation)},
+                     "agreement": agreement, "validation": validation, "ranking": ranking,
+                     "spread": spread, "zero_noise": zero_noise, "c14": c14, "c14_verdict": c14_verdict,
+                     "size": data["size"], "bootstrap_resamples": BOOTSTRAP_RESAMPLES},
+        "figures": [f"figures/{FIGURE}"],
+    }
+    return {"B7": b7, "c14": c14, "c14_verdict": c14_verdict, "validation": validation,
+            "ranking": ranking, "agreement": agreement, "spread": spread,
+            "zero_noise": zero_noise}
+
+
+def _deciding_text(agreement: dict[str, Any], validation: dict[str, Any]) -> str:
+    """B7's sentence for the report's bottom line (at most 30 words)."""
+    share = (
+        f" ({CONFIDENCE:.0%} CI {agreement['low']:.2f}-{agreement['high']:.2f})"
+        if agreement["share"] is not None
+        else ""
+    )
+    return (
+        f"The lower predicted error picks the better method in {agreement['agree']} of"
+        f" {agreement['trials']} geometries{share}; first order holds in"
+        f" {validation['cells_within']} of {validation['cells_judged']} cells up to"
+        f" {VALIDATION_MAX_SIGMA} px."
+    )
+
+
+def _fmt(v: float | None, digits: int = 2) -> str:
+    return "n/a" if v is None else f"{v:.{digits}f}"
+
+
+def _breakdown(data: dict[str, Any], spread: dict[str, Any], zero_noise: dict[str, Any]) -> str:
+    """Where first order breaks down: the validation cells whose ratio interval misses the
+    band, by method and noise level; then, across geometries, against the aim spread."""
+    outside = [c for c in data["cells"] if c["within_band"] is False]
+    parts = []
+    for method in METHODS:
+        hit = [c for c in outside if c["method"] == method]
+        if hit:
+            where = ", ".join(f"{c['rig']} at {c['sigma']} px (ratio {_fmt(c['ratio'])})" for c in hit)
+            parts.append(f"{method}: {where}")
+    first = (
+        "In the validation every cell with a prediction is consistent with the band."
+        if not outside else
+        "In the validation the ratio misses the band for " + "; ".join(parts) + "."
+    )
+    rows = []
+    for key, s in spread.items():
+        rows.append(
+            f"{key.replace('_', ', ')}: {s['within']} of {s['judged']} geometries in the band"
+            f" (median aim spread {_fmt(s['median_spread_within'])} inside,"
+            f" {_fmt(s['median_spread_outside'])} outside)"
+        )
+    zero = [
+        f"{key.replace('_', ', ')}: {z['exact']} exact, {z['short']} short, {z['far']} on another"
+        " fixed point" + (f" (largest miss {_fmt(z['largest_far_miss'], 1)} px)" if z["far"] else "")
+        for key, z in zero_noise.items()
+    ]
+    return (
+        first + f" Across geometries at {data['ranking_sigma']} px: " + "; ".join(rows)
+        + ". A small aim spread is close to a fixating capture, critical for Kruppa (B6)."
+        f" At zero noise the linear step is exact (fx within a relative {ZERO_NOISE_TOL:g}),"
+        f" stops short of the true fixed point (a miss up to {FIXED_POINT_MISS:.0%}: the"
+        " alternation's stopping rule) or converges on another fixed point of its scale"
+        " alternation: " + "; ".join(zero) + ". On another fixed point the first-order spread"
+        " is taken around that point, and the miss is a bias no noise level removes."
+    )
+
+
+def covariance_markdown(summary: dict[str, Any], data: dict[str, Any], b1_rho: str | None = None,
+                        figure: str | None = None) -> str:
+    """The report section (every number from ``summary`` and ``data``)."""
+    v, a, c14 = summary["validation"], summary["agreement"], summary["c14"]
+    size = data["size"]
+    lines = [
+        '<a id="b7"></a>',
+        "",
+        "## B7: the predicted error (first-order covariance of K) and C14 re-judged",
+        "",
+        f"**B7** ({summary['B7']['verdict']}): {summary['B7']['statement']} {summary['B7']['summary']}.",
+        "",
+        f"Validation: the rig's first geometry, {size['validation_draws']} noise draws per (rig,"
+        f" method, sigma). Ranking: {size['geometries']} geometries per rig, {size['ranking_draws']}"
+        f" draws each at {data['ranking_sigma']} px. Shares carry exact binomial (Clopper-Pearson)"
+        f" {CONFIDENCE:.0%} intervals, ratios chi-square intervals, rho a bootstrap interval"
+        f" ({BOOTSTRAP_RESAMPLES} resamples).",
+        "",
+        f"First order against Monte Carlo: the ratio predicted / observed RMS error of fx is"
+        f" consistent with {RATIO_BAND} in {v['cells_within']} of {v['cells_judged']} cells up to"
+        f" {VALIDATION_MAX_SIGMA} px (share {_fmt(v['share'])}, CI [{_fmt(v['share_low'])},"
+        f" {_fmt(v['share_high'])}]; the target is {VALIDATION_SHARE:.0%}:"
+        f" {'met' if v['holds'] else 'not met'}); {v['undefined_cells']} cells have no prediction"
+        " (the chain has no derivative there).",
+        "",
+        f"The RMS error counts the bias as well as the spread. Against the robust spread of the"
+        f" errors ({MAD_TO_SIGMA:.4f} times their median absolute deviation from the median, the Gaussian"
+        f" standard deviation where the errors are Gaussian), the first-order prediction is"
+        f" consistent with {RATIO_BAND} in {v['robust_within']} of {v['robust_judged']} cells up"
+        f" to {VALIDATION_MAX_SIGMA} px (share {_fmt(v['robust_share'])}, CI"
+        f" [{_fmt(v['robust_low'])}, {_fmt(v['robust_high'])}]).",
+        "",
+        _breakdown(data, summary["spread"], summary["zero_noise"]),
+        "",
+        "| rig | aim spread | method | sigma (px) | predicted | observed RMS | ratio | CI |"
+        " median error | robust spread | ratio | CI | error at zero noise |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for c in data["cells"]:
+        lines.append(
+            f"| {c['rig']} | {c['aim_spread']:.2f} | {c['method']} | {c['sigma']} |"
+            f" {_fmt(c['predicted_rms_fx'])} | {_fmt(c['observed_rms_fx'])} | {_fmt(c['ratio'])} |"
+            f" [{_fmt(c['ratio_low'])}, {_fmt(c['ratio_high'])}] | {_fmt(c['median_error'])} |"
+            f" {_fmt(c['robust_spread'])} | {_fmt(c['robust_ratio'])} |"
+            f" [{_fmt(c['robust_low'])}, {_fmt(c['robust_high'])}] | {_fmt(c['zero_noise_error'])} |"
+        )
+    if figure:
+        lines += ["", f"![predicted / observed RMS of fx against the aim spread]({figure})"]
+    lines += ["", "Spearman's rho of predicted against observed error across geometries"
+              f" (sigma {data['ranking_sigma']} px, target {RHO_TARGET})"
+              + (f"; B1's condition-number rho: {b1_rho}" if b1_rho else "") + ":", "",
+              "| rig, method | rho | CI | n | target met |", "|---|---|---|---|---|"]
+    for key, r in summary["ranking"].items():
+        met = "n/a" if r["meets_target"] is None else ("yes" if r["meets_target"] else "no")
+        lines.append(f"| {key} | {_fmt(r['rho'])} | [{_fmt(r['low'])}, {_fmt(r['high'])}] | {r['n']} | {met} |")
+    lines += [
+        "",
+        f"**B7 ({summary['B7']['verdict']}).** The method predicted to calibrate better is the one"
+        f" observed to calibrate better in {a['agree']} of {a['trials']} geometries"
+        f" (CI [{_fmt(a['low'])}, {_fmt(a['high'])}]).",
+        "",
+        "C14 by the predicted error: share of geometries in which Kruppa's predicted error of fx"
+        " is lower than the dual quadric's (an interval holding 1/2 is a tie).",
+        "",
+        "| rig, coordinates | Kruppa lower | share | CI |",
+        "|---|---|---|---|",
+    ]
+    for key, r in c14.items():
+        lines.append(f"| {key} | {r['kruppa_lower']} of {r['trials']} | {_fmt(r['share'])} |"
+                     f" [{_fmt(r['low'])}, {_fmt(r['high'])}] |")
+    verdict = summary["c14_verdict"]
+    sentence = {
+        "confirmed": "by the predicted error in pixels, Kruppa calibrates better in every rig and coordinate system measured.",
+        "refuted": "by the predicted error in pixels, the dual quadric calibrates better in every rig and coordinate system measured.",
+        "conditional": "by the predicted error in pixels, which method calibrates better depends on the rig and the coordinates (table above).",
+        "inconclusive": "by the predicted error in pixels, neither method is better by more than the sampling uncertainty.",
+    }[verdict]
+    lines += ["", f"**C14 re-judged ({verdict}):** {sentence}", ""]
+    return "\n".join(lines)
+
+
+def plot_covariance(data: dict[str, Any], path: Path) -> None:
+    """Predicted / observed RMS of fx against the aim spread, per rig (ranking geometries)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from selfcal._figure_ticks import readable_log_ticks
+
+    rigs = data["size"]["rigs"]
+    fig, axes = plt.subplots(1, len(rigs), figsize=(5 * len(rigs), 4), squeeze=False, sharey=True)
+    for ax, rig in zip(axes[0], rigs, strict=True):
+        rows = [r for r in data["geometries"] if r["rig"] == rig]
+        for method, marker in zip(METHODS, ("o", "s"), strict=True):
+            pts = [(r["aim_spread"], r[f"ratio_{method}"], r[f"ratio_low_{method}"], r[f"ratio_high_{method}"])
+                   for r in rows if r[f"ratio_{method}"] is not None]
+            if not pts:
+                continue
+            s, q, lo, hi = (np.array(c) for c in zip(*pts, strict=True))
+            ax.errorbar(s, q, yerr=[q - lo, hi - q], fmt=marker, markersize=4, capsize=2,
+                        label={"kruppa": "Kruppa", "quadric": "dual quadric"}[method])
+        ax.axhspan(*RATIO_BAND, color="0.85", zorder=0, label=f"band {RATIO_BAND}")
+        ax.set_yscale("log")
+        ax.set_xlabel("aim spread (rad)")
+        ax.set_title(f"{rig} rig, sigma {data['ranking_sigma']} px")
+    axes[0][0].set_ylabel("predicted / observed RMS of fx")
+    axes[0][0].legend(fontsize=8)
+    readable_log_ticks(fig)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp")
+    fig.savefig(tmp, dpi=110, format="png", metadata={"Software": None})
+    plt.close(fig)
+    tmp.replace(path)
+
+
+def covariance_stage(
+    seed: int, quick: bool, beyond_findings: list[dict[str, Any]], data_dir: Any,
+    data: dict[str, Any] | None = None, figures_dir: Any = None,
+) -> tuple[dict[str, Any], str, str]:
+    """The audit stage: run (unless ``data``, the merged data, is given), write
+    ``covariance.json`` into ``data_dir`` and the figure into ``figures_dir`` (default: beside
+    ``data_dir``), return the finding B7, its report section and the one-sentence C14
+    re-judgement."""
+    from selfcal._io import write_json_atomic
+    from selfcal.audit._covariance import covariance_data
+
+    if data is None:
+        data = covariance_data(seed, quick)
+    summary = covariance_findings(data)
+    folder = Path(data_dir)
+    folder.mkdir(parents=True, exist_ok=True)
+    write_json_atomic(folder / "covariance.json", {"data": data, "summary": summary})
+    figures = Path(figures_dir) if figures_dir is not None else folder.parent / "figures"
+    plot_covariance(data, figures / FIGURE)
+    b1 = next((f for f in beyond_findings if f.get("id") == "B1"), None)
+    section = covariance_markdown(summary, data, b1["summary"] if b1 else None, f"figures/{FIGURE}")
+    finding = dict(summary["B7"])
+    finding["claim"] = finding["statement"]
+    c14_line = section.strip().splitlines()[-1].replace("**C14 re-judged", "**Re-judged by the predicted error")
+    return finding, section, c14_line
