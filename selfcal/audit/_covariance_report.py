@@ -238,9 +238,9 @@ def _deciding_text(agreement: dict[str, Any], validation: dict[str, Any]) -> str
     )
     return (
         f"The lower predicted error picks the better method in {agreement['agree']} of"
-        f" {agreement['trials']} geometries{share}; first order holds in"
-        f" {validation['cells_within']} of {validation['cells_judged']} cells up to"
-        f" {VALIDATION_MAX_SIGMA} px."
+        f" {agreement['trials']} geometries{share}; first order fits the RMS in"
+        f" {validation['cells_within']}/{validation['cells_judged']} cells, the spread in"
+        f" {validation['robust_within']}/{validation['robust_judged']}."
     )
 
 
@@ -388,6 +388,12 @@ def plot_covariance(data: dict[str, Any], path: Path) -> None:
             s, q, lo, hi = (np.array(c) for c in zip(*pts, strict=True))
             ax.errorbar(s, q, yerr=[q - lo, hi - q], fmt=marker, markersize=4, capsize=2,
                         label={"kruppa": "Kruppa", "quadric": "dual quadric"}[method])
+            far = [(r["aim_spread"], r[f"ratio_{method}"]) for r in rows
+                   if r[f"ratio_{method}"] is not None and r[f"zero_noise_{method}"] == "far"]
+            if far:
+                ax.scatter(*zip(*far, strict=True), marker="o", s=90, facecolors="none",
+                           edgecolors="k", zorder=3,
+                           label="on another fixed point at zero noise" if method == METHODS[0] else None)
         ax.axhspan(*RATIO_BAND, color="0.85", zorder=0, label=f"band {RATIO_BAND}")
         ax.set_yscale("log")
         ax.set_xlabel("aim spread (rad)")
