@@ -21,7 +21,9 @@ steps in :mod:`selfcal._tangents`, the linear steps here):
   :mod:`selfcal._generated.jacobians`), the row normalisation, the scales;
 * the scale / null-vector alternation at its fixed point ``v = Phi(v, data)``, differentiated
   implicitly: ``dv = (I - Phi_v)^-1 Phi_data``;
-* the rank-3 projection of Omega* (first-order eigenvalue perturbation) and K from C (the
+* the rank-3 projection of Omega* (first-order eigenvalue perturbation; ``"quadric_rank3"``
+  takes the final B(s')'s null vector itself, as :func:`selfcal.calibrate_quadric` with
+  ``enforce_rank3=True`` does where that null space is one-dimensional) and K from C (the
   inverse of the generated ``d vech(K K^T) / d theta``).
 
 Every SVD null vector is differentiated as the eigenvector of ``M^T M`` with the smallest
@@ -318,7 +320,8 @@ def parameters_jacobian(
     pairs: tuple[tuple[int, int], ...], start: NDArray[np.float64] | None = None,
     frame: NDArray[np.float64] | None = None, camera_scales: NDArray[np.float64] | None = None,
 ) -> ChainTangents:
-    """``d theta / d x`` of one trial of the linear route ``method`` (``"kruppa"``/``"quadric"``).
+    """``d theta / d x`` of one trial of the linear route ``method`` (``"kruppa"``, ``"quadric"``
+    or ``"quadric_rank3"``).
 
     Parameters
     ----------
@@ -370,7 +373,7 @@ def parameters_jacobian(
         v = fixed_point_kruppa(start / np.linalg.norm(start), F, e)
         v, dv = _kruppa_fixed_point_tangent(F, dF, e, de, v)
         C, dC = unvech(v), _unvech_tangent(dv)
-    elif method == "quadric":
+    elif method in ("quadric", "quadric_rank3"):
         F12, dF12 = fundamental_tangent(x[0], dx[0], x[1], dx[1])
         xn = (_homogeneous(x) @ Kinv.T)[..., :2]
         dxn = np.einsum("ab,vnbD->vnaD", Kinv[:2, :2], dx)
@@ -397,10 +400,18 @@ def parameters_jacobian(
         assert lin.omega is not None
         v = fixed_point_quadric(_start(lin, lin.omega[0]), P[1:])
         v, dv = _quadric_fixed_point_tangent(P[1:], dP[1:], v)
-        O3, dO3 = _rank3_tangent(unvech(v), _unvech_tangent(dv))
+        if method == "quadric":
+            O3, dO3 = _rank3_tangent(unvech(v), _unvech_tangent(dv))
+        else:
+            # the final B(s') solved as by calibrate_quadric(..., enforce_rank3=True) with its
+            # one-dimensional null space (a two-dimensional one, where the rank-3 constraint
+            # picks the root, was refused above as critical): C is the null vector's own block
+            O3, dO3 = unvech(v), _unvech_tangent(dv)
         C, dC = O3[:3, :3], dO3[:3, :3]
     else:
-        raise ValueError(f"method: expected 'kruppa' or 'quadric' but got {method!r}")
+        raise ValueError(
+            f"method: expected 'kruppa', 'quadric' or 'quadric_rank3' but got {method!r}"
+        )
     if normalized:
         C = K_N @ C @ K_N.T
         dC = np.einsum("ab,bcD,dc->adD", K_N, dC, K_N)

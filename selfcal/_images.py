@@ -155,7 +155,9 @@ def calibrate_images(
         ``"quadric_rank3"``: the same reconstruction and alternation, then the final B(s')
         solved with the rank-3 constraint (:func:`selfcal.calibrate_quadric` with
         ``enforce_rank3=True``), which resolves the two-dimensional null space of a fixating
-        capture; no covariance (``sigma`` is refused) and no refinement.
+        capture; no refinement. Its covariance is that of the final B(s')'s null vector where
+        that null space is one-dimensional; a two-dimensional one (the rank-3 root of a
+        fixating capture) is critical and raises.
     sigma : float or None
         Standard deviation (px) of independent isotropic pixel noise. None: no covariance.
     refine : bool
@@ -188,11 +190,6 @@ def calibrate_images(
         raise ValueError(
             "refine: the first-order covariance describes the linear step; call with"
             " refine=False to get it (or sigma=None to refine)"
-        )
-    if method == "quadric_rank3" and noise is not None:
-        raise ValueError(
-            "sigma: the first-order covariance of 'quadric_rank3' (the root of det Omega*(lambda)"
-            " = 0) is not derived; use method='quadric' for the covariance, or sigma=None"
         )
     if method == "quadric_rank3" and refine:
         raise ValueError("refine: 'quadric_rank3' is a linear step; use refine=False")

@@ -212,7 +212,10 @@ def test_rank3_and_parameter_tangents_match_central_differences() -> None:
     assert _rel(dtheta[:, 0], _central(params, C, dC, STEP_H)) < STEP_FD_REL_TOL
 
 
-@pytest.mark.parametrize(("method", "normalized"), [("kruppa", True), ("quadric", True), ("quadric", False)])
+@pytest.mark.parametrize(
+    ("method", "normalized"),
+    [("kruppa", True), ("quadric", True), ("quadric", False), ("quadric_rank3", True)],
+)
 def test_chain_jacobian_matches_central_differences(method: str, normalized: bool) -> None:
     """The whole chain, image points -> theta at the polished fixed point, on a few columns."""
     x = _scene_points(0.5)

@@ -99,9 +99,15 @@ def test_rank3_quadric_gives_the_true_intrinsics_on_general_images() -> None:
     assert np.max(np.abs(res.K - K)) < EXACT_REL_TOL * K[0, 0]
 
 
-def test_rank3_quadric_refuses_a_covariance_and_a_refinement() -> None:
-    with pytest.raises(ValueError, match="covariance of 'quadric_rank3'"):
-        selfcal.calibrate_images(_points(0.5)[0], "quadric_rank3", sigma=0.5, image_size=SIZE)
+def test_rank3_quadric_has_its_own_covariance_and_refuses_a_refinement() -> None:
+    """Without the rank-3 projection of the plain route the estimator differs, and so does its
+    covariance (the skew's standard deviation by a factor of about three on this capture)."""
+    x = _points(0.5)[0]
+    rank3 = selfcal.calibrate_images(x, "quadric_rank3", sigma=0.5, image_size=SIZE)
+    plain = selfcal.calibrate_images(x, "quadric", sigma=0.5, image_size=SIZE)
+    assert rank3.std is not None and plain.std is not None
+    assert np.all(np.isfinite(rank3.std)) and np.all(rank3.std > 0)
+    assert abs(rank3.std[2] - plain.std[2]) > 0.5 * plain.std[2]
     with pytest.raises(ValueError, match="refine"):
         selfcal.calibrate_images(_points(0.5)[0], "quadric_rank3", refine=True, image_size=SIZE)
 
