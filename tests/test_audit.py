@@ -13,7 +13,7 @@ import pytest
 from selfcal._cli import DEFAULT_SEED, main
 from selfcal._io import dumps_json
 from selfcal.audit import _render as render_module
-from selfcal.audit import config_from_args, run_claims, write_report
+from selfcal.audit import config_from_args, run_claims
 from selfcal.audit._config import CLAIM_IDS
 
 VERDICTS = {"confirmed", "refuted", "conditional", "ill-posed", "inconclusive"}
@@ -216,42 +216,13 @@ def test_unwritable_folder_exits_2(tmp_path: Path) -> None:
 
 
 def test_committed_report_is_current(tmp_path: Path) -> None:
-    """`audit_reports/claims.json` is exactly what `make audit` writes at the default seed."""
+    """`audit_reports/claims.json` is exactly what `make audit` writes at the default seed (the
+    CLI's default run, on every local core: the same bytes as one process, see
+    tests/test_audit_concurrent.py)."""
     committed = REPO / "audit_reports" / "claims.json"
     assert committed.is_file(), "run `make audit` and commit audit_reports/"
-    args = type(
-        "Args", (), {"seed": DEFAULT_SEED, "trials": None, "quick": False, "images": 3, "noise": ""}
-    )()
-    cfg = config_from_args(args)
-    write_report(cfg, run_claims(cfg), tmp_path)
+    result = _cli("audit", "--quiet", "--out", str(tmp_path))
+    assert result.returncode == 0, result.stderr
     assert (tmp_path / "claims.json").read_text() == committed.read_text(), (
         "audit_reports/claims.json is stale: run `make audit` and commit"
     )
-
-
-def test_audit_sweeps_on_a_dask_cluster_match_the_local_run() -> None:
-    distributed = pytest.importorskip("distributed")
-    from selfcal.audit._sweeps import execution
-
-    args = type("Args", (), {"seed": 3, "trials": None, "quick": True, "images": 3, "noise": ""})()
-    cfg = config_from_args(args, ("C6", "C10"))
-    local = dumps_json([f.to_json() for f in run_claims(cfg).values()])
-    with (
-        distributed.LocalCluster(
-            n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None
-        ) as cluster,
-        distributed.Client(cluster) as client,
-        execution(client),
-    ):
-        remote = dumps_json([f.to_json() for f in run_claims(cfg).values()])
-    assert remote == local
-
-
-def test_unreachable_scheduler_exits_2() -> None:
-    # Dask waits 30 s for a connection by default; nothing listens on port 9, 2 s suffice
-    fast = {"DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT": "2s"}
-    result = _cli(
-        "experiment", "C6", "--quick", "--quiet", "--scheduler", "tcp://127.0.0.1:9", env=fast
-    )
-    assert result.returncode == 2, result.stderr
-    assert "--scheduler: expected a reachable Dask scheduler" in result.stderr
