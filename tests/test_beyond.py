@@ -389,3 +389,24 @@ def test_end_to_end_zero_noise_many_trials_well_posed_rig() -> None:
         started = data[f"valid_linear_{m}"]
         assert started.mean() >= 0.9, m
         assert np.all(data[f"err_refined_{m}_relative"][started] <= ZERO_NOISE_TOL), m
+
+
+def test_a_median_difference_is_decided_by_its_paired_interval() -> None:
+    from selfcal.beyond._analysis import median_difference
+
+    rng = np.random.default_rng(4)
+    base = rng.lognormal(size=200)
+    shown = median_difference(base, 3 * base, seed=1, key="test/shown")
+    assert shown["decision"] == "shown" and shown["low"] > 0
+    assert median_difference(3 * base, base, seed=1, key="test/refuted")["decision"] == "refuted"
+    noise = rng.lognormal(size=200)
+    tie = median_difference(base, noise, seed=1, key="test/tie")
+    assert tie["decision"] == "tie" and tie["low"] < 0 < tie["high"]
+    failed = base.copy()
+    failed[:150] = np.inf  # most trials of the second route failed: its median error is +inf
+    lost = median_difference(base, failed, seed=1, key="test/failed")
+    assert lost["difference"] is None and lost["decision"] == "shown"  # +inf: the worse route
+    both = median_difference(failed, failed, seed=1, key="test/both")
+    assert both["decision"] == "tie"  # both routes failed: no difference
+    again = median_difference(base, 3 * base, seed=1, key="test/shown")
+    assert again == shown  # keyed by (seed, key): reproducible

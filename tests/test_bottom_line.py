@@ -103,7 +103,7 @@ def test_a_sentence_follows_its_evidence(findings) -> None:
     """Control: change the deciding number in the evidence and the sentence changes with it."""
     b5 = copy.deepcopy(next(f for f in findings if f["id"] == "B5"))
     before = finding_sentence(b5)
-    b5["evidence"]["normalised_better_cells"] = 987
+    b5["evidence"]["decisions"]["shown"] = 987
     after = finding_sentence(b5)
     assert "987" in after and "987" not in before
 
@@ -138,8 +138,9 @@ def _synthetic(fid: str, evidence: dict[str, Any]) -> dict[str, Any]:
 
 
 def test_a_deciding_text_is_printed_instead_of_the_built_sentence() -> None:
-    own = _synthetic("B5", {"normalised_better_cells": 3, "cells_compared": 4})
-    assert "3 of 4" in finding_sentence(own)
+    own = _synthetic("B5", {"normalised_better_cells": 3, "cells_compared": 4,
+                            "decisions": {"shown": 3, "refuted": 0, "tie": 1}})
+    assert "of 4" in finding_sentence(own) and "beyond its interval in 3" in finding_sentence(own)
     deciding = _synthetic(
         "B5",
         {"normalised_better_cells": 3, "cells_compared": 4,

@@ -192,10 +192,11 @@ def _b1(ev: Evidence) -> str:
 
 
 def _b2(ev: Evidence) -> str:
-    by = ", ".join(f"{k} {v['kruppa_better']}/{v['of']}" for k, v in ev["kruppa_better_by_coordinates"].items())
+    d = ev["decisions"]
     return (
-        f"Kruppa has the lower refined error in {ev['kruppa_better_cells']} of {ev['cells_compared']} cells"
-        f" ({by}); cond(A) < cond(B) names the better trial in {_pct(ev['paper_comparison_names_winner'])}"
+        f"of {ev['cells_compared']} cells, Kruppa's median refined error is lower beyond its interval in"
+        f" {d['shown']}, higher in {d['refuted']}, tied in {d['tie']}; cond(A) < cond(B) names the better"
+        f" trial in {_pct(ev['paper_comparison_names_winner'])}"
         + (
             f" ({ev['paper_comparison_record']['side']} 1/2)"
             if isinstance(ev.get("paper_comparison_record"), Mapping)
@@ -226,9 +227,10 @@ def _b4(ev: Evidence) -> str:
 
 
 def _b5(ev: Evidence) -> str:
+    d = ev["decisions"]
     return (
-        f"normalised image coordinates give the lower refined error in {ev['normalised_better_cells']}"
-        f" of {ev['cells_compared']} (rig, method, noise level) cells"
+        f"of {ev['cells_compared']} (rig, method, noise level) cells, normalised coordinates give a lower"
+        f" median refined error beyond its interval in {d['shown']}, higher in {d['refuted']}, tied in {d['tie']}"
     )
 
 
@@ -324,10 +326,12 @@ def headline_paragraph(findings: Mapping[str, Mapping[str, Any]]) -> str:
         if "B2" in findings:
             b2 = findings["B2"]["evidence"]
             parts.append(
-                f"End to end from noisy images Kruppa calibrates better in {b2['kruppa_better_cells']} of"
-                f" {b2['cells_compared']} cells ([B2](#b2))"
+                f"End to end from noisy images Kruppa calibrates better, beyond the interval, in"
+                f" {b2['decisions']['shown']} of {b2['cells_compared']} cells and worse in"
+                f" {b2['decisions']['refuted']} ([B2](#b2))"
                 + (
-                    f", while normalising the image coordinates helps in {findings['B5']['evidence']['normalised_better_cells']}"
+                    f", while normalising the image coordinates helps in"
+                    f" {findings['B5']['evidence']['decisions']['shown']}"
                     f" of {findings['B5']['evidence']['cells_compared']} ([B5](#b5))."
                     if "B5" in findings else "."
                 )

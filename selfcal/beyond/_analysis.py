@@ -7,12 +7,19 @@ from typing import Any
 import numpy as np
 
 from selfcal._linalg import CONDITION_KINDS
-from selfcal.audit._intervals import share_record
+from selfcal.audit._intervals import CONFIDENCE as INTERVAL_CONFIDENCE
+from selfcal.audit._intervals import (
+    MEDIAN_RESAMPLES,
+    bootstrap_indices,
+    share_record,
+    side_of_interval,
+    verdict_from_decisions,
+)
 from selfcal.beyond._crosscheck_run import AGREEMENT_TOL
 from selfcal.beyond._gauge import GAUGES
 from selfcal.beyond._stats import stratified_spearman
 
-__all__ = ["correlations", "method_comparison", "normalisation_effect", "crosscheck_summary",
+__all__ = ["correlations", "median_difference", "method_comparison", "normalisation_effect", "crosscheck_summary",
            "gauge_summary", "clean"]
 
 _SIDE = {"kruppa": "kruppa", "kruppa_n": "kruppa", "quadric": "quadric", "quadric_n": "quadric"}
@@ -141,12 +148,55 @@ def per_level_summary(data: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def method_comparison(runs: dict[str, dict[str, Any]]) -> tuple[str, dict[str, Any]]:
+def _median_rows(x: np.ndarray) -> np.ndarray:
+    """Median over the last axis; a failed trial (+inf) counts as the largest error."""
+    return np.asarray(np.median(x, axis=-1), dtype=float)
+
+
+def median_difference(
+    better: np.ndarray, worse: np.ndarray, seed: int, key: str
+) -> dict[str, Any]:
+    """``median(worse) - median(better)`` over paired trials with its paired percentile
+    bootstrap interval (:data:`MEDIAN_RESAMPLES` resamples keyed by (seed, key)) and its side of
+    0: "shown" (interval above 0: ``better`` has the lower median), "refuted" (below) or "tie".
+
+    A failed trial is +inf; a resample in which one route's median is +inf and the other's is
+    not has an infinite difference of that sign (the percentiles are taken as sample values, so
+    they may be infinite and are reported as None), one in which both are +inf has none.
+    """
+    better = np.asarray(better, dtype=float)
+    worse = np.asarray(worse, dtype=float)
+    if better.shape != worse.shape or better.ndim != 1:
+        raise ValueError(
+            f"better, worse: expected two 1-d arrays of one length but got {better.shape}, {worse.shape}"
+        )
+    idx = bootstrap_indices(seed, key, better.size, MEDIAN_RESAMPLES)
+    with np.errstate(invalid="ignore"):
+        estimate = float(_median_rows(worse[None])[0] - _median_rows(better[None])[0])
+        d = _median_rows(worse[idx]) - _median_rows(better[idx])
+    d = d[~np.isnan(d)]
+    if d.size == 0:
+        low, high = -np.inf, np.inf
+    else:
+        alpha = 1 - INTERVAL_CONFIDENCE
+        low, high = (float(q) for q in np.quantile(d, [alpha / 2, 1 - alpha / 2], method="inverted_cdf"))
+    decision = {"above": "shown", "below": "refuted", "tie": "tie"}[side_of_interval(low, high)]
+
+    def finite(v: float) -> float | None:
+        return v if np.isfinite(v) else None
+
+    return {"difference": finite(estimate), "low": finite(low), "high": finite(high),
+            "decision": decision}
+
+
+def method_comparison(runs: dict[str, dict[str, Any]], seed: int) -> tuple[str, dict[str, Any]]:
     """Kruppa vs dual quadric end to end, refined errors, same coordinates (pixels / normalised).
 
-    confirmed (Kruppa more accurate, the paper's C14 end to end): Kruppa's median refined error
-    is lower in every (config, coordinates, noise level > 0); refuted: higher in every one;
-    conditional otherwise. A cell counts only when both routes' refinements converged in at
+    Per (config, coordinates, noise level > 0) cell, the quadric's median refined error minus
+    Kruppa's, with its paired bootstrap interval (:func:`median_difference`): "shown" (Kruppa
+    better), "refuted" (the quadric better) or a tie. The verdict follows
+    :func:`selfcal.audit._intervals.verdict_from_decisions` (confirmed: Kruppa better in every
+    cell; conditional: each better in some; inconclusive: ties and one side only). A cell counts only when both routes' refinements converged in at
     least :data:`MIN_CONVERGED` of its trials (else the evaluation cap, not the method, would
     decide it); excluded cells are listed. Also: how often the paper's per-trial comparison
     (cond(A) < cond(B), effective kind) names the method with the smaller error."""
@@ -157,6 +207,7 @@ def method_comparison(runs: dict[str, dict[str, Any]]) -> tuple[str, dict[str, A
     by_coords: dict[str, list[int]] = {}
     agree_num = 0
     agree_den = 0
+    decisions: list[str] = []
     for cname, data in runs.items():
         summary = per_level_summary(data)
         for kr, qu in (("kruppa", "quadric"), ("kruppa_n", "quadric_n")):
@@ -178,6 +229,9 @@ def method_comparison(runs: dict[str, dict[str, Any]]) -> tuple[str, dict[str, A
                 if conv < MIN_CONVERGED:
                     excluded.append(f"{cname}/{kr}-vs-{qu}/{level:g}")
                 elif mk is not None and mq is not None:
+                    key = f"{cname}/{kr}-vs-{qu}/{level:g}"
+                    cells[key]["median_difference"] = median_difference(ek, eq, seed, f"beyond/B2/{key}")
+                    decisions.append(cells[key]["median_difference"]["decision"])
                     total += 1
                     kruppa_wins += int(mk < mq)
                     coords = "normalised" if kr.endswith("_n") else "pixels"
@@ -189,19 +243,16 @@ def method_comparison(runs: dict[str, dict[str, Any]]) -> tuple[str, dict[str, A
                 both = np.isfinite(ek) | np.isfinite(eq)
                 agree_num += int(np.sum(((ca < cb) == (ek < eq)) & both))
                 agree_den += int(np.sum(both))
-    if total and kruppa_wins == total:
-        verdict = "confirmed"
-    elif kruppa_wins == 0:
-        verdict = "refuted"
-    else:
-        verdict = "conditional"
+    verdict = verdict_from_decisions(decisions)
     return verdict, {
         "cells": cells,
         "kruppa_better_cells": kruppa_wins,
+        "decisions": {d: decisions.count(d) for d in ("shown", "refuted", "tie")},
         "cells_compared": total,
         "cells_excluded_unconverged": excluded,
         "kruppa_better_by_coordinates": {k: {"kruppa_better": v[0], "of": v[1]} for k, v in by_coords.items()},
         "min_converged": MIN_CONVERGED,
+        "median_resamples": MEDIAN_RESAMPLES,
         "paper_comparison_names_winner": agree_num / agree_den if agree_den else None,
         # Wilson interval of that share and its side of 1/2 (a tie: no better than a coin)
         "paper_comparison_record": share_record(agree_num, agree_den) if agree_den else None,
@@ -214,13 +265,17 @@ def method_comparison(runs: dict[str, dict[str, Any]]) -> tuple[str, dict[str, A
 MIN_CONVERGED = 0.9
 
 
-def normalisation_effect(runs: dict[str, dict[str, Any]]) -> tuple[str, dict[str, Any]]:
+def normalisation_effect(runs: dict[str, dict[str, Any]], seed: int) -> tuple[str, dict[str, Any]]:
     """Pollefeys' normalisation: median refined error and failure rate, pixel vs normalised,
-    per (config, method family, level > 0). confirmed: normalised better (lower median error) in
-    every cell; refuted: worse in every cell; conditional otherwise."""
+    per (config, method family, level > 0). Per cell the pixel route's median refined error
+    minus the normalised route's, with its paired bootstrap interval (:func:`median_difference`:
+    the same trials in both coordinates); the verdict follows
+    :func:`selfcal.audit._intervals.verdict_from_decisions` (confirmed: normalised better in
+    every cell)."""
     cells: dict[str, Any] = {}
     better = 0
     total = 0
+    decisions: list[str] = []
     for cname, data in runs.items():
         summary = per_level_summary(data)
         for fam in ("kruppa", "quadric"):
@@ -237,10 +292,20 @@ def normalisation_effect(runs: dict[str, dict[str, Any]]) -> tuple[str, dict[str
                         "normalised_nonconvergence": n["nonconvergence_rate"],
                     }
                     if stage == "refined" and p["median"] is not None and n["median"] is not None:
+                        sel = data["level"] == level
+                        key = f"{cname}/{fam}/{stage}/{level:g}"
+                        diff = median_difference(
+                            _error_or_inf(data, stage, f"{fam}_n")[sel],
+                            _error_or_inf(data, stage, fam)[sel], seed, f"beyond/B5/{key}",
+                        )
+                        cells[key]["median_difference"] = diff
+                        decisions.append(diff["decision"])
                         total += 1
                         better += int(n["median"] < p["median"])
-    verdict = "confirmed" if total and better == total else ("refuted" if better == 0 else "conditional")
-    return verdict, {"cells": cells, "normalised_better_cells": better, "cells_compared": total}
+    verdict = verdict_from_decisions(decisions)
+    return verdict, {"cells": cells, "normalised_better_cells": better, "cells_compared": total,
+                     "decisions": {d: decisions.count(d) for d in ("shown", "refuted", "tie")},
+                     "median_resamples": MEDIAN_RESAMPLES}
 
 
 def gauge_summary(table: dict[str, Any]) -> tuple[str, dict[str, Any]]:

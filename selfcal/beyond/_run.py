@@ -95,10 +95,10 @@ def run_beyond(out_dir: Path, seed: int, quick: bool, progress: Progress | None 
     corr = correlations(runs, int(seed))
     summaries = {c: per_level_summary(d) for c, d in runs.items()}
     v1, e1 = b1_verdict(corr)
-    v2, e2 = method_comparison(runs)
+    v2, e2 = method_comparison(runs, int(seed))
     v3, e3 = gauge_summary(gtable)
     v4, e4 = crosscheck_summary(cross, runs, exact_run)
-    v5, e5 = normalisation_effect(runs)
+    v5, e5 = normalisation_effect(runs, int(seed))
     tick()
 
     figures = {"error": "beyond_error_vs_noise.png", "scatter": "beyond_condition_vs_error.png"}
@@ -146,7 +146,10 @@ def run_beyond(out_dir: Path, seed: int, quick: bool, progress: Progress | None 
             "verdict": v2,
             "summary": (
                 f"Kruppa has the lower median refined error in {e2['kruppa_better_cells']} of {e2['cells_compared']}"
-                f" (rig, coordinates, noise level) cells ({len(e2['cells_excluded_unconverged'])} cells left out: a"
+                f" (rig, coordinates, noise level) cells; by the paired bootstrap interval of the median difference"
+                f" ({INTERVAL_CONFIDENCE:.0%}) Kruppa is better in {e2['decisions']['shown']}, the dual quadric in"
+                f" {e2['decisions']['refuted']}, a tie in {e2['decisions']['tie']}"
+                f" ({len(e2['cells_excluded_unconverged'])} cells left out: a"
                 f" refinement converged in fewer than {fmt(e2['min_converged'], 2)} of the trials; by coordinates: "
                 + ", ".join(f"{k} {v['kruppa_better']}/{v['of']}" for k, v in e2["kruppa_better_by_coordinates"].items())
                 + "); the paper's per-trial comparison cond(A) < cond(B) names the"
@@ -195,7 +198,9 @@ def run_beyond(out_dir: Path, seed: int, quick: bool, progress: Progress | None 
             "verdict": v5,
             "summary": (
                 f"The normalised route has the lower median refined error in {e5['normalised_better_cells']} of"
-                f" {e5['cells_compared']} (rig, method, noise level) cells."
+                f" {e5['cells_compared']} (rig, method, noise level) cells; by the paired bootstrap interval of the"
+                f" median difference ({INTERVAL_CONFIDENCE:.0%}) it is better in {e5['decisions']['shown']}, worse in"
+                f" {e5['decisions']['refuted']}, a tie in {e5['decisions']['tie']}."
             ),
             "evidence": e5,
             "figures": [figures["error"]],
