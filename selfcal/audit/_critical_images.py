@@ -17,7 +17,7 @@ import numpy as np
 
 import selfcal as sc
 from selfcal._random import trial_draws
-from selfcal.beyond._experiment import _linear_all
+from selfcal.beyond._experiment import linear_steps_from_two_view
 from selfcal.beyond._methods import intrinsics_error
 from selfcal.beyond._reconstruct import normalizing_intrinsics, projective_reconstruction
 from selfcal.beyond._scene import PAPER_RIG
@@ -91,7 +91,7 @@ def image_curves(seed: int, n_images: int, trials: int, departures: np.ndarray) 
             F = fundamental_from_points(x[:, i], x[:, j])
             e = epipole_from_fundamental(F)
             P_N, P, _ = projective_reconstruction(F[:, 0], x, K_N)
-            linear = _linear_all(F, e, P, P_N, K_N)
+            linear = linear_steps_from_two_view(F, e, P, P_N, K_N)
             for method in ("kruppa_n", "quadric_n"):
                 result = linear[method]
                 err = intrinsics_error(K_N @ result.K, np.broadcast_to(K, result.K.shape))[

@@ -31,7 +31,8 @@ from selfcal.beyond._twoview import (
     fundamental_from_points_opencv,
 )
 
-__all__ = ["METHODS", "NOISE_LEVELS", "PARAMETERS", "run_end_to_end", "paper_conditions"]
+__all__ = ["METHODS", "NOISE_LEVELS", "PARAMETERS", "run_end_to_end", "paper_conditions",
+           "linear_steps_from_two_view"]
 
 #: The four routes: Kruppa and the dual quadric, each in pixels and in Pollefeys' normalised
 #: image coordinates.
@@ -60,10 +61,13 @@ def paper_conditions(scene: Scene) -> dict[str, NDArray[np.float64]]:
     return out
 
 
-def _linear_all(
+def linear_steps_from_two_view(
     F: NDArray[np.float64], e: NDArray[np.float64], P: NDArray[np.float64],
     P_N: NDArray[np.float64], K_N: NDArray[np.float64],
 ) -> dict[str, LinearResult]:
+    """The four linear steps of the study on the same trials: Kruppa from F (T, m, 3, 3) and e'
+    (T, m, 3), the dual quadric from the cameras P (T, n, 3, 4), each in pixels and in the
+    normalised coordinates of K_N (``"kruppa"``, ``"kruppa_n"``, ``"quadric"``, ``"quadric_n"``)."""
     F_N = K_N.T @ F @ K_N
     e_N = np.linalg.solve(K_N, e[..., None])[..., 0]
     eye = np.eye(3)
@@ -160,7 +164,7 @@ def run_end_to_end(
     put("F_error", np.concatenate(ferr))
     for name, value in paper.items():
         put(f"cond_paper_{name}", np.tile(value, L))
-    linear = _linear_all(F, e, P, P_N, K_N)
+    linear = linear_steps_from_two_view(F, e, P, P_N, K_N)
     for m in methods:
         lin = linear[m]
         back = K_N if m.endswith("_n") else np.eye(3)
