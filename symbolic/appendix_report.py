@@ -45,9 +45,9 @@ from symbolic.appendix_proofs import (
 )
 from symbolic.appendix_text import (
     TextVerdict,
-    _yes,
     verdict_from_text_item,
 )
+from symbolic.appendix_text_verdict import _yes
 from symbolic.derivation import (
     VECH3_INDEX,
     symbols_C,
