@@ -13,10 +13,9 @@ from selfcal.precise._arb import (
     condition_enclosure,
     condition_enclosures,
     gram_eigenvalue_enclosures,
-    monte_carlo_certified,
-    simulate_certified,
     summary_enclosure,
 )
+from selfcal.precise._certified import monte_carlo_certified, simulate_certified
 from selfcal.precise._confirm import (
     OrderingCounts,
     confirm_monte_carlo,

@@ -1,8 +1,6 @@
-"""Certified tier (python-flint arb): condition numbers of section 3 as guaranteed intervals.
+"""Certified enclosures (python-flint arb): condition numbers of section 3 as guaranteed intervals.
 
-The chain of section 3 in ball arithmetic, where every number is a ball guaranteed to
-contain the exact value (:func:`simulate_certified`, :func:`monte_carlo_certified`); the
-singular values come from certified eigenvalue enclosures of ``M^T M`` (``acb_mat.eig``,
+The singular values come from certified eigenvalue enclosures of ``M^T M`` (``acb_mat.eig``,
 :func:`gram_eigenvalue_enclosures`), so a condition number is returned as an interval that
 contains the exact one (:class:`ConditionEnclosure`, :func:`condition_enclosures`).
 Precision is raised until the enclosure is tight. Two condition numbers are *certified* to
@@ -10,10 +8,12 @@ be ordered when their intervals do not overlap (:func:`certify_order`);
 :func:`summary_enclosure` bounds the mean or spread of a batch of intervals. It costs about
 1 ms per matrix (all three kinds), 5 to 10 times less than mpmath's ``svd_r`` alone at 50
 digits (``bench/precision.py``), so the audit confirms every comparison of claims C1-C4
-with it.
+with it. The chain of section 3 that feeds these enclosures in ball arithmetic is
+:mod:`selfcal.precise._certified`.
 
-At exact scales A(s) and B(1) have an exact null vector, so their plain condition number is
-+inf exactly: the certified tier reports ``[inf, inf]`` and such comparisons as undecided.
+An enclosure whose singular value cannot be told from 0 is unbounded above (``upper = +inf``),
+never a guess; the certified chain reports the plain condition number of A(s) and B(1) at exact
+scales, +inf exactly, as ``[inf, inf]``, and such comparisons as undecided.
 """
 
 from __future__ import annotations
@@ -28,20 +28,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from selfcal._linalg import FIXED_COLUMN, check_kind
-from selfcal._simulate import Simulation
 from selfcal._validation import as_array
 from selfcal.precise._chain import (
     KINDS,
-    METHODS,
     _arb_precision,
-    _bits,
-    _inputs,
     _json_floats,
-    _matrices,
     _names,
-    _plan,
     _precisions,
-    _simulation,
 )
 
 __all__ = [
@@ -49,8 +42,6 @@ __all__ = [
     "CERTIFY_MAX_PREC",
     "CERTIFY_RTOL",
     "ConditionEnclosure",
-    "simulate_certified",
-    "monte_carlo_certified",
     "gram_eigenvalue_enclosures",
     "condition_enclosure",
     "condition_enclosures",
@@ -415,140 +406,6 @@ def certify_order(first: ConditionEnclosure, second: ConditionEnclosure) -> NDAr
     larger = first.lower > second.upper
     smaller = first.upper < second.lower
     return np.where(larger, 1, np.where(smaller, -1, 0)).astype(np.int8)
-
-
-def monte_carlo_certified(
-    n_images: int,
-    trials: int,
-    seed: int,
-    *,
-    experiment: str = "monte_carlo",
-    scale_noise: float = 0.0,
-    noise_law: str = "std",
-    normalize: bool = True,
-    kinds: Sequence[str] = ("plain", "effective"),
-    methods: Sequence[str] = METHODS,
-    first_trial: int = 0,
-    prec: int = CERTIFY_PREC,
-    max_prec: int = CERTIFY_MAX_PREC,
-    rtol: float = CERTIFY_RTOL,
-    **motion: Any,
-) -> dict[str, Any]:
-    """Certified intervals of :func:`selfcal.monte_carlo`'s condition numbers, same trials.
-
-    Same arguments and keys as :func:`selfcal.monte_carlo`. The whole chain runs in arb ball
-    arithmetic on the exact float64 draws, so each interval contains the exact condition
-    number of that trial's matrix (the one the double run approximates). Trials whose
-    interval is not yet finite and tight (relative width ``rtol``) are recomputed, chain and
-    all, at a higher precision (at least 1.25-fold, or the estimate of the bits their
-    eigenvalue ratio needs), up to ``max_prec`` bits.
-
-    With exact scales (``scale_noise == 0``) A(s) and B(1) have the exact null vectors
-    vech(K K^T) and vech(Omega*) (the exact tier proves it, :mod:`selfcal.exact._rational`), so the
-    smallest singular value is 0 and the plain condition number is +inf: its interval is
-    ``[inf, inf]``, after checking that the certified enclosure of that eigenvalue contains 0
-    (a ``RuntimeError`` if not, which would mean the chain is wrong).
-
-    Returns
-    -------
-    dict
-        ``"{method}_{kind}"`` -> :class:`ConditionEnclosure` (trials,), plus ``"seed"`` and
-        ``"settings"`` (with ``"certified": True`` and the precision bounds).
-    """
-    prec, max_prec = _precisions(prec, max_prec)
-    plan = _plan(
-        n_images,
-        trials,
-        seed,
-        experiment,
-        first_trial,
-        scale_noise,
-        noise_law,
-        normalize,
-        kinds,
-        methods,
-        motion,
-    )
-    inputs = _inputs(plan.n_images, plan.trials, plan.seed, experiment, plan.first_trial, motion)
-    keys = [(m, k) for m in plan.methods for k in plan.kinds]
-    out_lo = {key: np.full(plan.trials, np.nan) for key in keys}
-    out_hi = {key: np.full(plan.trials, np.nan) for key in keys}
-    out_p = {key: np.full(plan.trials, -1, dtype=np.int64) for key in keys}
-    pending = {key: np.ones(plan.trials, dtype=bool) for key in keys}
-    exact_scales = plan.scale_noise == 0
-    p = prec
-    while any(v.any() for v in pending.values()):
-        todo = np.flatnonzero(np.logical_or.reduce([pending[key] for key in keys]))
-        last = p >= max_prec
-        wanted = 0
-        with _arb_precision(p):
-            mats = _matrices(plan, inputs, todo, "arb")
-            for method in plan.methods:
-                for row, trial in enumerate(todo):
-                    kinds_here = [k for k in plan.kinds if pending[(method, k)][trial]]
-                    if not kinds_here:
-                        continue
-                    found = _enclose(mats[method][row], kinds_here, {}, p, last, rtol)
-                    for kind in kinds_here:
-                        key = (method, kind)
-                        lo, hi, tight, bits = found[kind]
-                        out_p[key][trial] = p
-                        if kind == "plain" and exact_scales and np.isfinite(lo):
-                            if found["_plain_lambda_min_lower"][0] > 0:
-                                raise RuntimeError(
-                                    f"{method} trial {plan.first_trial + trial}: the certified"
-                                    " smallest eigenvalue of M^T M excludes 0, but at exact"
-                                    " scales M has an exact null vector; the chain is wrong"
-                                )
-                            lo, hi, tight = np.inf, np.inf, True
-                        out_lo[key][trial], out_hi[key][trial] = lo, hi
-                        if tight:
-                            pending[key][trial] = False
-                        else:
-                            wanted = max(wanted, bits)
-        if last:
-            break
-        p = _next_prec(p, wanted, max_prec)
-    out: dict[str, Any] = {
-        f"{m}_{k}": ConditionEnclosure(out_lo[(m, k)], out_hi[(m, k)], out_p[(m, k)])
-        for m, k in keys
-    }
-    out["seed"] = plan.seed
-    out["settings"] = {
-        **plan.settings(),
-        "certified": True,
-        "prec": prec,
-        "max_prec": max_prec,
-        "rtol": rtol,
-    }
-    return out
-
-
-# --------------------------------------------------------------------------------------------
-# the chain in ball arithmetic
-# --------------------------------------------------------------------------------------------
-
-
-def simulate_certified(
-    n_images: int,
-    trials: int,
-    seed: int,
-    *,
-    prec: int = CERTIFY_PREC,
-    experiment: str = "simulate",
-    first_trial: int = 0,
-    **motion: Any,
-) -> Simulation:
-    """:func:`selfcal.simulate`'s trials in python-flint ``arb`` ball arithmetic at ``prec`` bits.
-
-    As :func:`simulate_precise`, but every entry is a ball certified to contain the exact
-    value of the chain on the (exact) float64 draws. Balls carry their own error bounds, so
-    later arithmetic at a lower ``flint.ctx.prec`` only widens them.
-    """
-    prec = _bits(prec)
-    inputs = _inputs(n_images, trials, seed, experiment, first_trial, motion)
-    with _arb_precision(prec):
-        return _simulation(inputs, "arb", {**inputs.settings, "precision_bits": prec})
 
 
 # --------------------------------------------------------------------------------------------

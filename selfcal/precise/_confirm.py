@@ -24,9 +24,9 @@ from selfcal.precise._arb import (
     ConditionEnclosure,
     Statistic,
     certify_order,
-    monte_carlo_certified,
     summary_enclosure,
 )
+from selfcal.precise._certified import monte_carlo_certified
 from selfcal.precise._chain import _SIMULATE_MOTION, KINDS, METHODS, _names
 
 __all__ = [

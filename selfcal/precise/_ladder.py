@@ -20,7 +20,8 @@ from numpy.typing import NDArray
 from selfcal._linalg import condition_number, row_normalize
 from selfcal._matrices import kruppa_matrix, quadric_matrix
 from selfcal._simulate import simulate
-from selfcal.precise._arb import ConditionEnclosure, monte_carlo_certified
+from selfcal.precise._arb import ConditionEnclosure
+from selfcal.precise._certified import monte_carlo_certified
 from selfcal.precise._chain import KINDS, METHODS, _digits, _json_floats, _names
 from selfcal.precise._mp import monte_carlo_precise
 
