@@ -18,12 +18,8 @@ from typing import Any
 import sympy as sp
 
 from symbolic.appendix import (
-    ILLEGIBLE,
     Place,
     PrintedMatrix,
-    epipole_reading_from_printed,
-    integer_from_printed,
-    terms_from_printed,
 )
 from symbolic.derivation import (
     kruppa_L,
@@ -37,6 +33,12 @@ from symbolic.derivation import (
     symbols_P,
     vech3,
     vech4,
+)
+from symbolic.printed_terms import (
+    ILLEGIBLE,
+    epipole_reading_from_printed,
+    integer_from_printed,
+    terms_from_printed,
 )
 
 __all__ = [

@@ -32,15 +32,17 @@ import sympy as sp
 from numpy.typing import NDArray
 
 from symbolic.appendix import (
-    ILLEGIBLE,
     TRANSCRIPTION,
     PrintedMatrix,
     Transcription,
+)
+from symbolic.derivation import kruppa_R, symbols_e
+from symbolic.printed_terms import (
+    ILLEGIBLE,
     epipole_reading_from_printed,
     integer_from_printed,
     terms_from_printed,
 )
-from symbolic.derivation import kruppa_R, symbols_e
 
 __all__ = [
     "printed_kruppa_blocks",
