@@ -173,7 +173,20 @@ def _fixation_residual(R: NDArray[np.float64], t: NDArray[np.float64]) -> float:
     centres = np.concatenate([np.zeros((1, 3)), -(np.swapaxes(R, -1, -2) @ t[..., None])[..., 0]])
     axes = np.concatenate([np.array([[0.0, 0.0, 1.0]]), R[..., 2, :]])
     proj = np.eye(3) - axes[:, :, None] * axes[:, None, :]
-    f = np.linalg.lstsq(proj.sum(axis=0), np.einsum("kij,kj->i", proj, centres), rcond=None)[0]
+    # f on every optical axis, (I - a a^T)(f - c_k) = 0, and at one distance from every centre,
+    # 2 (c_k - c_1) . f = |c_k|^2 - |c_1|^2 (each row divided by |c_k - c_1|, so both kinds of
+    # row are in units of length): the distance rows fix f along the axes where those are
+    # nearly one line (cameras facing each other across the sphere)
+    rows_axis = proj.reshape(-1, 3)
+    rhs_axis = np.einsum("kij,kj->ki", proj, centres).reshape(-1)
+    chord = centres[1:] - centres[0]
+    length = np.linalg.norm(chord, axis=-1)
+    keep = length > 0
+    rows_dist = 2 * chord[keep] / length[keep, None]
+    rhs_dist = (np.sum(centres[1:] ** 2, axis=-1) - np.sum(centres[0] ** 2))[keep] / length[keep]
+    f = np.linalg.lstsq(
+        np.concatenate([rows_axis, rows_dist]), np.concatenate([rhs_axis, rhs_dist]), rcond=None
+    )[0]
     radius = np.linalg.norm(centres - f, axis=-1)
     scale = float(np.mean(radius))
     if not scale > 0:

@@ -6,7 +6,7 @@ import hashlib
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 import selfcal
@@ -49,6 +49,9 @@ def test_family_motions_belong_to_their_family(motion, n, seed):
 
 @settings(deadline=None)
 @given(families, images, seeds, st.floats(1e-4, 0.5))
+# cameras facing each other across the sphere: their optical axes are nearly one line, and a
+# fixation point fitted to the axes alone slid along it (fitted 1.24 for a turn of 0.25)
+@example("orbital", 3, 426266049, 0.25)
 def test_departure_moves_motions_out_of_their_family(motion, n, seed, departure):
     sim = selfcal.simulate(n, 1, seed, motion=motion, departure=departure)
     fitted = departure_from_motion(sim.R[0], sim.t[0], motion)
