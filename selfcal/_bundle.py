@@ -1,0 +1,662 @@
+"""Maximum-likelihood self-calibration: the metric bundle adjustment and its covariance.
+
+The linear self-calibration steps (Kruppa, eq. (1), (2); dual quadric, eq. (3), (4)) are
+overdetermined algebraic least-squares problems: their estimates, and the first-order
+covariance propagated through them (:mod:`selfcal._covariance`), depend on the projective
+frame and the image normalisation they are solved in. The maximum-likelihood estimate under
+independent isotropic Gaussian pixel noise does not: it minimises the reprojection error in
+pixels over the intrinsics ``(fx, fy, skew, u0, v0)`` (constant over the images), every
+camera's rotation and translation and every point (a metric bundle adjustment, Hartley and
+Zisserman, "Multiple View Geometry", 2nd ed., sec. 18.1, with the Levenberg-Marquardt
+iteration of appendix A6.2), and its first-order covariance ``sigma^2 (J^T J)^+`` depends on
+the pixel data alone (sec. 5.2; it attains the Cramer-Rao bound to first order).
+
+Gauge. The images fix the reconstruction up to a similarity (7 dof: rotation, translation,
+scale), so ``J^T J`` has a 7-dimensional null space. The iteration works in the gauge camera
+1 = ``[I | 0]``, ``|t_2| = 1`` (``t_2`` moves on the unit sphere). The intrinsics are
+*estimable* (invariant under the gauge group, sec. 5.2.3 on over-parametrisation): their
+block of the covariance is the same for every gauge fixing and equals that of the
+pseudo-inverse of the full ``J^T J`` (:func:`ml_covariance`, ``gauge="pseudo-inverse"``).
+
+The start is a metric reconstruction for a given K (:func:`metric_reconstruction`):
+``E = K^T F12 K`` from the eight-point F of images 1 and 2, its four decompositions into
+(R, t) with the cheirality test (sec. 9.6.2), linear triangulation, every further camera
+resected by the linear DLT in calibrated coordinates ``K^-1 x`` (sec. 7.1) with its left
+block replaced by the nearest rotation (SVD), and the points triangulated again from all
+views.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from selfcal._geometry import cross_matrix, rotation_from_axis_angle
+from selfcal._reconstruct import resect, triangulate
+from selfcal._twoview import fundamental_from_points
+from selfcal._validation import EPS, as_array, positive_int
+
+__all__ = [
+    "MetricReconstruction",
+    "BundleAdjustment",
+    "essential_from_fundamental",
+    "motion_from_essential",
+    "metric_reconstruction",
+    "reprojection_residuals",
+    "reprojection_jacobian",
+    "similarity_null_space",
+    "bundle_adjust",
+    "ml_covariance",
+    "ml_jacobian",
+    "MAX_ITERATIONS",
+]
+
+#: Cap on Levenberg-Marquardt iterations. From the linear steps' K (errors of a few per cent at
+#: 1 px noise) the iteration reaches the rounding floor in about 5-10 iterations in the rigs of
+#: :mod:`selfcal.beyond._scene`; a run that has not stopped after 100 is reported as not
+#: converged.
+MAX_ITERATIONS = 100
+
+#: Stop rule: an accepted step whose largest parameter change, each measured in pixels of the
+#: images (the step times its column norm of the Jacobian), is below
+#: ``STEP_FLOOR_FACTOR * eps * kappa * max |x|``. ``eps * max |x|`` is the rounding of a
+#: projected pixel; the conditioning ``kappa`` of the column-scaled Jacobian carries it into the
+#: parameters; the factor leaves room for the ~sqrt(2 n N) rounded terms of each normal
+#: equation. Gauss-Newton contracts the remaining error by ~(residual curvature) < 1e-2 per step
+#: at this point, so the estimate is then at its rounding floor.
+STEP_FLOOR_FACTOR = 256
+
+#: The conditioning needed by the stop rule (one SVD) is computed only once a step is below
+#: ``sqrt(eps) * max |x|``: far above any floor the rule cannot fire.
+PRECHECK_RTOL = float(np.sqrt(EPS))
+
+#: Levenberg-Marquardt damping (Marquardt's scaling: ``lambda`` times the diagonal of
+#: ``J^T J``, H&Z A6.2) at the start; it then follows Nielsen's gain-ratio rule.
+DAMPING_START = 1e-3
+#: Floor of the damping: below ~eps relative to the unit diagonal it no longer changes the step.
+DAMPING_MIN = EPS
+#: Damping above this (relative to the unit diagonal) means no descent direction was found:
+#: the step is ~1e-12 of the gradient step, below any rounding floor.
+DAMPING_MAX = 1e12
+
+#: A step is accepted when it lowers the cost, or raises it by no more than the cost's own
+#: rounding (``COST_ROUNDING_FACTOR * eps * cost``: 2 n N squared terms, each rounded to
+#: ~eps relative): at the floor the cost changes only by rounding.
+COST_ROUNDING_FACTOR = 64
+
+#: The column-scaled, gauge-fixed Jacobian is singular when its smallest singular value is below
+#: ``sqrt(eps)`` of its largest: the normal equations then have a condition number above
+#: 1/eps and no digit of the step or of the covariance is determined (a critical motion, two
+#: images, coplanar points).
+SINGULAR_RTOL = float(np.sqrt(EPS))
+
+#: The full (gauge-free) Jacobian has exactly 7 singular values at the rounding floor (the
+#: similarity): they must lie below ``NULL_RTOL`` of the largest and the 8th above it, or the
+#: null space is not the gauge's alone. ``NULL_RTOL = sqrt(eps)``: the gauge directions are
+#: annihilated to rounding (~eps kappa), the estimable ones stay above ``SINGULAR_RTOL``.
+NULL_RTOL = float(np.sqrt(EPS))
+
+#: The similarity group of 3-space: 3 rotations, 3 translations, 1 scale.
+GAUGE_DIMENSION = 7
+
+PARAMS = 5
+
+
+@dataclasses.dataclass(frozen=True)
+class MetricReconstruction:
+    """Cameras ``K [R_k | t_k]`` and points of a metric reconstruction (gauge: camera 1 =
+    ``K [I | 0]``, ``|t_2| = 1``).
+
+    Attributes
+    ----------
+    R : ndarray (n, 3, 3)
+        Rotations (world -> camera k), ``R[0] = I``.
+    t : ndarray (n, 3)
+        Translations, ``t[0] = 0``, ``|t[1]| = 1``.
+    X : ndarray (N, 3)
+        Points in camera 1's frame.
+    """
+
+    R: NDArray[np.float64]
+    t: NDArray[np.float64]
+    X: NDArray[np.float64]
+
+
+@dataclasses.dataclass(frozen=True)
+class BundleAdjustment:
+    """Result of :func:`bundle_adjust`.
+
+    Attributes
+    ----------
+    K : ndarray (3, 3)
+        The maximum-likelihood intrinsics, K33 = 1 (NaN when not ``valid``).
+    params : ndarray (5,)
+        ``(fx, fy, skew, u0, v0)`` in pixels (NaN when not ``valid``).
+    reconstruction : MetricReconstruction
+        Cameras and points at the last iterate.
+    rms : float
+        Reprojection RMS over the 2 n N coordinates (px).
+    iterations : int
+        Levenberg-Marquardt iterations taken (accepted and rejected steps).
+    converged : bool
+        The stop rule (:data:`STEP_FLOOR_FACTOR`) was met within the iteration cap.
+    valid : bool
+        Converged, the gauge-fixed Jacobian is not singular (:data:`SINGULAR_RTOL`), every
+        point is in front of every camera and ``fx, fy > 0``.
+    reason : str
+        Why not ``valid`` ("" when valid).
+    kappa : float
+        Condition number of the column-scaled, gauge-fixed Jacobian at the last iterate.
+    """
+
+    K: NDArray[np.float64]
+    params: NDArray[np.float64]
+    reconstruction: MetricReconstruction
+    rms: float
+    iterations: int
+    converged: bool
+    valid: bool
+    reason: str
+    kappa: float
+
+
+def _homogeneous(x: NDArray[np.float64]) -> NDArray[np.float64]:
+    return np.concatenate([x, np.ones(x.shape[:-1] + (1,))], axis=-1)
+
+
+def _calibrated(x: NDArray[np.float64], K: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``K^-1 x`` in inhomogeneous coordinates (..., 2)."""
+    y = _homogeneous(x) @ np.linalg.inv(K).T
+    return y[..., :2] / y[..., 2:3]
+
+
+def _intrinsics(params: NDArray[np.float64]) -> NDArray[np.float64]:
+    fx, fy, skew, u0, v0 = params
+    return np.array([[fx, skew, u0], [0.0, fy, v0], [0.0, 0.0, 1.0]])
+
+
+def _params(K: NDArray[np.float64]) -> NDArray[np.float64]:
+    K = K / K[2, 2]
+    return np.array([K[0, 0], K[1, 1], K[0, 1], K[0, 2], K[1, 2]])
+
+
+def _points(x: Any) -> NDArray[np.float64]:
+    x = as_array(x, "x", (None, None, 2), allow_object=False)
+    if x.ndim != 3:
+        raise ValueError(f"x: expected shape (n_images, n_points, 2) but got shape {x.shape}")
+    positive_int(x.shape[0], "x: number of images", 2)
+    positive_int(x.shape[1], "x: number of points", 8)
+    return x
+
+
+def _intrinsics_matrix(K: Any) -> NDArray[np.float64]:
+    K = as_array(K, "K", (3, 3), allow_object=False)
+    if K.ndim != 2 or K[2, 2] == 0 or K[2, 0] != 0 or K[2, 1] != 0 or K[1, 0] != 0:
+        raise ValueError(f"K: expected upper triangular intrinsics (3, 3) with K33 != 0 but got {K.tolist()}")
+    K = K / K[2, 2]
+    if not (K[0, 0] > 0 and K[1, 1] > 0):
+        raise ValueError(f"K: expected positive focal lengths but got fx={K[0, 0]}, fy={K[1, 1]}")
+    return K
+
+
+def essential_from_fundamental(F: Any, K: Any) -> NDArray[np.float64]:
+    """``E = K^T F K`` (3, 3) of unit Frobenius norm for constant intrinsics K (H&Z eq. 9.12).
+
+    Parameters
+    ----------
+    F : array_like (3, 3)
+        Fundamental matrix of the pair (1, 2), ``x_2^T F x_1 = 0`` in pixels.
+    K : array_like (3, 3)
+        Intrinsics.
+    """
+    F = as_array(F, "F", (3, 3), allow_object=False)
+    K = _intrinsics_matrix(K)
+    E = K.T @ F @ K
+    return E / np.linalg.norm(E)
+
+
+def motion_from_essential(
+    E: Any, y1: Any, y2: Any
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """The motion ``(R, t)`` of camera 2 (camera 1 = ``[I | 0]``) with the points in front of both.
+
+    The four decompositions ``R = U W V^T`` or ``U W^T V^T``, ``t = +-u_3`` of E (H&Z result
+    9.19); the one that puts the most triangulated points in front of both cameras (the
+    cheirality test, sec. 9.6.2).
+
+    Parameters
+    ----------
+    E : array_like (3, 3)
+        Essential matrix, ``y_2^T E y_1 = 0``.
+    y1, y2 : array_like (N, 2)
+        Calibrated image points ``K^-1 x`` of images 1 and 2.
+
+    Returns
+    -------
+    R : ndarray (3, 3)
+    t : ndarray (3,), unit norm
+    X : ndarray (N, 4)
+        The points triangulated with ``[I | 0]``, ``[R | t]`` (homogeneous, unit norm).
+
+    Raises
+    ------
+    ValueError
+        When no decomposition puts more than half of the points in front of both cameras
+        (the points do not come from one rigid scene seen by cameras with this K).
+    """
+    E = as_array(E, "E", (3, 3), allow_object=False)
+    y = np.stack([as_array(y1, "y1", (None, 2)), as_array(y2, "y2", (None, 2))])
+    U, _, Vt = np.linalg.svd(E)
+    if np.linalg.det(U) < 0:
+        U = -U
+    if np.linalg.det(Vt) < 0:
+        Vt = -Vt
+    W = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    best: tuple[int, NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]] | None = None
+    P1 = np.eye(3, 4)
+    for R in (U @ W @ Vt, U @ W.T @ Vt):
+        for t in (U[:, 2], -U[:, 2]):
+            P2 = np.concatenate([R, t[:, None]], axis=1)
+            X = triangulate(np.stack([P1, P2]), y)
+            w = X[:, 3]
+            in_front = int(np.sum((X[:, 2] * w > 0) & ((X @ P2.T)[:, 2] * w > 0)))
+            if best is None or in_front > best[0]:
+                best = (in_front, R, t, X)
+    assert best is not None
+    in_front, R, t, X = best
+    if 2 * in_front <= X.shape[0]:
+        raise ValueError(
+            f"E: expected a motion with the points in front of both cameras but the best of the"
+            f" four decompositions has {in_front} of {X.shape[0]} in front"
+        )
+    return R, t, X
+
+
+def _dehomogenized(X: NDArray[np.float64]) -> NDArray[np.float64]:
+    w = X[..., 3:4]
+    if np.any(np.abs(w) <= EPS * np.linalg.norm(X, axis=-1, keepdims=True)):
+        raise ValueError("X: expected finite points but a triangulated point is at infinity")
+    return X[..., :3] / w
+
+
+def metric_reconstruction(x: Any, K: Any) -> MetricReconstruction:
+    """A metric reconstruction from the images for given intrinsics K (the bundle's start).
+
+    ``E = K^T F12 K`` with F12 the normalised eight-point F of images 1 and 2
+    (:func:`selfcal._twoview.fundamental_from_points`), its motion by the cheirality test
+    (:func:`motion_from_essential`), the points triangulated from images 1 and 2; every further
+    camera resected linearly in calibrated coordinates (:func:`selfcal._reconstruct.resect`),
+    its sign set so that its left block has a positive determinant, the block replaced by the
+    nearest rotation (SVD) and the translation divided by the block's mean singular value; then
+    the points triangulated again from all views.
+
+    Parameters
+    ----------
+    x : array_like (n, N, 2)
+        Pixels of N >= 8 points in n >= 2 images.
+    K : array_like (3, 3)
+        Intrinsics estimate, K33 != 0.
+
+    Returns
+    -------
+    MetricReconstruction
+        Gauge: camera 1 = ``[I | 0]``, ``|t_2| = 1``.
+    """
+    x = _points(x)
+    K = _intrinsics_matrix(K)
+    y = _calibrated(x, K)
+    E = essential_from_fundamental(fundamental_from_points(x[0], x[1]), K)
+    R2, t2, Xh = motion_from_essential(E, y[0], y[1])
+    rotations, translations = [np.eye(3), R2], [np.zeros(3), t2]
+    for k in range(2, x.shape[0]):
+        P = resect(Xh, y[k])
+        if np.linalg.det(P[:, :3]) < 0:
+            P = -P
+        U, S, Vt = np.linalg.svd(P[:, :3])
+        rotations.append(U @ Vt)
+        translations.append(P[:, 3] / S.mean())
+    R, t = np.stack(rotations), np.stack(translations)
+    cameras = np.concatenate([R, t[..., None]], axis=-1)
+    X = _dehomogenized(triangulate(cameras, y))
+    return MetricReconstruction(R=R, t=t, X=X)
+
+
+def _projection(
+    params: NDArray[np.float64], R: NDArray[np.float64], t: NDArray[np.float64], X: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Pixels (n, N, 2), camera coordinates (n, N, 3) and normalised points (n, N, 2)."""
+    Xc = np.einsum("kab,jb->kja", R, X) + t[:, None, :]
+    m = Xc[..., :2] / Xc[..., 2:3]
+    fx, fy, skew, u0, v0 = params
+    u = fx * m[..., 0] + skew * m[..., 1] + u0
+    v = fy * m[..., 1] + v0
+    return np.stack([u, v], axis=-1), Xc, m
+
+
+def reprojection_residuals(
+    params: Any, reconstruction: MetricReconstruction, x: Any
+) -> NDArray[np.float64]:
+    """Projected minus observed pixels (2 n N,), in the order of ``x.reshape(-1)``.
+
+    Parameters
+    ----------
+    params : array_like (5,)
+        ``(fx, fy, skew, u0, v0)``; camera k projects as ``K [R_k | t_k]``.
+    reconstruction : MetricReconstruction
+    x : array_like (n, N, 2)
+        Observed pixels.
+    """
+    theta = as_array(params, "params", (PARAMS,), allow_object=False)
+    x = _points(x)
+    pix, _, _ = _projection(theta, reconstruction.R, reconstruction.t, reconstruction.X)
+    return (pix - x).reshape(-1)
+
+
+def _tangent_basis(t2: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Orthonormal basis (3, 2) of the plane orthogonal to the unit vector ``t2``."""
+    _, _, Vt = np.linalg.svd(t2[None, :])
+    return Vt[1:].T
+
+
+def reprojection_jacobian(
+    params: Any, reconstruction: MetricReconstruction, *, gauge: str = "fixed"
+) -> NDArray[np.float64]:
+    """Analytic Jacobian of :func:`reprojection_residuals` (2 n N, P).
+
+    Columns: ``(fx, fy, skew, u0, v0)``; per camera a rotation increment ``omega`` (angle-axis,
+    ``R <- exp([omega]_x) R``) and a translation increment; per point its 3 coordinates.
+    ``gauge="free"``: every camera, P = 5 + 6 n + 3 N (a 7-dimensional null space, the
+    similarity). ``gauge="fixed"``: camera 1 is held at ``[I | 0]`` and ``t_2`` moves on the
+    unit sphere (two columns ``J_t2 B`` with B an orthonormal basis orthogonal to ``t_2``),
+    P = 5 + 6 n + 3 N - 7.
+    """
+    if gauge not in ("fixed", "free"):
+        raise ValueError(f"gauge: expected 'fixed' or 'free' but got {gauge!r}")
+    theta = as_array(params, "params", (PARAMS,), allow_object=False)
+    R, t, X = reconstruction.R, reconstruction.t, reconstruction.X
+    n, N = R.shape[0], X.shape[0]
+    _, Xc, m = _projection(theta, R, t, X)
+    fx, fy, skew = theta[0], theta[1], theta[2]
+    A = np.array([[fx, skew], [0.0, fy]])
+    inv_z = 1.0 / Xc[..., 2]
+    dm = np.zeros((n, N, 2, 3))
+    dm[..., 0, 0] = inv_z
+    dm[..., 1, 1] = inv_z
+    dm[..., 0, 2] = -m[..., 0] * inv_z
+    dm[..., 1, 2] = -m[..., 1] * inv_z
+    G = np.einsum("ab,kjbc->kjac", A, dm)  # d pixel / d camera coordinates (n, N, 2, 3)
+    J = np.zeros((n, N, 2, PARAMS + 6 * n + 3 * N))
+    J[..., 0, 0] = m[..., 0]
+    J[..., 0, 2] = m[..., 1]
+    J[..., 0, 3] = 1.0
+    J[..., 1, 1] = m[..., 1]
+    J[..., 1, 4] = 1.0
+    rotated = Xc - t[:, None, :]  # R_k X_j
+    d_omega = -np.einsum("kjac,kjcd->kjad", G, cross_matrix(rotated))
+    d_point = np.einsum("kjac,kcd->kjad", G, R)
+    for k in range(n):
+        col = PARAMS + 6 * k
+        J[k, :, :, col : col + 3] = d_omega[k]
+        J[k, :, :, col + 3 : col + 6] = G[k]
+    cols = PARAMS + 6 * n + 3 * np.arange(N)
+    for c in range(3):
+        J[:, np.arange(N), :, cols + c] = np.moveaxis(d_point[..., c], 1, 0)
+    J = J.reshape(2 * n * N, -1)
+    if gauge == "free":
+        return J
+    t2 = PARAMS + 6 + 3
+    keep_K = J[:, :PARAMS]
+    cam2_rotation = J[:, PARAMS + 6 : PARAMS + 9]
+    cam2_translation = J[:, t2 : t2 + 3] @ _tangent_basis(t[1])
+    rest = J[:, PARAMS + 12 :]
+    return np.concatenate([keep_K, cam2_rotation, cam2_translation, rest], axis=1)
+
+
+def similarity_null_space(reconstruction: MetricReconstruction) -> NDArray[np.float64]:
+    """The 7 gauge directions (5 + 6 n + 3 N, 7) of the ``gauge="free"`` parameters.
+
+    The similarity ``X -> (1 + s) exp([a]_x) X + b`` with the cameras moved to leave every image
+    unchanged: ``omega_k = -R_k a``, ``dt_k = s t_k - R_k b``, ``dX_j = s X_j + a x X_j + b``;
+    K unchanged. Columns: ``a`` (3), ``b`` (3), ``s`` (1).
+    """
+    R, t, X = reconstruction.R, reconstruction.t, reconstruction.X
+    n, N = R.shape[0], X.shape[0]
+    out = np.zeros((PARAMS + 6 * n + 3 * N, GAUGE_DIMENSION))
+    for k in range(n):
+        col = PARAMS + 6 * k
+        out[col : col + 3, 0:3] = -R[k]
+        out[col + 3 : col + 6, 3:6] = -R[k]
+        out[col + 3 : col + 6, 6] = t[k]
+    rows = PARAMS + 6 * n + np.arange(3 * N).reshape(N, 3)
+    for j in range(N):
+        out[rows[j], 0:3] = -cross_matrix(X[j])
+        out[rows[j], 3:6] = np.eye(3)
+        out[rows[j], 6] = X[j]
+    return out
+
+
+def _rotation_from_vector(omega: NDArray[np.float64]) -> NDArray[np.float64]:
+    angle = float(np.linalg.norm(omega))
+    if angle == 0.0:
+        return np.eye(3)
+    return np.asarray(rotation_from_axis_angle(omega, angle), dtype=np.float64)
+
+
+def _updated(
+    theta: NDArray[np.float64], rec: MetricReconstruction, step: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], MetricReconstruction]:
+    """Apply a gauge-fixed step (the columns of ``reprojection_jacobian(gauge="fixed")``)."""
+    n, N = rec.R.shape[0], rec.X.shape[0]
+    R, t = rec.R.copy(), rec.t.copy()
+    R[1] = _rotation_from_vector(step[PARAMS : PARAMS + 3]) @ R[1]
+    t2 = t[1] + _tangent_basis(t[1]) @ step[PARAMS + 3 : PARAMS + 5]
+    t[1] = t2 / np.linalg.norm(t2)
+    base = PARAMS + 5
+    for k in range(2, n):
+        col = base + 6 * (k - 2)
+        R[k] = _rotation_from_vector(step[col : col + 3]) @ R[k]
+        t[k] = t[k] + step[col + 3 : col + 6]
+    X = rec.X + step[base + 6 * (n - 2) :].reshape(N, 3)
+    return theta + step[:PARAMS], MetricReconstruction(R=R, t=t, X=X)
+
+
+def _scaled_svd(
+    J: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Column norms d and the SVD ``J / d = U S V^T``."""
+    d = np.linalg.norm(J, axis=0)
+    d = np.where(d > 0, d, 1.0)
+    U, S, Vt = np.linalg.svd(J / d, full_matrices=False)
+    return d, U, S, Vt
+
+
+def bundle_adjust(
+    x: Any,
+    K: Any,
+    *,
+    start: MetricReconstruction | None = None,
+    max_iterations: int = MAX_ITERATIONS,
+) -> BundleAdjustment:
+    """The maximum-likelihood intrinsics: a metric bundle adjustment (H&Z sec. 18.1, A6.2).
+
+    Minimises the sum of squared reprojection errors in pixels over ``(fx, fy, skew, u0, v0)``,
+    the rotations and translations of cameras 2..n and the points (camera 1 = ``K [I | 0]``,
+    ``|t_2| = 1``) by Levenberg-Marquardt with Marquardt's scaling and the analytic Jacobian
+    (:func:`reprojection_jacobian`), the normal equations solved densely.
+
+    Parameters
+    ----------
+    x : array_like (n, N, 2)
+        Observed pixels of N >= 8 points in n >= 2 images (n >= 3 for K to be determined).
+    K : array_like (3, 3)
+        Start intrinsics (e.g. the linear Kruppa or dual-quadric estimate).
+    start : MetricReconstruction, optional
+        Start cameras and points; default :func:`metric_reconstruction` of ``x`` for ``K``.
+    max_iterations : int
+        Iteration cap (:data:`MAX_ITERATIONS`).
+
+    Returns
+    -------
+    BundleAdjustment
+        ``valid`` False (K and params NaN, ``reason`` saying why) when the iteration did not
+        converge, the gauge-fixed Jacobian is singular (K not determined by the images), a
+        point is behind a camera or a focal length is not positive.
+
+    Raises
+    ------
+    ValueError
+        Wrong shapes or non-finite input, a K that is not upper triangular with positive focal
+        lengths, or no start reconstruction (no motion of E with the points in front).
+    """
+    x = _points(x)
+    K0 = _intrinsics_matrix(K)
+    cap = positive_int(max_iterations, "max_iterations", 1)
+    rec = metric_reconstruction(x, K0) if start is None else start
+    theta = _params(K0)
+    scale = float(np.max(np.abs(x)))
+    r = reprojection_residuals(theta, rec, x)
+    cost = float(r @ r)
+    damping, growth = DAMPING_START, 2.0
+    converged, accepted = False, True
+    iterations = 0
+    while iterations < cap and not converged and damping <= DAMPING_MAX:
+        if accepted:
+            J = reprojection_jacobian(theta, rec)
+            d = np.linalg.norm(J, axis=0)
+            d = np.where(d > 0, d, 1.0)
+            Js = J / d
+            H = Js.T @ Js
+            g = Js.T @ r
+            floor = None
+        iterations += 1
+        try:
+            step_s = -np.linalg.solve(H + damping * np.diag(np.diag(H)), g)
+        except np.linalg.LinAlgError:
+            step_s = np.full_like(g, np.nan)
+        size = float(np.max(np.abs(step_s)))
+        if floor is None and size <= PRECHECK_RTOL * scale:
+            S = np.linalg.svd(Js, compute_uv=False)
+            floor = STEP_FLOOR_FACTOR * EPS * scale * (S[0] / S[-1] if S[-1] > 0 else np.inf)
+        new_theta, new_rec = _updated(theta, rec, step_s / d)
+        new_r = reprojection_residuals(new_theta, new_rec, x)
+        new_cost = float(new_r @ new_r)
+        rounding = COST_ROUNDING_FACTOR * EPS * cost
+        accepted = bool(np.isfinite(new_cost) and new_cost <= cost + rounding)
+        if accepted:
+            predicted = -float(2 * g @ step_s + step_s @ H @ step_s)
+            # a decrease the cost cannot resolve: the linear model is trusted at this scale
+            gain = (cost - new_cost) / predicted if predicted > rounding else 1.0
+            # Nielsen's update (Madsen, Nielsen and Tingleff, "Methods for non-linear least
+            # squares problems", 2004, sec. 3.2): smooth in the gain ratio
+            damping = max(damping * max(1 / 3, 1 - (2 * gain - 1) ** 3), DAMPING_MIN)
+            growth = 2.0
+            theta, rec, r, cost = new_theta, new_rec, new_r, new_cost
+        else:
+            damping *= growth
+            growth *= 2
+        # an accepted step at the floor leaves the estimate at its rounding floor; a rejected
+        # one at the floor means no step of rounding size lowers the cost: the floor as well
+        converged = floor is not None and size <= floor
+    return _result(x, theta, rec, r, iterations, converged)
+
+
+def _result(
+    x: NDArray[np.float64],
+    theta: NDArray[np.float64],
+    rec: MetricReconstruction,
+    r: NDArray[np.float64],
+    iterations: int,
+    converged: bool,
+) -> BundleAdjustment:
+    _, _, S, _ = _scaled_svd(reprojection_jacobian(theta, rec))
+    kappa = float(S[0] / S[-1]) if S[-1] > 0 else float("inf")
+    _, Xc, _ = _projection(theta, rec.R, rec.t, rec.X)
+    rms = float(np.sqrt(np.mean(r**2)))
+    reason = ""
+    if not converged:
+        reason = (
+            f"the bundle adjustment did not converge in {iterations} iterations (reprojection RMS"
+            f" {rms:.3g} px, condition number {kappa:.3g} at the last iterate): the start K is too"
+            " far from the estimate, or the images do not determine K"
+        )
+    elif not S[-1] > SINGULAR_RTOL * S[0]:
+        reason = (
+            f"the bundle adjustment's normal equations are singular (condition number {kappa:.3g}"
+            " of the scaled Jacobian): the images do not determine K (a critical motion, too few"
+            " images or a degenerate scene)"
+        )
+    elif not np.all(Xc[..., 2] > 0):
+        reason = "the bundle adjustment put a point behind a camera"
+    elif not (theta[0] > 0 and theta[1] > 0):
+        reason = f"the bundle adjustment gave non-positive focal lengths {theta[0]}, {theta[1]}"
+    valid = reason == ""
+    params = theta if valid else np.full(PARAMS, np.nan)
+    return BundleAdjustment(
+        K=_intrinsics(params),
+        params=params,
+        reconstruction=rec,
+        rms=rms,
+        iterations=iterations,
+        converged=converged,
+        valid=valid,
+        reason=reason,
+        kappa=kappa,
+    )
+
+
+def _require_valid(result: BundleAdjustment) -> None:
+    if not result.valid:
+        raise ValueError(f"result: expected a valid bundle adjustment but {result.reason}")
+
+
+def ml_jacobian(result: BundleAdjustment) -> NDArray[np.float64]:
+    """``d params / d x`` (5, 2 n N) of the maximum-likelihood estimate to first order.
+
+    At the minimum ``J^T r = 0`` with ``r = f(p) - x``; to first order (Gauss-Newton: the
+    residuals' curvature neglected, exact at zero noise) ``dp = (J^T J)^-1 J^T dx`` in the
+    fixed gauge; its K rows. Columns in the order of ``x.reshape(-1)``.
+    """
+    _require_valid(result)
+    J = reprojection_jacobian(result.params, result.reconstruction)
+    d, U, S, Vt = _scaled_svd(J)
+    return np.asarray((Vt.T[:PARAMS] / d[:PARAMS, None]) @ (U / S).T, dtype=np.float64)
+
+
+def ml_covariance(result: BundleAdjustment, sigma: float = 1.0, *, gauge: str = "fixed") -> NDArray[np.float64]:
+    """First-order covariance (5, 5) of the maximum-likelihood ``(fx, fy, skew, u0, v0)`` (px^2).
+
+    ``sigma^2 [(J^T J)^+]_KK`` for independent isotropic pixel noise of standard deviation
+    ``sigma`` (H&Z sec. 5.2), J the reprojection Jacobian at the estimate. K is estimable
+    (invariant under the similarity gauge), so this block is the same for every gauge fixing:
+    ``gauge="fixed"`` inverts the normal equations of the fixed gauge (camera 1 = ``[I | 0]``,
+    ``|t_2| = 1``, column-scaled, by SVD); ``gauge="pseudo-inverse"`` takes the Moore-Penrose
+    pseudo-inverse of the full ``J^T J`` (every camera free), its 7-dimensional null space
+    (:data:`GAUGE_DIMENSION`) removed.
+
+    Raises
+    ------
+    ValueError
+        An invalid ``result``; for ``"pseudo-inverse"``, a null space that is not 7-dimensional
+        (:data:`NULL_RTOL`).
+    """
+    _require_valid(result)
+    theta, rec = result.params, result.reconstruction
+    if gauge == "fixed":
+        d, _, S, Vt = _scaled_svd(reprojection_jacobian(theta, rec))
+        V = Vt.T[:PARAMS] / d[:PARAMS, None]
+        return np.asarray(sigma**2 * (V / S**2) @ V.T, dtype=np.float64)
+    if gauge == "pseudo-inverse":
+        J = reprojection_jacobian(theta, rec, gauge="free")
+        _, S, Vt = np.linalg.svd(J, full_matrices=False)
+        kept = S.size - GAUGE_DIMENSION
+        if not (S[kept - 1] > NULL_RTOL * S[0] and S[kept] <= NULL_RTOL * S[0]):
+            raise ValueError(
+                f"J: expected a {GAUGE_DIMENSION}-dimensional null space (the similarity) but the"
+                f" singular values around it are {S[kept - 1]:.3g}, {S[kept]:.3g} of {S[0]:.3g}"
+            )
+        V = Vt[:kept, :PARAMS].T
+        return np.asarray(sigma**2 * (V / S[:kept] ** 2) @ V.T, dtype=np.float64)
+    raise ValueError(f"gauge: expected 'fixed' or 'pseudo-inverse' but got {gauge!r}")
