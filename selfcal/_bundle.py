@@ -82,10 +82,13 @@ DAMPING_MIN = EPS
 #: the step is ~1e-12 of the gradient step, below any rounding floor.
 DAMPING_MAX = 1e12
 
-#: A step is accepted when it lowers the cost, or raises it by no more than the cost's own
-#: rounding (``COST_ROUNDING_FACTOR * eps * cost``: 2 n N squared terms, each rounded to
-#: ~eps relative): at the floor the cost changes only by rounding.
-COST_ROUNDING_FACTOR = 64
+#: A step is accepted when it lowers the cost ``||r||^2``, or raises it by no more than the
+#: cost's own rounding: every residual is a difference of pixels of magnitude <= max |x|, so
+#: it carries ~eps max |x| of rounding and the cost ``2 ||r|| sqrt(2 n N) eps max |x|``; the
+#: factor 4 covers the few operations of a projection. Near the minimum the cost cannot
+#: resolve steps above the rounding floor of the parameters (its change is quadratic in the
+#: step), so this rounding, not eps times the cost, decides there.
+COST_ROUNDING_FACTOR = 4
 
 #: The column-scaled, gauge-fixed Jacobian is singular when its smallest singular value is below
 #: ``sqrt(eps)`` of its largest: the normal equations then have a condition number above
@@ -540,10 +543,17 @@ def bundle_adjust(
         if floor is None and size <= PRECHECK_RTOL * scale:
             S = np.linalg.svd(Js, compute_uv=False)
             floor = STEP_FLOOR_FACTOR * EPS * scale * (S[0] / S[-1] if S[-1] > 0 else np.inf)
+        if floor is not None and size <= floor:
+            # a damped step may be shorter than the Gauss-Newton step: the floor is reached
+            # when the undamped step is at the floor; it is taken as the last step (a step the
+            # cost cannot resolve leaves the estimate where it is, at the floor as well)
+            newton = -np.linalg.lstsq(H, g, rcond=None)[0]
+            if np.max(np.abs(newton)) <= floor:
+                step_s, converged = newton, True
         new_theta, new_rec = _updated(theta, rec, step_s / d)
         new_r = reprojection_residuals(new_theta, new_rec, x)
         new_cost = float(new_r @ new_r)
-        rounding = COST_ROUNDING_FACTOR * EPS * cost
+        rounding = COST_ROUNDING_FACTOR * EPS * scale * np.sqrt(cost * r.size)
         accepted = bool(np.isfinite(new_cost) and new_cost <= cost + rounding)
         if accepted:
             predicted = -float(2 * g @ step_s + step_s @ H @ step_s)
@@ -557,9 +567,6 @@ def bundle_adjust(
         else:
             damping *= growth
             growth *= 2
-        # an accepted step at the floor leaves the estimate at its rounding floor; a rejected
-        # one at the floor means no step of rounding size lowers the cost: the floor as well
-        converged = floor is not None and size <= floor
     return _result(x, theta, rec, r, iterations, converged)
 
 

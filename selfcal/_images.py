@@ -5,7 +5,9 @@ end (normalised eight-point F of every pair, epipoles, a projective reconstructi
 dual quadric, the linear Kruppa (paper eq. (1), (2)) or dual-quadric (eq. (3), (4)) step with
 its scales estimated, optionally the nonlinear refinement) and, given the pixel noise level,
 the covariance of ``(fx, fy, skew, u0, v0)`` propagated to first order through the whole chain
-(:mod:`selfcal._covariance`; Hartley and Zisserman, sec. 5.2).
+(:mod:`selfcal._covariance`; Hartley and Zisserman, sec. 5.2). With ``bundle=True`` the linear
+step's K starts a metric bundle adjustment (:mod:`selfcal._bundle`; H&Z sec. 18.1) and the
+covariance is that of the maximum-likelihood estimate, which depends on the pixels alone.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from selfcal._bundle import bundle_adjust, ml_jacobian
 from selfcal._calibrate import calibrate_quadric
 from selfcal._covariance import parameters_jacobian
 from selfcal._reconstruct import normalizing_intrinsics, projective_reconstruction
@@ -66,7 +69,13 @@ class ImageCalibration:
         differentiable: no critical configuration). K, params and the covariance are NaN
         where it is False.
     method : str
+        The route of the linear step.
     refined : bool
+        The nonlinear refinement of the linear route was run.
+    bundled : bool
+        K, params and the covariance are those of the maximum-likelihood bundle adjustment
+        started from the linear step (``bundle=True``); ``valid`` is then also False where it
+        did not converge or K is not determined.
     """
 
     K: NDArray[np.float64]
@@ -77,6 +86,7 @@ class ImageCalibration:
     valid: NDArray[np.bool_]
     method: str
     refined: bool
+    bundled: bool = False
 
 
 def _validated_points(x: Any) -> NDArray[np.float64]:
@@ -131,6 +141,62 @@ def _rank3_from_final_matrix(lin: Any) -> Any:
     return dataclasses.replace(lin, K=K, valid=np.asarray(ok, dtype=bool))
 
 
+def _bundled(
+    arr: NDArray[np.float64],
+    method: str,
+    noise: float | None,
+    image_size: tuple[float, float] | None,
+    normalized: bool,
+) -> ImageCalibration:
+    """:func:`calibrate_images` with ``bundle=True``: the linear step (no covariance) starts
+    the bundle adjustment of every trial."""
+    start = calibrate_images(arr, method, image_size=image_size, normalized=normalized)
+    batch = arr.shape[:-3]
+    n, N = arr.shape[-3:-1]
+    flat = arr.reshape((-1, n, N, 2))
+    K_start = start.K.reshape((-1, 3, 3))
+    valid = start.valid.reshape(-1).copy()
+    T = flat.shape[0]
+    K = np.full((T, 3, 3), np.nan)
+    params = np.full((T, 5), np.nan)
+    jac = np.full((T, 5, 2 * n * N), np.nan)
+    for t in range(T):
+        if not valid[t]:
+            continue
+        try:
+            fit = bundle_adjust(flat[t], K_start[t])
+        except ValueError:
+            if batch == ():
+                raise
+            valid[t] = False
+            continue
+        if not fit.valid:
+            if batch == ():
+                raise ValueError(f"x: {fit.reason}")
+            valid[t] = False
+            continue
+        K[t], params[t] = fit.K, fit.params
+        if noise is not None:
+            jac[t] = ml_jacobian(fit)
+    covariance = std = jacobian = None
+    if noise is not None:
+        cov = noise**2 * (jac @ np.swapaxes(jac, -1, -2))
+        jacobian = jac.reshape(batch + jac.shape[1:])
+        covariance = cov.reshape(batch + (5, 5))
+        std = np.sqrt(np.diagonal(covariance, axis1=-2, axis2=-1))
+    return ImageCalibration(
+        K=K.reshape(batch + (3, 3)),
+        params=params.reshape(batch + (5,)),
+        covariance=covariance,
+        std=std,
+        jacobian=jacobian,
+        valid=valid.reshape(batch),
+        method=method,
+        refined=False,
+        bundled=True,
+    )
+
+
 def calibrate_images(
     x: Any,
     method: str = "kruppa",
@@ -139,6 +205,7 @@ def calibrate_images(
     refine: bool = False,
     image_size: tuple[float, float] | None = None,
     normalized: bool = True,
+    bundle: bool = False,
 ) -> ImageCalibration:
     """Self-calibrate constant intrinsics from the images of the same points.
 
@@ -155,7 +222,8 @@ def calibrate_images(
         ``"quadric_rank3"``: the same reconstruction and alternation, then the final B(s')
         solved with the rank-3 constraint (:func:`selfcal.calibrate_quadric` with
         ``enforce_rank3=True``), which resolves the two-dimensional null space of a fixating
-        capture; no covariance (``sigma`` is refused) and no refinement.
+        capture; no covariance of its own (``sigma`` is refused unless ``bundle=True``) and no
+        refinement.
     sigma : float or None
         Standard deviation (px) of independent isotropic pixel noise. None: no covariance.
     refine : bool
@@ -166,6 +234,15 @@ def calibrate_images(
         smallest size holding every point (origin at the image corner).
     normalized : bool
         Run the linear step in ``K_N^-1`` image coordinates (default) or in pixels.
+    bundle : bool
+        Start a metric bundle adjustment from the linear step's K (:func:`selfcal._bundle.
+        bundle_adjust`: Levenberg-Marquardt on K, the motions and the points, minimising the
+        reprojection error in pixels; Hartley and Zisserman sec. 18.1) and return its
+        maximum-likelihood K. With ``sigma``, the covariance is the maximum-likelihood one,
+        ``sigma^2 [(J^T J)^+]_KK`` at the estimate (sec. 5.2), and ``jacobian`` is ``d params /
+        d x`` of that estimate to first order; both depend on the pixels only, not on the
+        route, ``normalized`` or ``image_size`` (which change only the start). The covariance of
+        the linear step (``bundle=False``) is not invariant in this way. Not with ``refine``.
 
     Returns
     -------
@@ -178,12 +255,21 @@ def calibrate_images(
     ValueError
         Non-finite points, fewer than 8 points or 3 images, a wrong shape, ``sigma < 0``, an
         unknown method, a conic that is not positive definite (unbatched input), or a critical
-        configuration (the final coefficient matrix has a null space of dimension >= 2).
+        configuration (the final coefficient matrix has a null space of dimension >= 2);
+        ``bundle`` with ``refine``; with ``bundle`` and unbatched input, a bundle adjustment
+        that did not converge or does not determine K (its reason in the message).
     """
     if method not in IMAGE_METHODS:
         raise ValueError(f"method: expected one of {IMAGE_METHODS} but got {method!r}")
     arr = _validated_points(x)
     noise = _validated_sigma(sigma)
+    if bundle and refine:
+        raise ValueError(
+            "refine: the bundle adjustment replaces the refinement of the linear route; use"
+            " bundle=True with refine=False"
+        )
+    if bundle:
+        return _bundled(arr, method, noise, image_size, normalized)
     if refine and noise is not None:
         raise ValueError(
             "refine: the first-order covariance describes the linear step; call with"
