@@ -54,19 +54,22 @@ __all__ = [
     "MAX_ITERATIONS",
 ]
 
-#: Cap on Levenberg-Marquardt iterations. From the linear steps' K (errors of a few per cent at
-#: 1 px noise) the iteration reaches the rounding floor in about 5-10 iterations in the rigs of
-#: :mod:`selfcal.beyond._scene`; a run that has not stopped after 100 is reported as not
-#: converged.
-MAX_ITERATIONS = 100
+#: Cap on Levenberg-Marquardt iterations (accepted and rejected steps). Measured at 0.5 px
+#: noise from the linear Kruppa start: median 14 iterations (OTHER_RIG of
+#: :mod:`selfcal.beyond._scene`) and 28 (PAPER_RIG), one start 23 % off in f took 112; starts
+#: off by more than ~60 % in f end in other minima, which a cap of 1000 does not change. A run
+#: that has not stopped by the cap is reported as not converged.
+MAX_ITERATIONS = 200
 
-#: Stop rule: an accepted step whose largest parameter change, each measured in pixels of the
-#: images (the step times its column norm of the Jacobian), is below
-#: ``STEP_FLOOR_FACTOR * eps * kappa * max |x|``. ``eps * max |x|`` is the rounding of a
-#: projected pixel; the conditioning ``kappa`` of the column-scaled Jacobian carries it into the
-#: parameters; the factor leaves room for the ~sqrt(2 n N) rounded terms of each normal
-#: equation. Gauss-Newton contracts the remaining error by ~(residual curvature) < 1e-2 per step
-#: at this point, so the estimate is then at its rounding floor.
+#: Stop rule: the undamped Gauss-Newton step, each parameter's change measured in pixels (the
+#: step times the Jacobian's column norm), is below ``STEP_FLOOR_FACTOR * eps * kappa * max |x|``,
+#: and it is taken as the last step. ``eps * max |x|`` is the rounding of a projected pixel; the
+#: conditioning ``kappa`` of the column-scaled Jacobian carries it into the parameters (the
+#: rounding floor of the steps measured at the minimum: ~0.1 eps kappa max |x|); the factor
+#: leaves room for the ~sqrt(2 n N) rounded terms of each normal equation. Gauss-Newton
+#: contracts the remaining error by the residuals' relative curvature (measured 1e-3 .. 4e-2 per
+#: step at 0.5 px), so after that step the estimate is within ~10 eps kappa max |x| of the
+#: minimum.
 STEP_FLOOR_FACTOR = 256
 
 #: The conditioning needed by the stop rule (one SVD) is computed only once a step is below
@@ -99,7 +102,9 @@ SINGULAR_RTOL = float(np.sqrt(EPS))
 #: The full (gauge-free) Jacobian has exactly 7 singular values at the rounding floor (the
 #: similarity): they must lie below ``NULL_RTOL`` of the largest and the 8th above it, or the
 #: null space is not the gauge's alone. ``NULL_RTOL = sqrt(eps)``: the gauge directions are
-#: annihilated to rounding (~eps kappa), the estimable ones stay above ``SINGULAR_RTOL``.
+#: annihilated to rounding (measured ~1e-16 of the largest), the estimable ones lie above it
+#: unless the normal equations lose every digit (measured: the 8th ~2e-6 of the largest for
+#: the unscaled Jacobian of both rigs).
 NULL_RTOL = float(np.sqrt(EPS))
 
 #: The similarity group of 3-space: 3 rotations, 3 translations, 1 scale.
@@ -476,6 +481,33 @@ def _scaled_svd(
     return d, U, S, Vt
 
 
+#: A given start must be in the gauge: ``R_1 = I``, ``t_1 = 0``, ``|t_2| = 1`` to this many eps.
+START_GAUGE_TOL = 64 * EPS
+
+
+def _validated_start(start: MetricReconstruction, x: NDArray[np.float64]) -> MetricReconstruction:
+    n, N = x.shape[:2]
+    R = as_array(start.R, "start.R", (n, 3, 3), allow_object=False)
+    t = as_array(start.t, "start.t", (n, 3), allow_object=False)
+    X = as_array(start.X, "start.X", (N, 3), allow_object=False)
+    if R.ndim != 3 or t.ndim != 2 or X.ndim != 2:
+        raise ValueError(
+            f"start: expected R ({n}, 3, 3), t ({n}, 3), X ({N}, 3) but got {R.shape}, {t.shape},"
+            f" {X.shape}"
+        )
+    gauge_error = max(
+        float(np.max(np.abs(R[0] - np.eye(3)))),
+        float(np.max(np.abs(t[0]))),
+        abs(float(np.linalg.norm(t[1])) - 1.0),
+    )
+    if gauge_error > START_GAUGE_TOL:
+        raise ValueError(
+            "start: expected camera 1 = [I | 0] and |t_2| = 1 (the gauge of the bundle) but they"
+            f" are off by {gauge_error:.3g}"
+        )
+    return MetricReconstruction(R=R, t=t, X=X)
+
+
 def bundle_adjust(
     x: Any,
     K: Any,
@@ -517,7 +549,7 @@ def bundle_adjust(
     x = _points(x)
     K0 = _intrinsics_matrix(K)
     cap = positive_int(max_iterations, "max_iterations", 1)
-    rec = metric_reconstruction(x, K0) if start is None else start
+    rec = metric_reconstruction(x, K0) if start is None else _validated_start(start, x)
     theta = _params(K0)
     scale = float(np.max(np.abs(x)))
     r = reprojection_residuals(theta, rec, x)
@@ -578,7 +610,8 @@ def _result(
     iterations: int,
     converged: bool,
 ) -> BundleAdjustment:
-    _, _, S, _ = _scaled_svd(reprojection_jacobian(theta, rec))
+    J = reprojection_jacobian(theta, rec)
+    S = np.linalg.svd(J / np.where(np.any(J != 0, axis=0), np.linalg.norm(J, axis=0), 1.0), compute_uv=False)
     kappa = float(S[0] / S[-1]) if S[-1] > 0 else float("inf")
     _, Xc, _ = _projection(theta, rec.R, rec.t, rec.X)
     rms = float(np.sqrt(np.mean(r**2)))

@@ -16,7 +16,13 @@ import selfcal
 from selfcal import _bundle as ba
 from selfcal._validation import EPS
 from selfcal.audit._covariance import RATIO_BAND, _ratio_interval
-from selfcal.beyond._scene import OTHER_RIG, PAPER_RIG, RigConfig, pixels_with_noise, scene_from_config
+from selfcal.beyond._scene import (
+    OTHER_RIG,
+    PAPER_RIG,
+    RigConfig,
+    pixels_with_noise,
+    scene_from_config,
+)
 
 #: Central differences of the residuals with a step moving every pixel by ~h = 1e-4 px (the
 #: direction scaled by the Jacobian's column norms): truncation ~h^2 times the relative
@@ -284,3 +290,30 @@ def test_non_convergence_and_degenerate_input_are_reported() -> None:
         selfcal.calibrate_images(x, "kruppa", refine=True, bundle=True)
     with pytest.raises(ValueError, match="positive focal"):
         ba.bundle_adjust(x, np.diag([-800.0, 780.0, 1.0]))
+
+
+def test_a_start_that_misses_the_minimum_is_reported_not_returned() -> None:
+    """PAPER_RIG trial 1 at 0.5 px: the dual quadric's linear K is far off and the bundle does
+    not converge from it. Batched: that trial is invalid (NaN), the other is kept; unbatched:
+    a ValueError with the reason. Control: from the Kruppa start the same images converge."""
+    x = _images(PAPER_RIG, SIGMA)[:2]
+    size = _size(PAPER_RIG)
+    res = selfcal.calibrate_images(x, "quadric", sigma=SIGMA, image_size=size, bundle=True)
+    assert res.valid.tolist() == [True, False]
+    assert res.covariance is not None and res.jacobian is not None
+    assert np.all(np.isnan(res.params[1])) and np.all(np.isnan(res.covariance[1]))
+    assert np.all(np.isfinite(res.covariance[0]))
+    with pytest.raises(ValueError, match="did not converge"):
+        selfcal.calibrate_images(x[1], "quadric", image_size=size, bundle=True)
+    assert bool(selfcal.calibrate_images(x[1], "kruppa", image_size=size, bundle=True).valid)
+
+
+def test_a_start_outside_the_gauge_is_refused() -> None:
+    fit = _fit(OTHER_RIG, SIGMA, 0)
+    x = _images(OTHER_RIG, SIGMA)[0]
+    moved = ba.MetricReconstruction(R=fit.reconstruction.R, t=2 * fit.reconstruction.t, X=fit.reconstruction.X)
+    with pytest.raises(ValueError, match="gauge"):
+        ba.bundle_adjust(x, fit.K, start=moved)
+    with pytest.raises(ValueError, match="start.X"):
+        ba.bundle_adjust(x, fit.K, start=ba.MetricReconstruction(R=fit.reconstruction.R,
+                                                                 t=fit.reconstruction.t, X=fit.reconstruction.X[:-1]))
