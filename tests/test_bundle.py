@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 import selfcal
 from selfcal import _bundle as ba
 from selfcal._validation import EPS
-from selfcal.audit._covariance import RATIO_BAND, _ratio_interval
+from selfcal.audit._covariance import RATIO_BAND, ratio_interval
 from selfcal.beyond._scene import (
     OTHER_RIG,
     PAPER_RIG,
@@ -256,7 +256,7 @@ def _monte_carlo_ratio(draws: int) -> tuple[float, float, float, int]:
         if fit.valid:
             errors.append(fit.params[0] - K[0, 0])
     ratio = float(np.sqrt(predicted[0, 0]) / np.sqrt(np.mean(np.square(errors))))
-    low, high = _ratio_interval(ratio, len(errors))
+    low, high = ratio_interval(ratio, len(errors))
     return ratio, low, high, len(errors)
 
 
