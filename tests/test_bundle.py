@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 
 import selfcal
 from selfcal import _bundle as ba
+from selfcal._metric import MetricReconstruction
 from selfcal._validation import EPS
 from selfcal.audit._covariance import RATIO_BAND, ratio_interval
 from selfcal.beyond._scene import (
@@ -100,8 +101,8 @@ def _fit(rig: RigConfig, sigma: float, trial: int) -> ba.BundleAdjustment:
 
 
 def _free_update(
-    params: np.ndarray, rec: ba.MetricReconstruction, step: np.ndarray
-) -> tuple[np.ndarray, ba.MetricReconstruction]:
+    params: np.ndarray, rec: MetricReconstruction, step: np.ndarray
+) -> tuple[np.ndarray, MetricReconstruction]:
     """A step of the ``gauge="free"`` columns: every camera moves."""
     n, N = rec.R.shape[0], rec.X.shape[0]
     R, t = rec.R.copy(), rec.t.copy()
@@ -110,7 +111,7 @@ def _free_update(
         R[k] = ba._rotation_from_vector(step[col : col + 3]) @ R[k]
         t[k] = t[k] + step[col + 3 : col + 6]
     X = rec.X + step[5 + 6 * n :].reshape(N, 3)
-    return params + step[:5], ba.MetricReconstruction(R=R, t=t, X=X)
+    return params + step[:5], MetricReconstruction(R=R, t=t, X=X)
 
 
 @settings(max_examples=5, deadline=None)
@@ -311,9 +312,9 @@ def test_a_start_that_misses_the_minimum_is_reported_not_returned() -> None:
 def test_a_start_outside_the_gauge_is_refused() -> None:
     fit = _fit(OTHER_RIG, SIGMA, 0)
     x = _images(OTHER_RIG, SIGMA)[0]
-    moved = ba.MetricReconstruction(R=fit.reconstruction.R, t=2 * fit.reconstruction.t, X=fit.reconstruction.X)
+    moved = MetricReconstruction(R=fit.reconstruction.R, t=2 * fit.reconstruction.t, X=fit.reconstruction.X)
     with pytest.raises(ValueError, match="gauge"):
         ba.bundle_adjust(x, fit.K, start=moved)
     with pytest.raises(ValueError, match="start.X"):
-        ba.bundle_adjust(x, fit.K, start=ba.MetricReconstruction(R=fit.reconstruction.R,
+        ba.bundle_adjust(x, fit.K, start=MetricReconstruction(R=fit.reconstruction.R,
                                                                  t=fit.reconstruction.t, X=fit.reconstruction.X[:-1]))

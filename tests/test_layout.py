@@ -48,6 +48,7 @@ FLOORS: tuple[tuple[str, tuple[str, ...]], ...] = (
             "selfcal._diagnose",
             "selfcal._routes",
             "selfcal._covariance",
+            "selfcal._metric",
             "selfcal._bundle",
             "selfcal._images",
             "selfcal._ckernels",
