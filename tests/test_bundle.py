@@ -28,7 +28,8 @@ from selfcal.beyond._scene import (
 #: Central differences of the residuals with a step moving every pixel by ~h = 1e-4 px (the
 #: direction scaled by the Jacobian's column norms): truncation ~h^2 times the relative
 #: curvature of a projection (~1/depth^2 and the rotation's second order, O(1) here), rounding
-#: ~eps max|x| / h ~ 1e-9 relative; 1e-6 leaves margin for both. A wrong column errs by O(1).
+#: ~eps max|x| / h ~ 1e-9 relative; 1e-6 leaves margin for both (measured 6.5e-10). A wrong
+#: column errs by O(1).
 RESIDUAL_FD_REL_TOL = 1e-6
 RESIDUAL_H = 1e-4
 
@@ -36,14 +37,15 @@ RESIDUAL_H = 1e-4
 #: of O(||J|| ||N||) terms that cancel exactly, so rounding ~ a few eps relative; 1e3 eps.
 NULL_SPACE_REL_TOL = 1e3 * EPS
 
-#: Noise-free images: the bundle stops at its floor (STEP_FLOOR_FACTOR eps kappa max|x| on a
-#: pixel-scaled step, kappa ~1e3 here, the error after the last step ~1e-2 of it): ~1e-10 of fx.
-#: Measured 6e-12. 1e-9 relative to fx.
-EXACT_REL_TOL = 1e-9
+#: Noise-free images: after the bundle's last (undamped) step the estimate is within ~10 eps
+#: kappa max|x| of the minimum (selfcal._bundle.STEP_FLOOR_FACTOR), kappa ~1e3 here: ~2e-12 of
+#: fx. Measured <= 3e-15 (both rigs, both starts). 1e-11 relative to fx.
+EXACT_REL_TOL = 1e-11
 
 #: The ML covariance from different starts, image normalisations and start routes: the same
 #: minimum (to the stop floor, ~1e-12 relative) and an estimable block, so only rounding of
 #: the SVD of the scaled Jacobian (~kappa eps, kappa ~1e3) differs; 1e-9 relative (Frobenius).
+#: Measured <= 2.4e-13.
 INVARIANCE_REL_TOL = 1e-9
 assert INVARIANCE_REL_TOL > 1e4 * EPS
 
@@ -54,7 +56,7 @@ LINEAR_FRAME_EFFECT = 0.05
 #: Two gauge fixings of the same estimable block: the fixed gauge's column-scaled SVD (rounding
 #: ~kappa_scaled eps) against the Moore-Penrose pseudo-inverse of the unscaled full J^T J
 #: (rounding ~kappa_unscaled eps, kappa_unscaled ~1e6 with columns from ~0.3 px (fx) to ~1e3 px
-#: (rotations)); 1e-8 relative.
+#: (rotations)); 1e-8 relative. Measured 2.2e-12 (OTHER_RIG), 1.1e-11 (PAPER_RIG).
 GAUGE_REL_TOL = 1e-8
 
 #: ``sigma^2 jac jac^T`` against ``sigma^2 [(J^T J)^+]_KK``: the same SVD factors multiplied in
@@ -64,6 +66,7 @@ PRODUCT_REL_TOL = 1e-12
 #: ``d params / d x`` of the ML estimate at zero noise against central differences of the whole
 #: bundle adjustment with h = 1e-2 px: truncation ~h^2 times the relative curvature (~1e-4),
 #: rounding ~(estimate floor ~1e-10 px) / h = 1e-8 relative to derivatives of order 1; 1e-5.
+#: Measured 7.5e-7.
 ESTIMATE_FD_REL_TOL = 1e-5
 ESTIMATE_H = 1e-2
 
