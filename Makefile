@@ -28,6 +28,7 @@ bench: $(STAMP)
 	$(PY) bench/precision.py
 	$(PY) bench/kernels.py
 	$(PY) bench/covariance.py
+	$(PY) bench/bundle.py
 	$(PY) bench/audit.py
 
 codegen: $(STAMP)
