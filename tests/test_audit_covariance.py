@@ -19,7 +19,7 @@ def test_parts_cover_every_rig_and_merge_in_their_order() -> None:
     ]
     firsts = [int(p[2]) for p in parts if p[0] == "ranking"]
     assert firsts == list(range(0, size["geometries"], size["chunk"]))
-    with pytest.raises(ValueError, match="'validation' or 'ranking'"):
+    with pytest.raises(ValueError, match="'validation', 'ranking' or 'ml'"):
         ac.covariance_part(20060104, True, ("nonsense", "other", 0.0))
 
 
@@ -36,9 +36,11 @@ def test_a_part_does_not_depend_on_the_other_parts() -> None:
     """Parts keyed by (seed, experiment, rig, camera, trial): computing one alone gives the
     numbers it has in the whole run."""
     data = ac.covariance_data(20060104, quick=True)
-    last = ac.covariance_parts(quick=True)[-1]
+    last = [p for p in ac.covariance_parts(quick=True) if p[0] == "ranking"][-1]
     alone = ac.covariance_part(20060104, True, last)["geometries"]
     assert alone == data["geometries"][-len(alone):]
+    ml = ac.covariance_part(20060104, True, ("ml", "other", 1.0))["ml"]
+    assert ml == [r for r in data["ml"] if r["start"] == "quadric"]
 
 
 def test_the_noise_of_a_geometry_does_not_depend_on_the_chunk() -> None:

@@ -33,7 +33,8 @@ def _geometry(kruppa: tuple[float, float], quadric: tuple[float, float], g: int)
 
 
 def _data(rows: list[dict[str, Any]]) -> dict[str, Any]:
-    return {"size": {"rigs": ["other"]}, "seed": 1, "cells": [], "geometries": rows,
+    return {"size": {"rigs": ["other"], "validation_draws": 10, "geometries": len(rows),
+                     "ranking_draws": 10}, "seed": 1, "cells": [], "geometries": rows,
             "ranking_sigma": 0.5}
 
 
@@ -125,3 +126,26 @@ def test_stage_writes_the_data_and_the_figure(tmp_path: Path) -> None:
     assert finding["figures"] == [f"figures/{cr.FIGURE}"]
     assert f"(figures/{cr.FIGURE})" in section
     assert c14_line.startswith("**Re-judged by the predicted error")
+
+
+def _ml_record(start: str, fx: list[float | None]) -> dict[str, Any]:
+    return {"rig": "other", "start": start, "sigma": 0.5, "draws": len(fx), "aim_spread": 0.4,
+            "predicted_ml_std_fx": 2.0, "fx_true": 800.0, "fx": fx}
+
+
+def test_the_two_starts_are_one_estimator_only_where_they_reach_one_minimum() -> None:
+    rows = [_geometry((1.0, 1.0), (2.0, 2.0), g) for g in range(3)]
+    for r in rows:
+        r["ml_std_fx"] = 0.5
+    data = _data(rows)
+    shared = [800.0 + d for d in (-2.0, 1.0, 2.5, -1.5)]
+    data["ml"] = [_ml_record("kruppa", [*shared, 900.0, None]),
+                  _ml_record("quadric", [*shared, 801.0, 799.0])]
+    ml = cr.covariance_findings(data)["ml"]["other"]
+    assert ml["same_minimum"]["same"] == 4 and ml["same_minimum"]["both_converged"] == 5
+    assert ml["starts"]["kruppa"]["valid_draws"] == 5 and ml["starts"]["quadric"]["valid_draws"] == 6
+    assert ml["prediction_rel_difference"] == 0.0
+    assert ml["excess_kruppa"]["median"] == 2.0 and ml["excess_quadric"]["median"] == 4.0
+    text = cr.covariance_markdown(cr.covariance_findings(data), data)
+    assert "the same minimum (fx within a relative 1e-06) in 4 of 5 draws" in text
+    assert text.strip().splitlines()[-1].endswith("4 of 5 draws.")

@@ -7,11 +7,14 @@ the RMS error of fx over noise draws of the same geometry (the end-to-end study'
 
 * validation: one fixed geometry per rig (the rig's first), every noise level of
   :data:`SIGMAS`, :data:`VALIDATION_DRAWS` draws per (rig, method, sigma) cell;
+* the maximum-likelihood covariance (the metric bundle adjustment, :mod:`selfcal._bundle`):
+  :data:`ML_DRAWS` draws of the rig's first geometry, each adjusted from either linear step's K;
 * ranking: :data:`RANKING_GEOMETRIES` geometries per rig at :data:`RANKING_SIGMA`, each with
   :data:`RANKING_DRAWS` draws, for Spearman's rho of predicted against observed error, the
   per-geometry agreement of the two methods' orderings (B7), the share of geometries in which
   Kruppa's predicted error is lower (C14 re-judged) and the ratio against the motion's spread
-  (where first order breaks down).
+  (where first order breaks down), and the maximum-likelihood std of each geometry (the bound
+  the linear steps are measured against).
 
 The work is cut into parts (:func:`covariance_parts`) that read nothing of each other, run
 anywhere (:func:`covariance_part`) and are put together in a fixed order
@@ -73,17 +76,27 @@ RANKING_DRAWS = 100
 #: Geometries per ranking part: a part is a few seconds of work, so the two cores stay busy.
 RANKING_CHUNK = 5
 
+#: Noise draws per (rig, start) of the bundle adjustment's check: each draw is one bundle
+#: adjustment (~50 ms), so fewer than the linear validation's; the ratio's 95 % interval is
+#: then about +-10 %, still inside the band's 25 %.
+ML_DRAWS = 200
+
+#: Two bundle adjustments of one draw reach the same minimum when their fx agree to this
+#: relative distance: converged adjustments stop at a step of ~256 eps kappa (selfcal._bundle),
+#: far below it, while different minima differ by percents.
+SAME_MINIMUM_TOL = 1e-6
+
 #: Work per run. The default is the size described above (measured on the 2-core machine at
 #: the default seed: about 70 s of CPU, spread over the pool); quick is a smoke test.
 COVARIANCE_SIZES: dict[str, dict[str, Any]] = {
     "default": {
         "rigs": ("paper", "other"), "sigmas": SIGMAS, "validation_draws": VALIDATION_DRAWS,
         "geometries": RANKING_GEOMETRIES, "ranking_draws": RANKING_DRAWS,
-        "ranking_sigma": RANKING_SIGMA, "chunk": RANKING_CHUNK,
+        "ranking_sigma": RANKING_SIGMA, "chunk": RANKING_CHUNK, "ml_draws": ML_DRAWS,
     },
     "quick": {
         "rigs": ("other",), "sigmas": (0.25, 1.0), "validation_draws": 40,
-        "geometries": 4, "ranking_draws": 12, "ranking_sigma": 0.25, "chunk": 2,
+        "geometries": 4, "ranking_draws": 12, "ranking_sigma": 0.25, "chunk": 2, "ml_draws": 6,
     },
 }
 
@@ -109,12 +122,14 @@ def _size(quick: bool) -> dict[str, Any]:
 
 def covariance_parts(quick: bool) -> list[Part]:
     """The independent parts of a run, in the order :func:`covariance_merge` expects:
-    ``("validation", rig, sigma)`` and ``("ranking", rig, first geometry)``."""
+    ``("validation", rig, sigma)``, ``("ranking", rig, first geometry)`` and ``("ml", rig,
+    index of the method whose linear K starts the bundle adjustments)``."""
     size = _size(quick)
     parts: list[Part] = []
     for rig in size["rigs"]:
         parts += [("validation", rig, float(s)) for s in size["sigmas"]]
         parts += [("ranking", rig, float(g)) for g in range(0, size["geometries"], size["chunk"])]
+        parts += [("ml", rig, float(k)) for k in range(len(METHODS))]
     return parts
 
 
@@ -263,6 +278,7 @@ def _ranking_part(seed: int, size: dict[str, Any], rig: str, first: int) -> dict
     predicted = _predicted(x, config)
     z = _noise(scene_all, seed, "covariance/ranking", picked, R)
     errors = {m: _errors(x, z, sigma, config, m) for m in METHODS}
+    ml = _ml_std(x, config)
     rows = []
     for k, g in enumerate(picked):
         row: dict[str, Any] = {"rig": rig, "geometry": g,
@@ -271,6 +287,7 @@ def _ranking_part(seed: int, size: dict[str, Any], rig: str, first: int) -> dict
             for coords in COORDINATES:
                 v = predicted[f"{method}_{coords}"][k]
                 row[f"predicted_{method}_{coords}"] = float(sigma * v) if np.isfinite(v) else None
+        row["ml_std_fx"] = _opt(sigma * ml[k])
         for m in METHODS:
             cell = _cell(sigma * predicted[f"{m}_normalised"][k], errors[m][k],
                          predicted[f"{m}_normalised_fx"][k], fx_true)
@@ -281,6 +298,33 @@ def _ranking_part(seed: int, size: dict[str, Any], rig: str, first: int) -> dict
     return {"geometries": rows}
 
 
+def _ml_std(x: NDArray[np.float64], config: RigConfig, method: str = "quadric") -> NDArray[np.float64]:
+    """The maximum-likelihood (bundle-adjusted) std of fx per unit sigma at noise-free images
+    (G,), started from ``method``'s linear K; NaN where the adjustment fails."""
+    res = calibrate_images(x, method, sigma=1.0, bundle=True, image_size=(config.width, config.height))
+    assert res.std is not None
+    return np.where(res.valid, res.std[..., 0], np.nan)
+
+
+def _ml_part(seed: int, size: dict[str, Any], rig: str, index: int) -> dict[str, Any]:
+    """Bundle adjustments of :data:`ML_DRAWS` noisy draws of the rig's first geometry at the
+    ranking noise level, started from the linear K of ``METHODS[index]``: the fitted fx of
+    every draw (None where it failed) and the predicted ML std at the noise-free images."""
+    config = RIGS[rig]
+    method = METHODS[index]
+    scene = scene_from_config(config, 1, seed)
+    R, sigma = size["ml_draws"], size["ranking_sigma"]
+    z = _noise(scene, seed, "covariance/ml", range(0, 1), R)
+    fit = calibrate_images(scene.x[:, None] + sigma * z, method, bundle=True,
+                           image_size=(config.width, config.height))
+    fx = [float(v) if ok else None for v, ok in zip(fit.params[0, :, 0], fit.valid[0], strict=True)]
+    predicted = _ml_std(scene.x, config, method)[0]
+    return {"ml": [{"rig": rig, "start": method, "sigma": float(sigma), "draws": R,
+                    "aim_spread": float(scene.extra["aim_spread"][0]),
+                    "predicted_ml_std_fx": _opt(sigma * predicted),
+                    "fx_true": float(config.K[0][0]), "fx": fx}]}
+
+
 def covariance_part(seed: int, quick: bool, part: Part) -> dict[str, Any]:
     """Compute one part of :func:`covariance_parts` (JSON-safe)."""
     kind, rig, value = part
@@ -289,7 +333,9 @@ def covariance_part(seed: int, quick: bool, part: Part) -> dict[str, Any]:
         return _validation_part(seed, size, rig, value)
     if kind == "ranking":
         return _ranking_part(seed, size, rig, int(value))
-    raise ValueError(f"part: expected 'validation' or 'ranking' but got {kind!r}")
+    if kind == "ml":
+        return _ml_part(seed, size, rig, int(value))
+    raise ValueError(f"part: expected 'validation', 'ranking' or 'ml' but got {kind!r}")
 
 
 def covariance_merge(seed: int, quick: bool, results: list[dict[str, Any]]) -> dict[str, Any]:
@@ -297,7 +343,9 @@ def covariance_merge(seed: int, quick: bool, results: list[dict[str, Any]]) -> d
     size = _size(quick)
     cells = [c for r in results for c in r.get("cells", [])]
     geometries = [g for r in results for g in r.get("geometries", [])]
+    ml = [m for r in results for m in r.get("ml", [])]
     return {
+        "ml": ml,
         "size": {k: (list(v) if isinstance(v, tuple) else v) for k, v in size.items()},
         "seed": int(seed), "cells": cells, "geometries": geometries,
         "ranking_sigma": float(size["ranking_sigma"]),

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 from scipy.stats import beta
 
 from selfcal.audit._covariance import (
@@ -24,7 +25,9 @@ from selfcal.audit._covariance import (
     MAD_TO_SIGMA,
     METHODS,
     RATIO_BAND,
+    SAME_MINIMUM_TOL,
     ZERO_NOISE_TOL,
+    ratio_interval,
 )
 from selfcal.beyond._stats import BOOTSTRAP_RESAMPLES, CONFIDENCE, stratified_spearman
 
@@ -136,6 +139,60 @@ def _zero_noise(data: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+def _ml(data: dict[str, Any]) -> dict[str, Any]:
+    """Per rig: the bundle adjustments from either linear K (converged share, RMS error of fx
+    against the ML prediction, robust spread), whether the two starts reach the same minimum,
+    and how far the linear steps are from the ML std across the ranking geometries."""
+    out: dict[str, Any] = {}
+    for rig in data["size"]["rigs"]:
+        records = {r["start"]: r for r in data.get("ml", []) if r["rig"] == rig}
+        if not records:
+            continue
+        entry: dict[str, Any] = {"starts": {}}
+        for start, r in records.items():
+            fx = np.array([np.nan if v is None else v for v in r["fx"]], dtype=float)
+            err = fx - r["fx_true"]
+            cell = _ml_cell(r["predicted_ml_std_fx"], err)
+            low, high = clopper_pearson(cell["valid_draws"], r["draws"])
+            entry["starts"][start] = {**cell, "draws": r["draws"], "converged_low": low,
+                                      "converged_high": high, "aim_spread": r["aim_spread"]}
+        if set(records) == set(METHODS):
+            a = np.array([np.nan if v is None else v for v in records["kruppa"]["fx"]], dtype=float)
+            b = np.array([np.nan if v is None else v for v in records["quadric"]["fx"]], dtype=float)
+            both = np.isfinite(a) & np.isfinite(b)
+            same = int(np.sum(np.abs(a[both] - b[both]) <= SAME_MINIMUM_TOL * records["kruppa"]["fx_true"]))
+            low, high = clopper_pearson(same, int(both.sum()))
+            pk, pq = records["kruppa"]["predicted_ml_std_fx"], records["quadric"]["predicted_ml_std_fx"]
+            entry["same_minimum"] = {"same": same, "both_converged": int(both.sum()), "low": low, "high": high}
+            entry["prediction_rel_difference"] = (
+                abs(pk - pq) / pq if pk is not None and pq is not None and pq else None
+            )
+        rows = [g for g in data["geometries"] if g["rig"] == rig and g.get("ml_std_fx") is not None]
+        for method in METHODS:
+            ratios = [g[f"observed_{method}"] / g["ml_std_fx"] for g in rows if g[f"observed_{method}"]]
+            entry[f"excess_{method}"] = (
+                {"median": float(np.median(ratios)), "q1": float(np.quantile(ratios, 0.25)),
+                 "q3": float(np.quantile(ratios, 0.75)), "n": len(ratios)} if ratios else None
+            )
+        out[rig] = entry
+    return out
+
+
+def _ml_cell(predicted: float | None, err: NDArray[np.float64]) -> dict[str, Any]:
+    e = err[np.isfinite(err)]
+    rms = float(np.sqrt(np.mean(e**2))) if e.size else None
+    ratio = predicted / rms if predicted is not None and rms else None
+    low: float | None = None
+    high: float | None = None
+    within: bool | None = None
+    if ratio is not None:
+        low, high = ratio_interval(ratio, int(e.size))
+        within = bool(high >= RATIO_BAND[0] and low <= RATIO_BAND[1])
+    return {"predicted_ml_std_fx": predicted, "observed_rms_fx": rms, "ratio": ratio,
+            "ratio_low": low, "ratio_high": high, "within_band": within,
+            "median_error": float(np.median(e)) if e.size else None, "valid_draws": int(e.size)}
+
+
 def _agreement(data: dict[str, Any]) -> dict[str, Any]:
     agree = total = 0
     for r in data["geometries"]:
@@ -200,6 +257,7 @@ def covariance_findings(data: dict[str, Any]) -> dict[str, Any]:
     agreement = _agreement(data)
     spread = _spread(data)
     zero_noise = _zero_noise(data)
+    ml = _ml(data)
     c14 = _c14(data)
     c14_verdict = _c14_verdict(c14)
     verdict = _verdict_of_share(agreement["low"], agreement["high"])
@@ -220,13 +278,13 @@ def covariance_findings(data: dict[str, Any]) -> dict[str, Any]:
         ),
         "evidence": {"deciding": {"text": _deciding_text(agreement, validation)},
                      "agreement": agreement, "validation": validation, "ranking": ranking,
-                     "spread": spread, "zero_noise": zero_noise, "c14": c14, "c14_verdict": c14_verdict,
+                     "spread": spread, "zero_noise": zero_noise, "ml": ml, "c14": c14, "c14_verdict": c14_verdict,
                      "size": data["size"], "bootstrap_resamples": BOOTSTRAP_RESAMPLES},
         "figures": [f"figures/{FIGURE}"],
     }
     return {"B7": b7, "c14": c14, "c14_verdict": c14_verdict, "validation": validation,
             "ranking": ranking, "agreement": agreement, "spread": spread,
-            "zero_noise": zero_noise}
+            "zero_noise": zero_noise, "ml": ml}
 
 
 def _deciding_text(agreement: dict[str, Any], validation: dict[str, Any]) -> str:
@@ -356,6 +414,7 @@ def covariance_markdown(summary: dict[str, Any], data: dict[str, Any], b1_rho: s
     for key, r in c14.items():
         lines.append(f"| {key} | {r['kruppa_lower']} of {r['trials']} | {_fmt(r['share'])} |"
                      f" [{_fmt(r['low'])}, {_fmt(r['high'])}] |")
+    lines += _ml_markdown(summary["ml"], data)
     verdict = summary["c14_verdict"]
     sentence = {
         "confirmed": "by the predicted error in pixels, Kruppa calibrates better in every rig and coordinate system measured.",
@@ -363,8 +422,65 @@ def covariance_markdown(summary: dict[str, Any], data: dict[str, Any], b1_rho: s
         "conditional": "by the predicted error in pixels, which method calibrates better depends on the rig and the coordinates (table above).",
         "inconclusive": "by the predicted error in pixels, neither method is better by more than the sampling uncertainty.",
     }[verdict]
+    same = [e["same_minimum"] for e in summary["ml"].values() if e.get("same_minimum")]
+    if same:
+        sentence += (
+            " By the maximum-likelihood covariance, which no gauge moves, the two are one estimator"
+            f" where the adjustment from either reaches the same minimum: {sum(m['same'] for m in same)}"
+            f" of {sum(m['both_converged'] for m in same)} draws."
+        )
     lines += ["", f"**C14 re-judged ({verdict}):** {sentence}", ""]
     return "\n".join(lines)
+
+
+def _ml_markdown(ml: dict[str, Any], data: dict[str, Any]) -> list[str]:
+    """The maximum-likelihood paragraph and table: the intrinsic covariance, validated, and the
+    linear steps measured against it."""
+    if not ml:
+        return []
+    lines = [
+        "",
+        "The intrinsic measure: the covariance of the maximum-likelihood estimate (a metric bundle"
+        " adjustment of K, the motions and the points, minimising the reprojection error in pixels),"
+        " which depends on the pixel data alone, not on the projective frame, the image"
+        " normalisation or the linear step that starts it (tests/test_bundle.py). On the rig's"
+        " first geometry at"
+        f" {data['ranking_sigma']} px, every draw adjusted from either linear step's K:",
+        "",
+        "| rig | start | adjusted (a start, then convergence) | CI | predicted (ML) | observed RMS | ratio | CI | median error |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for rig, entry in ml.items():
+        for start, c in entry["starts"].items():
+            lines.append(
+                f"| {rig} | {start} | {c['valid_draws']} of {c['draws']} |"
+                f" [{_fmt(c['converged_low'])}, {_fmt(c['converged_high'])}] |"
+                f" {_fmt(c['predicted_ml_std_fx'])} | {_fmt(c['observed_rms_fx'])} | {_fmt(c['ratio'])} |"
+                f" [{_fmt(c['ratio_low'])}, {_fmt(c['ratio_high'])}] | {_fmt(c['median_error'])} |"
+            )
+    parts = []
+    for rig, entry in ml.items():
+        same = entry.get("same_minimum")
+        if same is None:
+            continue
+        excess = ", ".join(
+            f"{m} {_fmt(entry[f'excess_{m}']['median'])} (quartiles {_fmt(entry[f'excess_{m}']['q1'])}-"
+            f"{_fmt(entry[f'excess_{m}']['q3'])})"
+            for m in METHODS if entry.get(f"excess_{m}")
+        )
+        parts.append(
+            f"{rig}: the two starts reach the same minimum (fx within a relative"
+            f" {SAME_MINIMUM_TOL:g}) in {same['same']} of {same['both_converged']} draws (CI"
+            f" [{_fmt(same['low'])}, {_fmt(same['high'])}]), their ML predictions differ by a relative"
+            f" {_fmt(entry['prediction_rel_difference'], 1) if entry['prediction_rel_difference'] is None else format(entry['prediction_rel_difference'], '.1e')};"
+            f" across the ranking geometries the linear step's RMS error is, in medians, {excess}"
+            " times the ML std"
+        )
+    if parts:
+        lines += ["", "By the intrinsic measure the formulation matters only as the start of the"
+                  " adjustment (a start too far off ends in another minimum or fails) and by how far"
+                  " its linear step stays from the bound: " + "; ".join(parts) + "."]
+    return lines
 
 
 def plot_covariance(data: dict[str, Any], path: Path) -> None:
