@@ -32,13 +32,32 @@ from selfcal.audit._stages import (
     ladder_stage,
 )
 
-__all__ = ["process_pool", "PoolConfirmation", "ConcurrentStages"]
+__all__ = ["one_blas_thread", "process_pool", "PoolConfirmation", "ConcurrentStages"]
+
+
+def one_blas_thread() -> None:
+    """Limit every BLAS / OpenMP library of this process to one thread, for good.
+
+    The audit's parallelism is its processes: a pool worker whose BLAS starts a thread per
+    core oversubscribes the machine (measured on 2 cores: the bundle adjustments of finding B7
+    took 4.4 times as long on two such workers as on two single-threaded ones), and a BLAS
+    reduction may round differently with another thread count, so one thread everywhere also
+    keeps the numbers independent of the machine's core count.
+    """
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(limits=1)
 
 
 def process_pool(workers: int) -> ProcessPoolExecutor:
     """``workers`` local processes, started with spawn (forking a process that runs threads,
-    as numpy's and monte_carlo's do, can deadlock)."""
-    return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
+    as numpy's and monte_carlo's do, can deadlock), each with one BLAS thread
+    (:func:`one_blas_thread`)."""
+    return ProcessPoolExecutor(
+        max_workers=workers,
+        mp_context=multiprocessing.get_context("spawn"),
+        initializer=one_blas_thread,
+    )
 
 
 def _call(task: Callable[[], Any]) -> Any:

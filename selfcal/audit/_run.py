@@ -20,6 +20,7 @@ from selfcal.audit._claims import CLAIMS
 from selfcal.audit._concurrent import (
     ConcurrentStages,
     PoolConfirmation,
+    one_blas_thread,
     process_pool,
 )
 from selfcal.audit._config import (
@@ -456,6 +457,8 @@ def run_audit(args: Any) -> int:
     )
     start = time.perf_counter()
     workers = _workers_from_args(args)
+    # this process computes too (workers=1: everything): one BLAS thread, as in the pool
+    one_blas_thread()
     text = getattr(args, "stability", None)
     counts = trial_counts_from_text(text) if text else ()
     if workers == 1:
