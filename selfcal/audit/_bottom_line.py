@@ -194,9 +194,9 @@ def _b1(ev: Evidence) -> str:
 def _b2(ev: Evidence) -> str:
     d = ev["decisions"]
     return (
-        f"of {ev['cells_compared']} cells, Kruppa's median refined error is lower beyond its interval in"
-        f" {d['shown']}, higher in {d['refuted']}, tied in {d['tie']}; cond(A) < cond(B) names the better"
-        f" trial in {_pct(ev['paper_comparison_names_winner'])}"
+        f"Kruppa's median error: lower in {d['shown']} of {ev['cells_compared']} cells, higher in"
+        f" {d['refuted']}, tied in {d['tie']} (paired intervals); cond(A) < cond(B) names the winner"
+        f" in {_pct(ev['paper_comparison_names_winner'])}"
         + (
             f" ({ev['paper_comparison_record']['side']} 1/2)"
             if isinstance(ev.get("paper_comparison_record"), Mapping)
@@ -229,8 +229,8 @@ def _b4(ev: Evidence) -> str:
 def _b5(ev: Evidence) -> str:
     d = ev["decisions"]
     return (
-        f"of {ev['cells_compared']} (rig, method, noise level) cells, normalised coordinates give a lower"
-        f" median refined error beyond its interval in {d['shown']}, higher in {d['refuted']}, tied in {d['tie']}"
+        f"the normalised routes' median error: lower in {d['shown']} of {ev['cells_compared']} (rig,"
+        f" method, noise level) cells, higher in {d['refuted']}, tied in {d['tie']} (paired intervals)"
     )
 
 
