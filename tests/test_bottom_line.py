@@ -140,7 +140,7 @@ def _synthetic(fid: str, evidence: dict[str, Any]) -> dict[str, Any]:
 def test_a_deciding_text_is_printed_instead_of_the_built_sentence() -> None:
     own = _synthetic("B5", {"normalised_better_cells": 3, "cells_compared": 4,
                             "decisions": {"shown": 3, "refuted": 0, "tie": 1}})
-    assert "of 4" in finding_sentence(own) and "beyond its interval in 3" in finding_sentence(own)
+    assert "lower in 3 of 4" in finding_sentence(own) and "tied in 1" in finding_sentence(own)
     deciding = _synthetic(
         "B5",
         {"normalised_better_cells": 3, "cells_compared": 4,
