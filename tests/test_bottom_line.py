@@ -114,7 +114,9 @@ def test_the_headline_answers_from_c14_and_the_b_findings(findings) -> None:
     assert text.startswith("**Is Kruppa more robust")
     for link in ("(#c14)", "(#b1)", "(#b2)", "(#b3)", "(#b5)", "(#claims)", "(#beyond-the-paper)"):
         assert link in text
-    known = set().union(*(_evidence_numbers(by_id[i]["evidence"]) for i in ("C14", "B1", "B2", "B3", "B5")))
+    known = set().union(
+        *(_evidence_numbers(by_id[i]["evidence"]) for i in ("C14", "B1", "B2", "B3", "B5", "B6", "B7"))
+    )
     missing = [n for n in _numbers(text) if n not in known]
     assert not missing, missing
     assert headline_paragraph({k: v for k, v in by_id.items() if k != "C14"}) == ""

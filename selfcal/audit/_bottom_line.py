@@ -350,6 +350,13 @@ def headline_paragraph(findings: Mapping[str, Mapping[str, Any]]) -> str:
                 "The first-order predicted error names the more accurate method in"
                 f" {b7['agree']} of {b7['trials']} geometries ([B7](#b7))."
             )
+            total = findings["B7"]["evidence"].get("same_minimum_total")
+            if total:
+                parts.append(
+                    "By the maximum-likelihood covariance, which no gauge moves, the two are one"
+                    " estimator: a bundle adjustment from either linear step reaches the same"
+                    f" minimum in {total['same']} of {total['both_converged']} draws ([B7](#b7))."
+                )
     except (KeyError, TypeError):
         pass  # evidence of another shape: the answer and its link stand alone
     parts.append("Details: [Claims](#claims), [Beyond the paper](#beyond-the-paper).")

@@ -258,6 +258,11 @@ def covariance_findings(data: dict[str, Any]) -> dict[str, Any]:
     spread = _spread(data)
     zero_noise = _zero_noise(data)
     ml = _ml(data)
+    same = [e["same_minimum"] for e in ml.values() if e.get("same_minimum")]
+    same_total = (
+        {"same": sum(m["same"] for m in same), "both_converged": sum(m["both_converged"] for m in same)}
+        if same else None
+    )
     c14 = _c14(data)
     c14_verdict = _c14_verdict(c14)
     verdict = _verdict_of_share(agreement["low"], agreement["high"])
@@ -278,13 +283,14 @@ def covariance_findings(data: dict[str, Any]) -> dict[str, Any]:
         ),
         "evidence": {"deciding": {"text": _deciding_text(agreement, validation)},
                      "agreement": agreement, "validation": validation, "ranking": ranking,
-                     "spread": spread, "zero_noise": zero_noise, "ml": ml, "c14": c14, "c14_verdict": c14_verdict,
+                     "spread": spread, "zero_noise": zero_noise, "ml": ml,
+                     "same_minimum_total": same_total, "c14": c14, "c14_verdict": c14_verdict,
                      "size": data["size"], "bootstrap_resamples": BOOTSTRAP_RESAMPLES},
         "figures": [f"figures/{FIGURE}"],
     }
     return {"B7": b7, "c14": c14, "c14_verdict": c14_verdict, "validation": validation,
             "ranking": ranking, "agreement": agreement, "spread": spread,
-            "zero_noise": zero_noise, "ml": ml}
+            "zero_noise": zero_noise, "ml": ml, "same_minimum_total": same_total}
 
 
 def _deciding_text(agreement: dict[str, Any], validation: dict[str, Any]) -> str:
@@ -422,12 +428,12 @@ def covariance_markdown(summary: dict[str, Any], data: dict[str, Any], b1_rho: s
         "conditional": "by the predicted error in pixels, which method calibrates better depends on the rig and the coordinates (table above).",
         "inconclusive": "by the predicted error in pixels, neither method is better by more than the sampling uncertainty.",
     }[verdict]
-    same = [e["same_minimum"] for e in summary["ml"].values() if e.get("same_minimum")]
-    if same:
+    total = summary["same_minimum_total"]
+    if total:
         sentence += (
             " By the maximum-likelihood covariance, which no gauge moves, the two are one estimator"
-            f" where the adjustment from either reaches the same minimum: {sum(m['same'] for m in same)}"
-            f" of {sum(m['both_converged'] for m in same)} draws."
+            f" where the adjustment from either reaches the same minimum: {total['same']}"
+            f" of {total['both_converged']} draws."
         )
     lines += ["", f"**C14 re-judged ({verdict}):** {sentence}", ""]
     return "\n".join(lines)
