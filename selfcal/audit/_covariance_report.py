@@ -400,7 +400,7 @@ def covariance_markdown(summary: dict[str, Any], data: dict[str, Any], b1_rho: s
         lines += ["", f"![predicted / observed RMS of fx against the aim spread]({figure})"]
     lines += ["", "Spearman's rho of predicted against observed error across geometries"
               f" (sigma {data['ranking_sigma']} px, target {RHO_TARGET})"
-              + (f"; B1's condition-number rho: {b1_rho}" if b1_rho else "") + ":", "",
+              + (f"; B1's condition-number rho: {b1_rho.rstrip('.')}" if b1_rho else "") + ":", "",
               "| rig, method | rho | CI | n | target met |", "|---|---|---|---|---|"]
     for key, r in summary["ranking"].items():
         met = "n/a" if r["meets_target"] is None else ("yes" if r["meets_target"] else "no")
