@@ -141,6 +141,17 @@ def _rank3_from_final_matrix(lin: Any) -> Any:
     return dataclasses.replace(lin, K=K, valid=np.asarray(ok, dtype=bool))
 
 
+def _propagated(
+    jac: NDArray[np.float64], noise: float, batch: tuple[int, ...]
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Covariance ``noise^2 J J^T`` (..., 5, 5), its square-root diagonal and J, from the
+    Jacobians (T, 5, 2 n N) of the flattened trials, reshaped to the leading axes ``batch``."""
+    cov = noise**2 * (jac @ np.swapaxes(jac, -1, -2))
+    covariance = cov.reshape(batch + (5, 5))
+    std = np.sqrt(np.diagonal(covariance, axis1=-2, axis2=-1))
+    return covariance, std, jac.reshape(batch + jac.shape[1:])
+
+
 def _bundled(
     arr: NDArray[np.float64],
     method: str,
@@ -180,10 +191,7 @@ def _bundled(
             jac[t] = ml_jacobian(fit)
     covariance = std = jacobian = None
     if noise is not None:
-        cov = noise**2 * (jac @ np.swapaxes(jac, -1, -2))
-        jacobian = jac.reshape(batch + jac.shape[1:])
-        covariance = cov.reshape(batch + (5, 5))
-        std = np.sqrt(np.diagonal(covariance, axis1=-2, axis2=-1))
+        covariance, std, jacobian = _propagated(jac, noise, batch)
     return ImageCalibration(
         K=K.reshape(batch + (3, 3)),
         params=params.reshape(batch + (5,)),
@@ -341,10 +349,7 @@ def calibrate_images(
                 valid[t] = False
         params[~valid] = np.nan
         K[~valid] = np.nan
-        cov = noise**2 * (jac @ np.swapaxes(jac, -1, -2))
-        jacobian = jac.reshape(batch + jac.shape[1:])
-        covariance = cov.reshape(batch + (5, 5))
-        std = np.sqrt(np.diagonal(covariance, axis1=-2, axis2=-1))
+        covariance, std, jacobian = _propagated(jac, noise, batch)
     return ImageCalibration(
         K=K.reshape(batch + (3, 3)),
         params=params.reshape(batch + (5,)),
