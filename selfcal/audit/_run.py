@@ -391,7 +391,8 @@ def config_from_args(args: Any, only: tuple[str, ...] = ()) -> AuditConfig:
 
 @contextlib.contextmanager
 def _cluster(scheduler: str | None) -> Iterator[None]:
-    """Run the sweeps on the Dask scheduler at ``scheduler`` (None: locally)."""
+    """Run the sweeps on the Dask scheduler at ``scheduler`` (None: locally), every worker with
+    one BLAS thread (:mod:`selfcal.audit._dask_blas`)."""
     if not scheduler:
         yield
         return
@@ -404,6 +405,9 @@ def _cluster(scheduler: str | None) -> Iterator[None]:
             f"--scheduler: expected a reachable Dask scheduler but {scheduler!r} is not ({error})"
         ) from None
     try:
+        from selfcal.audit._dask_blas import register_one_blas_thread
+
+        register_one_blas_thread(client)
         with execution(client):
             yield
     finally:
