@@ -50,8 +50,8 @@ def test_covariance_is_sigma_squared_j_j_transpose_and_batches() -> None:
 def test_k_is_the_beyond_routes_k() -> None:
     """The entry point runs the study's linear step unchanged (normalised coordinates)."""
     from selfcal._reconstruct import normalizing_intrinsics, projective_reconstruction
+    from selfcal._routes import quadric_linear
     from selfcal._twoview import fundamental_from_points
-    from selfcal.beyond._methods import quadric_linear
 
     x = _points(0.5)
     K_N = normalizing_intrinsics(*SIZE)

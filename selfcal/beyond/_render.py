@@ -7,9 +7,9 @@ from typing import Any
 
 import numpy as np
 
+from selfcal._routes import REFINE_METHOD
 from selfcal.audit._intervals import CONFIDENCE as INTERVAL_CONFIDENCE
 from selfcal.beyond._gauge import GAUGES
-from selfcal.beyond._methods import REFINE_METHOD
 from selfcal.beyond._report import fmt, save_figure
 
 __all__ = ["figure_error_vs_noise", "figure_condition_vs_error", "gauge_table_markdown", "markdown"]

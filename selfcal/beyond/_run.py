@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from selfcal._io import write_json_atomic
+from selfcal._reconstruct import RECONSTRUCTION_REFINEMENTS
 from selfcal.audit._intervals import CONFIDENCE as INTERVAL_CONFIDENCE
 from selfcal.beyond._analysis import (
     b1_verdict,
@@ -23,7 +24,6 @@ from selfcal.beyond._analysis import (
 from selfcal.beyond._crosscheck_run import crosscheck_data
 from selfcal.beyond._experiment import NOISE_LEVELS, run_end_to_end
 from selfcal.beyond._gauge import gauge_data, invariance_table
-from selfcal.beyond._reconstruct import RECONSTRUCTION_REFINEMENTS
 from selfcal.beyond._render import (
     figure_condition_vs_error,
     figure_error_vs_noise,
