@@ -8,7 +8,7 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-__all__ = ["write_text_atomic", "write_json_atomic", "dumps_json"]
+__all__ = ["write_text_atomic", "write_json_atomic", "write_figure_atomic", "dumps_json"]
 
 
 def dumps_json(data: Any) -> str:
@@ -34,3 +34,19 @@ def write_text_atomic(path: str | Path, text: str) -> None:
 
 def write_json_atomic(path: str | Path, data: Any) -> None:
     write_text_atomic(path, dumps_json(data))
+
+
+def write_figure_atomic(fig: Any, path: str | Path, dpi: int) -> None:
+    """Save a matplotlib figure as PNG without a timestamp or version in its metadata (the same
+    data give the same bytes), through a temporary file in the same folder and a rename."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(fd)
+    try:
+        fig.savefig(tmp, format="png", dpi=dpi, metadata={"Software": None})
+        os.chmod(tmp, 0o644)  # mkstemp creates 0600; a report is for everyone to read
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise

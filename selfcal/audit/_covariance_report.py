@@ -524,11 +524,11 @@ def plot_covariance(data: dict[str, Any], path: Path) -> None:
     axes[0][0].legend(fontsize=8)
     readable_log_ticks(fig)
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp")
-    fig.savefig(tmp, dpi=110, format="png", metadata={"Software": None})
+    from selfcal._io import write_figure_atomic
+    from selfcal.audit._render import FIGURE_DPI
+
+    write_figure_atomic(fig, path, FIGURE_DPI)
     plt.close(fig)
-    tmp.replace(path)
 
 
 def covariance_stage(

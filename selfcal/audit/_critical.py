@@ -341,11 +341,11 @@ def plot_critical(data: dict[str, Any], path: Path) -> None:
         axes[1][col].set_xlabel("departure from the family (rad)")
     axes[0][0].legend(fontsize=7)
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp")
-    fig.savefig(tmp, dpi=110, format="png", metadata={"Software": None})
+    from selfcal._io import write_figure_atomic
+    from selfcal.audit._render import FIGURE_DPI
+
+    write_figure_atomic(fig, path, FIGURE_DPI)
     plt.close(fig)
-    tmp.replace(path)
 
 
 def critical_markdown(data: dict[str, Any], finding: dict[str, Any], figure: str) -> str:

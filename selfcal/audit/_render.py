@@ -15,11 +15,11 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from selfcal._figure_ticks import readable_log_ticks  # noqa: E402
-from selfcal._io import write_text_atomic  # noqa: E402
+from selfcal._io import write_figure_atomic, write_text_atomic  # noqa: E402
 from selfcal.audit._config import KINDS  # noqa: E402
 from selfcal.audit._finding import Finding  # noqa: E402
 
-__all__ = ["write_raw", "plot_finding", "finding_markdown", "intervals_markdown", "PLOTTERS"]
+__all__ = ["write_raw", "plot_finding", "finding_markdown", "intervals_markdown", "PLOTTERS", "FIGURE_DPI"]
 
 COLORS = {"kruppa": "tab:blue", "quadric": "tab:red"}
 LABELS = {"kruppa": "Kruppa A(s)", "quadric": "dual quadric B(s')"}
@@ -47,14 +47,15 @@ def write_raw(finding: Finding, data_dir: Path) -> list[str]:
     return names
 
 
+#: Resolution of the audit's figures (dots per inch).
+FIGURE_DPI = 110
+
+
 def _save(fig: Any, path: Path) -> None:
     readable_log_ticks(fig)
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp")
-    fig.savefig(tmp, dpi=110, format="png", metadata={"Software": None})
+    write_figure_atomic(fig, path, FIGURE_DPI)
     plt.close(fig)
-    tmp.replace(path)
 
 
 def _per_trial(finding: Finding, n: int, out: Path, title: str) -> str:

@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from selfcal._figure_ticks import readable_log_ticks
-from selfcal._io import write_text_atomic
+from selfcal._io import write_figure_atomic, write_text_atomic
 
 #: Resolution of the PNG figures: readable axes at screen size, quick to render.
 FIGURE_DPI = 80
@@ -84,13 +84,4 @@ def save_figure(fig: Any, path: Path) -> None:
     """PNG without a timestamp or version in its metadata, written atomically; readable tick
     labels on its logarithmic axes."""
     readable_log_ticks(fig)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        fig.savefig(tmp, format="png", dpi=FIGURE_DPI, metadata={"Software": None})
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    write_figure_atomic(fig, path, FIGURE_DPI)
