@@ -15,25 +15,16 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 import selfcal  # noqa: E402
+from bench._timing import best  # noqa: E402
 from selfcal._bundle import bundle_adjust  # noqa: E402
 from selfcal.beyond._scene import OTHER_RIG, PAPER_RIG, pixels_with_noise, scene_from_config  # noqa: E402
 
 SEED = 20060104
-
-
-def _best(fn, rounds: int) -> float:  # type: ignore[no-untyped-def]
-    best = float("inf")
-    for _ in range(rounds):
-        start = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - start)
-    return best
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -52,8 +43,8 @@ def main(argv: list[str] | None = None) -> int:
         except ValueError as exc:
             out[config.name] = {"skipped": str(exc)}
             continue
-        linear = _best(lambda: selfcal.calibrate_images(x, "kruppa", sigma=0.5, image_size=size), rounds)  # noqa: B023
-        bundled = _best(
+        linear = best(lambda: selfcal.calibrate_images(x, "kruppa", sigma=0.5, image_size=size), rounds)  # noqa: B023
+        bundled = best(
             lambda: selfcal.calibrate_images(x, "kruppa", sigma=0.5, image_size=size, bundle=True),  # noqa: B023
             rounds,
         )

@@ -32,7 +32,6 @@ import os
 import platform
 import sys
 import time
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -41,22 +40,13 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 import selfcal  # noqa: E402
+from bench._timing import best  # noqa: E402
 from selfcal.precise import _arb, _chain, _mp  # noqa: E402
 
 SEED = 20060104
 KINDS = ("plain", "effective", "dehomogenised")
 #: Target: the high-precision certification costs at most this per matrix.
 CERTIFY_TARGET_MS = 3.0
-
-
-def best(fn: Callable[[], Any], rounds: int) -> float:
-    """Best wall time of ``rounds`` calls, seconds."""
-    times = []
-    for _ in range(rounds):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return min(times)
 
 
 def per_matrix_ms(seconds: float, matrices: int) -> float:
