@@ -47,6 +47,7 @@ __all__ = [
     "covariance_part",
     "covariance_parts",
     "ratio_interval",
+    "rms_comparison",
     "zero_noise_class",
 ]
 
@@ -213,17 +214,16 @@ def _opt(v: float) -> float | None:
     return float(v) if np.isfinite(v) else None
 
 
-def _cell(pred: float, err: NDArray[np.float64], fx0: float, fx_true: float) -> dict[str, Any]:
-    """One prediction against its Monte Carlo errors: the RMS (bias included; chi-square
-    interval of the ratio) and the robust spread :data:`MAD_TO_SIGMA` x MAD around the median (the first-order
-    spread; normal interval from :data:`MAD_RELATIVE_SE`), the median error and the linear
-    step's error at zero noise. None where undefined."""
+def rms_comparison(predicted: float | None, err: NDArray[np.float64]) -> dict[str, Any]:
+    """A predicted std of fx against the RMS of its Monte Carlo errors ``err`` (NaN: a draw
+    without an estimate, left out): the ratio with its chi-square interval, whether that is
+    consistent with :data:`RATIO_BAND`, the median error and the draws counted. None where
+    undefined."""
     e = err[np.isfinite(err)]
     valid = int(e.size)
-    p = _opt(pred)
     rms = float(np.sqrt(np.mean(e**2))) if valid else None
     o = rms if rms else None
-    ratio = p / o if p is not None and o is not None else None
+    ratio = predicted / o if predicted is not None and o is not None else None
     low: float | None = None
     high: float | None = None
     within: bool | None = None
@@ -231,6 +231,19 @@ def _cell(pred: float, err: NDArray[np.float64], fx0: float, fx_true: float) -> 
         low, high = ratio_interval(ratio, valid)
         within = bool(high >= RATIO_BAND[0] and low <= RATIO_BAND[1])
     median = float(np.median(e)) if valid else None
+    return {"observed_rms_fx": o, "ratio": ratio, "ratio_low": low, "ratio_high": high,
+            "within_band": within, "median_error": median, "valid_draws": valid}
+
+
+def _cell(pred: float, err: NDArray[np.float64], fx0: float, fx_true: float) -> dict[str, Any]:
+    """One prediction against its Monte Carlo errors: the RMS (bias included,
+    :func:`rms_comparison`) and the robust spread :data:`MAD_TO_SIGMA` x MAD around the median
+    (the first-order spread; normal interval from :data:`MAD_RELATIVE_SE`), and the linear
+    step's error at zero noise. None where undefined."""
+    p = _opt(pred)
+    out = rms_comparison(p, err)
+    e = err[np.isfinite(err)]
+    median, valid = out["median_error"], out["valid_draws"]
     mad = float(MAD_TO_SIGMA * np.median(np.abs(e - median))) if median is not None else None
     robust = p / mad if p is not None and mad else None
     half = _Z * MAD_RELATIVE_SE / np.sqrt(max(valid, 1))
@@ -241,12 +254,9 @@ def _cell(pred: float, err: NDArray[np.float64], fx0: float, fx_true: float) -> 
         None if r_low is None
         else bool((r_high is None or r_high >= RATIO_BAND[0]) and r_low <= RATIO_BAND[1])
     )
-    zero = _opt(fx0 - fx_true)
-    return {"predicted_rms_fx": p, "observed_rms_fx": o, "ratio": ratio, "ratio_low": low,
-            "ratio_high": high, "within_band": within, "median_error": median,
-            "robust_spread": mad, "robust_ratio": robust, "robust_low": r_low,
-            "robust_high": r_high, "robust_within": r_within, "zero_noise_error": zero,
-            "zero_noise": zero_noise_class(fx0, fx_true), "valid_draws": valid}
+    return {**out, "predicted_rms_fx": p, "robust_spread": mad, "robust_ratio": robust,
+            "robust_low": r_low, "robust_high": r_high, "robust_within": r_within,
+            "zero_noise_error": _opt(fx0 - fx_true), "zero_noise": zero_noise_class(fx0, fx_true)}
 
 
 def _validation_part(seed: int, size: dict[str, Any], rig: str, sigma: float) -> dict[str, Any]:

@@ -27,7 +27,7 @@ from selfcal.audit._covariance import (
     RATIO_BAND,
     SAME_MINIMUM_TOL,
     ZERO_NOISE_TOL,
-    ratio_interval,
+    rms_comparison,
 )
 from selfcal.beyond._stats import BOOTSTRAP_RESAMPLES, CONFIDENCE, stratified_spearman
 
@@ -179,18 +179,7 @@ def _ml(data: dict[str, Any]) -> dict[str, Any]:
 
 
 def _ml_cell(predicted: float | None, err: NDArray[np.float64]) -> dict[str, Any]:
-    e = err[np.isfinite(err)]
-    rms = float(np.sqrt(np.mean(e**2))) if e.size else None
-    ratio = predicted / rms if predicted is not None and rms else None
-    low: float | None = None
-    high: float | None = None
-    within: bool | None = None
-    if ratio is not None:
-        low, high = ratio_interval(ratio, int(e.size))
-        within = bool(high >= RATIO_BAND[0] and low <= RATIO_BAND[1])
-    return {"predicted_ml_std_fx": predicted, "observed_rms_fx": rms, "ratio": ratio,
-            "ratio_low": low, "ratio_high": high, "within_band": within,
-            "median_error": float(np.median(e)) if e.size else None, "valid_draws": int(e.size)}
+    return {"predicted_ml_std_fx": predicted, **rms_comparison(predicted, err)}
 
 
 def _agreement(data: dict[str, Any]) -> dict[str, Any]:
