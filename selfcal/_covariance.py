@@ -170,6 +170,20 @@ def _check_nullity(sv: NDArray[np.float64], side: str) -> None:
         )
 
 
+def _scales_tangent(
+    Lv: NDArray[np.float64], Rv: NDArray[np.float64], dLv: NDArray[np.float64], dRv: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The least-squares scales ``s = (Lv . Rv) / (Rv . Rv)`` of every block (m,)
+    (:func:`selfcal._routes` ``_scales``) and their tangents (m, D)."""
+    RR = np.sum(Rv * Rv, -1)
+    s = np.sum(Lv * Rv, -1) / RR
+    ds = (
+        np.einsum("kiD,ki->kD", dLv, Rv) + np.einsum("ki,kiD->kD", Lv, dRv)
+        - 2 * s[:, None] * np.einsum("ki,kiD->kD", Rv, dRv)
+    ) / RR[:, None]
+    return s, ds
+
+
 def _kruppa_map_tangent(
     F: NDArray[np.float64], dF: NDArray[np.float64], e: NDArray[np.float64], de: NDArray[np.float64],
     v: NDArray[np.float64], dv: NDArray[np.float64],
@@ -185,12 +199,7 @@ def _kruppa_map_tangent(
     Lv, Rv = L @ v, R @ v
     dLv = np.einsum("kijD,j->kiD", dL, v) + np.einsum("kij,jD->kiD", L, dv)
     dRv = np.einsum("kijD,j->kiD", dR, v) + np.einsum("kij,jD->kiD", R, dv)
-    RR = np.sum(Rv * Rv, -1)
-    s = np.sum(Lv * Rv, -1) / RR
-    ds = (
-        np.einsum("kiD,ki->kD", dLv, Rv) + np.einsum("ki,kiD->kD", Lv, dRv)
-        - 2 * s[:, None] * np.einsum("ki,kiD->kD", Rv, dRv)
-    ) / RR[:, None]
+    s, ds = _scales_tangent(Lv, Rv, dLv, dRv)
     blocks = L - s[:, None, None] * R
     dblocks = dL - s[:, None, None, None] * dR - ds[:, None, None, :] * R[..., None]
     A, dA = _rows_unit_tangent(blocks.reshape(6 * m, 6), dblocks.reshape(6 * m, 6, -1))
@@ -226,12 +235,7 @@ def _quadric_map_tangent(
     Lv, Rv = Lb @ v, R @ v
     dLv = np.einsum("kij,jD->kiD", Lb, dv)
     dRv = np.einsum("kijD,j->kiD", dR, v) + np.einsum("kij,jD->kiD", R, dv)
-    RR = np.sum(Rv * Rv, -1)
-    s = np.sum(Lv * Rv, -1) / RR
-    ds = (
-        np.einsum("kiD,ki->kD", dLv, Rv) + np.einsum("ki,kiD->kD", Lv, dRv)
-        - 2 * s[:, None] * np.einsum("ki,kiD->kD", Rv, dRv)
-    ) / RR[:, None]
+    s, ds = _scales_tangent(Lv, Rv, dLv, dRv)
     blocks = Lb - s[:, None, None] * R
     dblocks = -s[:, None, None, None] * dR - ds[:, None, None, :] * R[..., None]
     B, dB = _rows_unit_tangent(blocks.reshape(6 * m, 10), dblocks.reshape(6 * m, 10, -1))

@@ -24,6 +24,18 @@ __all__ = [
 ]
 
 
+def _matched_points(x_i: Any, x_j: Any) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The two images' points as float arrays (..., N, 2) of one shape with N >= 8."""
+    x_i = as_array(x_i, "x_i", (None, 2), allow_object=False)
+    x_j = as_array(x_j, "x_j", (None, 2), allow_object=False)
+    if x_i.shape != x_j.shape or x_i.shape[-2] < 8:
+        raise ValueError(
+            f"x_j: expected matching point arrays (..., N, 2) with N >= 8 but got {x_i.shape}"
+            f" and {x_j.shape}"
+        )
+    return x_i, x_j
+
+
 def _hartley_transform(x: NDArray[np.float64]) -> NDArray[np.float64]:
     """Similarity (..., 3, 3) moving the centroid of x (..., N, 2) to 0, mean distance sqrt 2."""
     c = x.mean(axis=-2)
@@ -77,13 +89,7 @@ def fundamental_from_points(x_i: Any, x_j: Any) -> NDArray[np.float64]:
         Rank 2, unit Frobenius norm, ``x_j^T F x_i ~ 0``: the SVD null vector of the
         Hartley-normalised linear system, its smallest singular value set to 0, denormalised.
     """
-    x_i = as_array(x_i, "x_i", (None, 2), allow_object=False)
-    x_j = as_array(x_j, "x_j", (None, 2), allow_object=False)
-    if x_i.shape != x_j.shape or x_i.shape[-2] < 8:
-        raise ValueError(
-            f"x_j: expected matching point arrays (..., N, 2) with N >= 8 but got {x_i.shape}"
-            f" and {x_j.shape}"
-        )
+    x_i, x_j = _matched_points(x_i, x_j)
     Ti, Tj = _hartley_transform(x_i), _hartley_transform(x_j)
     pi = (Ti[..., None, :, :] @ _homogeneous(x_i)[..., None])[..., 0]
     pj = (Tj[..., None, :, :] @ _homogeneous(x_j)[..., None])[..., 0]
@@ -110,13 +116,7 @@ def fundamental_from_points_opencv(x_i: Any, x_j: Any) -> NDArray[np.float64]:
     """
     import cv2
 
-    x_i = as_array(x_i, "x_i", (None, 2), allow_object=False)
-    x_j = as_array(x_j, "x_j", (None, 2), allow_object=False)
-    if x_i.shape != x_j.shape or x_i.shape[-2] < 8:
-        raise ValueError(
-            f"x_j: expected matching point arrays (..., N, 2) with N >= 8 but got {x_i.shape}"
-            f" and {x_j.shape}"
-        )
+    x_i, x_j = _matched_points(x_i, x_j)
     batch = x_i.shape[:-2]
     flat_i = x_i.reshape((-1,) + x_i.shape[-2:])
     flat_j = x_j.reshape((-1,) + x_j.shape[-2:])
