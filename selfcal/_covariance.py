@@ -44,10 +44,10 @@ from selfcal._generated.jacobians import (
     kruppa_block_jacobian,
     quadric_block_jacobian,
 )
+from selfcal._geometry import homogeneous
 from selfcal._matrices import kruppa_blocks, kruppa_matrix, quadric_blocks, quadric_matrix
 from selfcal._routes import ALTERNATION_TOL, kruppa_linear, quadric_linear, rank3_dual_quadric
 from selfcal._tangents import (
-    _homogeneous,
     _rows_unit_tangent,
     _unit_tangent,
     epipole_tangent,
@@ -379,7 +379,7 @@ def parameters_jacobian(
         C, dC = unvech(v), _unvech_tangent(dv)
     elif method in ("quadric", "quadric_rank3"):
         F12, dF12 = fundamental_tangent(x[0], dx[0], x[1], dx[1])
-        xn = (_homogeneous(x) @ Kinv.T)[..., :2]
+        xn = (homogeneous(x) @ Kinv.T)[..., :2]
         dxn = np.einsum("ab,vnbD->vnaD", Kinv[:2, :2], dx)
         P, dP = reconstruction_tangent(F12, dF12, xn, dxn, K_N)
         if not normalized:

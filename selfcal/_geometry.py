@@ -259,3 +259,8 @@ def dual_quadric_from_homography(H: Any) -> NDArray[Any]:
     H = as_array(H, "H", (4, 4))
     A = _inverse4(H)[..., :, :3]
     return A @ np.swapaxes(A, -1, -2)
+
+
+def homogeneous(x: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Points (..., d) with a trailing coordinate 1 appended: (..., d + 1)."""
+    return np.concatenate([x, np.ones(x.shape[:-1] + (1,))], axis=-1)

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from selfcal._geometry import homogeneous
 from selfcal._reconstruct import resect, triangulate
 from selfcal._twoview import fundamental_from_points
 from selfcal._validation import EPS, as_array, positive_int
@@ -52,13 +53,10 @@ class MetricReconstruction:
     X: NDArray[np.float64]
 
 
-def _homogeneous(x: NDArray[np.float64]) -> NDArray[np.float64]:
-    return np.concatenate([x, np.ones(x.shape[:-1] + (1,))], axis=-1)
-
 
 def calibrated_points(x: NDArray[np.float64], K: NDArray[np.float64]) -> NDArray[np.float64]:
     """``K^-1 x`` (..., 2) in inhomogeneous coordinates for pixels x (..., 2), K (3, 3)."""
-    y = _homogeneous(x) @ np.linalg.inv(K).T
+    y = homogeneous(x) @ np.linalg.inv(K).T
     return y[..., :2] / y[..., 2:3]
 
 

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from selfcal._geometry import cross_matrix
+from selfcal._geometry import cross_matrix, homogeneous
 from selfcal._validation import as_array
 
 #: Smallest singular value of the point matrix, relative to the largest, accepted for resection:
@@ -67,9 +67,6 @@ def canonical_cameras_from_fundamental(F: Any) -> tuple[NDArray[np.float64], NDA
     P1 = np.broadcast_to(np.eye(3, 4), P2.shape).copy()
     return P1, P2
 
-
-def _homogeneous(x: NDArray[np.float64]) -> NDArray[np.float64]:
-    return np.concatenate([x, np.ones(x.shape[:-1] + (1,))], axis=-1)
 
 
 def triangulate(P: Any, x: Any) -> NDArray[np.float64]:
@@ -186,7 +183,7 @@ def projective_reconstruction(
     K_N = as_array(K_N, "K_N", (3, 3), allow_object=False)
     rounds = RECONSTRUCTION_REFINEMENTS if refinements is None else int(refinements)
     Kinv = np.linalg.inv(K_N)
-    xn = (_homogeneous(x) @ Kinv.T)[..., :2]
+    xn = (homogeneous(x) @ Kinv.T)[..., :2]
     FN = K_N.T @ as_array(F12, "F12", (3, 3), allow_object=False) @ K_N
     P1, P2 = canonical_cameras_from_fundamental(FN)
     X = triangulate(np.stack([P1, P2], axis=-3), xn[..., :2, :, :])

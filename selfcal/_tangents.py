@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from selfcal._geometry import homogeneous
 from selfcal._reconstruct import RECONSTRUCTION_REFINEMENTS
 
 __all__ = [
@@ -136,9 +137,6 @@ def _hartley_tangent(
     return T, dT
 
 
-def _homogeneous(x: NDArray[np.float64]) -> NDArray[np.float64]:
-    return np.concatenate([x, np.ones(x.shape[:-1] + (1,))], axis=-1)
-
 
 def _homogeneous_tangent(dx: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.concatenate([dx, np.zeros(dx.shape[:-2] + (1,) + dx.shape[-1:])], axis=-2)
@@ -152,7 +150,7 @@ def fundamental_tangent(
     and its tangent (..., 3, 3, D), from points (..., N, 2) and their tangents (..., N, 2, D)."""
     Ti, dTi = _hartley_tangent(x_i, dx_i)
     Tj, dTj = _hartley_tangent(x_j, dx_j)
-    hi, hj = _homogeneous(x_i), _homogeneous(x_j)
+    hi, hj = homogeneous(x_i), homogeneous(x_j)
     dhi, dhj = _homogeneous_tangent(dx_i), _homogeneous_tangent(dx_j)
     pi = np.einsum("...ab,...nb->...na", Ti, hi)
     pj = np.einsum("...ab,...nb->...na", Tj, hj)

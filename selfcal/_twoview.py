@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from selfcal._geometry import homogeneous
 from selfcal._validation import as_array
 
 __all__ = [
@@ -52,9 +53,6 @@ def _hartley_transform(x: NDArray[np.float64]) -> NDArray[np.float64]:
     return T
 
 
-def _homogeneous(x: NDArray[np.float64]) -> NDArray[np.float64]:
-    return np.concatenate([x, np.ones(x.shape[:-1] + (1,))], axis=-1)
-
 
 def normalized_fundamental(F: Any) -> NDArray[np.float64]:
     """F (..., 3, 3) scaled to unit Frobenius norm with its largest-magnitude entry positive."""
@@ -91,8 +89,8 @@ def fundamental_from_points(x_i: Any, x_j: Any) -> NDArray[np.float64]:
     """
     x_i, x_j = _matched_points(x_i, x_j)
     Ti, Tj = _hartley_transform(x_i), _hartley_transform(x_j)
-    pi = (Ti[..., None, :, :] @ _homogeneous(x_i)[..., None])[..., 0]
-    pj = (Tj[..., None, :, :] @ _homogeneous(x_j)[..., None])[..., 0]
+    pi = (Ti[..., None, :, :] @ homogeneous(x_i)[..., None])[..., 0]
+    pj = (Tj[..., None, :, :] @ homogeneous(x_j)[..., None])[..., 0]
     # row of the linear system: kron(pj, pi) . vec(F) = 0 (F row-major)
     M = (pj[..., :, None] * pi[..., None, :]).reshape(pi.shape[:-1] + (9,))
     _, _, Vt = np.linalg.svd(M, full_matrices=False)
