@@ -160,3 +160,15 @@ def test_bootstrap_skips_resamples_whose_median_is_undefined() -> None:
     none = np.full(6, np.nan)
     _, low, high = paired_bootstrap_interval(none, none, nan_median, idx)
     assert (low, high) == (-np.inf, np.inf)  # control: nothing defined, nothing decided
+
+
+def test_clopper_pearson_interval_is_the_exact_binomial_one() -> None:
+    from selfcal.audit._intervals import clopper_pearson_interval
+
+    low, high = clopper_pearson_interval(5, 10)
+    assert low == pytest.approx(0.187, abs=1e-3) and high == pytest.approx(0.813, abs=1e-3)
+    assert clopper_pearson_interval(0, 10)[0] == 0.0 and clopper_pearson_interval(10, 10)[1] == 1.0
+    # the one-sided bound at level 1 - alpha / 2 is the two-sided interval's top
+    assert clopper_pearson_interval(3, 40)[1] == pytest.approx(failure_upper_bound(3, 40, 0.975))
+    with pytest.raises(ValueError, match="trials >= 1"):
+        clopper_pearson_interval(0, 0)

@@ -17,7 +17,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.stats import beta
 
 from selfcal.audit._covariance import (
     COORDINATES,
@@ -29,6 +28,7 @@ from selfcal.audit._covariance import (
     ZERO_NOISE_TOL,
     rms_comparison,
 )
+from selfcal.audit._intervals import clopper_pearson_interval
 from selfcal.beyond._stats import BOOTSTRAP_RESAMPLES, CONFIDENCE, stratified_spearman
 
 __all__ = [
@@ -56,13 +56,8 @@ FIGURE = "covariance_ratio.png"
 
 
 def clopper_pearson(k: int, n: int) -> tuple[float | None, float | None]:
-    """Exact binomial interval of a share k / n at :data:`CONFIDENCE`."""
-    if n == 0:
-        return None, None
-    alpha = 1 - CONFIDENCE
-    low = 0.0 if k == 0 else float(beta.ppf(alpha / 2, k, n - k + 1))
-    high = 1.0 if k == n else float(beta.ppf(1 - alpha / 2, k + 1, n - k))
-    return low, high
+    """Exact binomial interval of a share k / n at :data:`CONFIDENCE`; None for no trials."""
+    return (None, None) if n == 0 else clopper_pearson_interval(k, n, CONFIDENCE)
 
 
 def _validation(cells: list[dict[str, Any]]) -> dict[str, Any]:

@@ -46,6 +46,7 @@ __all__ = [
     "changes_hands",
     "shares_differ",
     "failure_upper_bound",
+    "clopper_pearson_interval",
     "holm_adjusted",
     "holm_sides",
     "bootstrap_indices",
@@ -160,6 +161,17 @@ def shares_differ(a: tuple[int, int], b: tuple[int, int], confidence: float = CO
     lo_a, hi_a = wilson_interval(*a, confidence)
     lo_b, hi_b = wilson_interval(*b, confidence)
     return bool(hi_a < lo_b or hi_b < lo_a)
+
+
+def clopper_pearson_interval(
+    count: int, trials: int, confidence: float = CONFIDENCE
+) -> tuple[float, float]:
+    """Two-sided exact binomial (Clopper-Pearson) interval of the share ``count / trials``."""
+    _check_count(count, trials)
+    alpha = 1 - confidence
+    low = 0.0 if count == 0 else float(stats.beta.ppf(alpha / 2, count, trials - count + 1))
+    high = 1.0 if count == trials else float(stats.beta.ppf(1 - alpha / 2, count + 1, trials - count))
+    return low, high
 
 
 def failure_upper_bound(failures: int, trials: int, confidence: float = CONFIDENCE) -> float:
