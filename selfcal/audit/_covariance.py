@@ -88,7 +88,8 @@ ML_DRAWS = 200
 SAME_MINIMUM_TOL = 1e-6
 
 #: Work per run. The default is the size described above (measured on the 2-core machine at
-#: the default seed: about 70 s of CPU, spread over the pool); quick is a smoke test.
+#: the default seed: about 110 s of CPU, 40 s of it the bundle adjustments, spread over the
+#: pool); quick is a smoke test.
 COVARIANCE_SIZES: dict[str, dict[str, Any]] = {
     "default": {
         "rigs": ("paper", "other"), "sigmas": SIGMAS, "validation_draws": VALIDATION_DRAWS,
