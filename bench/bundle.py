@@ -21,8 +21,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 import selfcal  # noqa: E402
 from bench._timing import best  # noqa: E402
-from selfcal._bundle import bundle_adjust  # noqa: E402
 from selfcal.beyond._scene import OTHER_RIG, PAPER_RIG, pixels_with_noise, scene_from_config  # noqa: E402
+from selfcal.images._bundle import bundle_adjust  # noqa: E402
 
 SEED = 20060104
 

@@ -12,6 +12,8 @@ first-order covariance of K: :func:`calibrate_images`), and run it batched (:fun
 (:func:`run_sweep`). The rest lives in public subpackages:
 
 * :mod:`selfcal.geometry`: rotations, fundamental matrices, epipoles, projective cameras;
+* :mod:`selfcal.images`: self-calibration from image points, step by step (two-view geometry,
+  projective reconstruction, the linear steps, refinement, bundle adjustment, covariance);
 * :mod:`selfcal.exact`: the exact rational tier (python-flint);
 * :mod:`selfcal.precise`: the high-precision (mpmath) and certified (arb) tiers;
 * :mod:`selfcal.audit`: the audit of the paper's claims C1..C14 and its report;
@@ -38,7 +40,6 @@ from typing import Any
 
 from selfcal._calibrate import calibrate_kruppa, calibrate_quadric, intrinsics_from_conic
 from selfcal._executor import merge_monte_carlo, run_sweep, split_monte_carlo
-from selfcal._images import ImageCalibration, calibrate_images
 from selfcal._linalg import CONDITION_KINDS, condition_number, row_normalize, singular_values
 from selfcal._matrices import kruppa_blocks, kruppa_matrix, quadric_blocks, quadric_matrix
 from selfcal._montecarlo import monte_carlo
@@ -53,6 +54,7 @@ from selfcal._simulate import (
     simulation_from_motion,
 )
 from selfcal._vech import unvech, vech
+from selfcal.images import ImageCalibration, calibrate_images
 
 __version__ = "0.1.0"
 
@@ -87,7 +89,7 @@ __all__ = [
 ]
 
 #: The public subpackages, imported on first attribute access (``selfcal.exact.rank_exact``).
-_SUBPACKAGES = ("audit", "beyond", "exact", "geometry", "kernels", "precise", "testing")
+_SUBPACKAGES = ("audit", "beyond", "exact", "geometry", "images", "kernels", "precise", "testing")
 
 #: Names that moved from the top level to a subpackage: still importable from ``selfcal`` for
 #: this release, with a DeprecationWarning naming the new home.

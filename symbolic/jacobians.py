@@ -10,10 +10,10 @@ with integer coefficients; each is derived here by differentiating the identity 
   (eq. (3), (4)) with respect to ``(vec P, s')``;
 * ``conic_jacobian_from_intrinsics``: ``d vech(K K^T) / d theta`` (6x5) for
   ``theta = (fx, fy, skew, u0, v0)``, K33 = 1; the derivative of K from C is its inverse
-  (together with the scale of C), see :mod:`selfcal._covariance`.
+  (together with the scale of C), see :mod:`selfcal.images._covariance`.
 
 The null vectors and factorisations between these steps are differentiated by their
-perturbation formulas in :mod:`selfcal._covariance` (Hartley and Zisserman, sec. 5.2;
+perturbation formulas in :mod:`selfcal.images._covariance` (Hartley and Zisserman, sec. 5.2;
 Golub and Van Loan, sec. 8.1).
 """
 

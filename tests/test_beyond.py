@@ -17,19 +17,6 @@ from hypothesis import strategies as st
 
 import selfcal
 from selfcal._io import dumps_json
-from selfcal._reconstruct import normalizing_intrinsics, projective_reconstruction
-from selfcal._routes import (
-    REFINE_TOL,
-    _theta,
-    kruppa_residuals,
-    refine_kruppa,
-    refine_quadric,
-)
-from selfcal._twoview import (
-    fundamental_distance,
-    fundamental_from_points,
-    fundamental_from_points_opencv,
-)
 from selfcal._validation import EPS
 from selfcal.beyond import run_beyond
 from selfcal.beyond._analysis import F32_AGREEMENT
@@ -42,6 +29,19 @@ from selfcal.beyond._experiment import METHODS, run_end_to_end
 from selfcal.beyond._gauge import GAUGE_TOL_FACTOR, UNITS, matrices_in_gauge
 from selfcal.beyond._scene import OTHER_RIG, PAPER_RIG, pixels_with_noise, scene_from_config
 from selfcal.beyond._stats import stratified_spearman
+from selfcal.images._linear import (
+    REFINE_TOL,
+    _theta,
+    kruppa_residuals,
+    refine_kruppa,
+    refine_quadric,
+)
+from selfcal.images._reconstruct import normalizing_intrinsics, projective_reconstruction
+from selfcal.images._twoview import (
+    fundamental_distance,
+    fundamental_from_points,
+    fundamental_from_points_opencv,
+)
 from tests.strategies import log_uniform, scenes
 
 #: The refinement stops when the relative step falls below REFINE_TOL; the minimiser's

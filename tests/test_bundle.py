@@ -1,4 +1,4 @@
-"""The metric bundle adjustment (selfcal/_bundle.py) and ``calibrate_images(..., bundle=True)``:
+"""The metric bundle adjustment (selfcal/images/_bundle.py) and ``calibrate_images(..., bundle=True)``:
 the analytic Jacobian and its gauge, the true K from noise-free images, the invariance of the
 maximum-likelihood covariance (against the linear steps' covariance, which is not invariant),
 the first-order derivative of the estimate, the covariance against Monte Carlo, and bad input."""
@@ -13,8 +13,6 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import selfcal
-from selfcal import _bundle as ba
-from selfcal._metric import MetricReconstruction
 from selfcal._validation import EPS
 from selfcal.audit._covariance import RATIO_BAND, ratio_interval
 from selfcal.beyond._scene import (
@@ -24,6 +22,8 @@ from selfcal.beyond._scene import (
     pixels_with_noise,
     scene_from_config,
 )
+from selfcal.images import _bundle as ba
+from selfcal.images._metric import MetricReconstruction
 
 #: Central differences of the residuals with a step moving every pixel by ~h = 1e-4 px (the
 #: direction scaled by the Jacobian's column norms): truncation ~h^2 times the relative
@@ -38,7 +38,7 @@ RESIDUAL_H = 1e-4
 NULL_SPACE_REL_TOL = 1e3 * EPS
 
 #: Noise-free images: after the bundle's last (undamped) step the estimate is within ~10 eps
-#: kappa max|x| of the minimum (selfcal._bundle.STEP_FLOOR_FACTOR), kappa ~1e3 here: ~2e-12 of
+#: kappa max|x| of the minimum (selfcal.images._bundle.STEP_FLOOR_FACTOR), kappa ~1e3 here: ~2e-12 of
 #: fx. Measured <= 3e-15 (both rigs, both starts). 1e-11 relative to fx.
 EXACT_REL_TOL = 1e-11
 

@@ -1,5 +1,5 @@
-"""First-order propagation through the image-based routes (selfcal/_covariance.py and the step
-tangents of selfcal/_tangents.py): every step's
+"""First-order propagation through the image-based routes (selfcal/images/_covariance.py and the step
+tangents of selfcal/images/_tangents.py): every step's
 tangent against central differences, the whole chain against central differences of the
 differentiated fixed point, and what the covariance is (and is not) invariant to."""
 
@@ -13,14 +13,18 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from selfcal import _covariance as cv
-from selfcal import _tangents as tg
-from selfcal._reconstruct import canonicalize, normalizing_intrinsics, resect, triangulate
-from selfcal._routes import rank3_dual_quadric
 from selfcal._simulate import image_pairs
-from selfcal._twoview import _hartley_transform, epipole_from_fundamental, fundamental_from_points
 from selfcal._validation import EPS
 from selfcal.beyond._scene import OTHER_RIG, pixels_with_noise, scene_from_config
+from selfcal.images import _covariance as cv
+from selfcal.images import _tangents as tg
+from selfcal.images._linear import rank3_dual_quadric
+from selfcal.images._reconstruct import canonicalize, normalizing_intrinsics, resect, triangulate
+from selfcal.images._twoview import (
+    _hartley_transform,
+    epipole_from_fundamental,
+    fundamental_from_points,
+)
 
 #: Central differences with step h of a smooth step: truncation ~h^2 |f'''| / 6, rounding
 #: ~eps |f| / h. The steps are O(1)-scaled (unit vectors, normalised coordinates), so h = 1e-6
@@ -126,7 +130,7 @@ def test_triangulation_resection_canonicalisation_tangents_match_central_differe
     xn = _normalised(_scene_points(0.5))
     rng = np.random.default_rng(2)
     F = fundamental_from_points(xn[0], xn[1])
-    from selfcal._reconstruct import canonical_cameras_from_fundamental
+    from selfcal.images._reconstruct import canonical_cameras_from_fundamental
 
     P1, P2 = canonical_cameras_from_fundamental(F)
     P = np.stack([P1, P2])
@@ -173,7 +177,7 @@ def test_alternation_round_tangent_matches_central_differences(method: str) -> N
 
         point, direction = (F, e, v), (dF, de, dv)
     else:
-        from selfcal._reconstruct import projective_reconstruction
+        from selfcal.images._reconstruct import projective_reconstruction
 
         P_N, _, _ = projective_reconstruction(fundamental_from_points(x[0], x[1]), x, K_N)
         Pk = P_N[1:]

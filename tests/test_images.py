@@ -1,4 +1,4 @@
-"""calibrate_images (selfcal/_images.py): the public entry from image points."""
+"""calibrate_images (selfcal/images/_calibrate.py): the public entry from image points."""
 
 from __future__ import annotations
 
@@ -49,9 +49,9 @@ def test_covariance_is_sigma_squared_j_j_transpose_and_batches() -> None:
 
 def test_k_is_the_beyond_routes_k() -> None:
     """The entry point runs the study's linear step unchanged (normalised coordinates)."""
-    from selfcal._reconstruct import normalizing_intrinsics, projective_reconstruction
-    from selfcal._routes import quadric_linear
-    from selfcal._twoview import fundamental_from_points
+    from selfcal.images._linear import quadric_linear
+    from selfcal.images._reconstruct import normalizing_intrinsics, projective_reconstruction
+    from selfcal.images._twoview import fundamental_from_points
 
     x = _points(0.5)
     K_N = normalizing_intrinsics(*SIZE)

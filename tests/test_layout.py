@@ -38,20 +38,13 @@ FLOORS: tuple[tuple[str, tuple[str, ...]], ...] = (
         "pipeline",
         (
             "selfcal._motions",
-            "selfcal._twoview",
-            "selfcal._reconstruct",
-            "selfcal._tangents",
             "selfcal._simulate",
             "selfcal._calibrate",
             "selfcal._montecarlo",
             "selfcal._executor",
             "selfcal._diagnose",
-            "selfcal._routes",
-            "selfcal._covariance",
-            "selfcal._metric",
-            "selfcal._bundle",
-            "selfcal._images",
             "selfcal._ckernels",
+            "selfcal.images.*",
             "selfcal",
             "selfcal.geometry",
             "selfcal.kernels",
@@ -60,6 +53,20 @@ FLOORS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("tiers", ("selfcal.precise.*", "selfcal.exact.*")),
     ("experiments", ("selfcal.audit.*", "selfcal.beyond.*", "selfcal.testing.*")),
     ("cli", ("selfcal._cli", "selfcal._export", "selfcal.__main__")),
+)
+#: The image pipeline in the order of its data (points -> two-view geometry -> projective
+#: reconstruction -> linear steps -> bundle adjustment -> covariance -> entry point): a module
+#: imports only modules of :mod:`selfcal.images` listed before it.
+IMAGE_PIPELINE: tuple[str, ...] = (
+    "selfcal.images._twoview",
+    "selfcal.images._reconstruct",
+    "selfcal.images._linear",
+    "selfcal.images._metric",
+    "selfcal.images._bundle",
+    "selfcal.images._tangents",
+    "selfcal.images._covariance",
+    "selfcal.images._calibrate",
+    "selfcal.images",
 )
 #: What the ground floor may import besides itself (the brief list of the layout).
 GROUND_MAY_IMPORT = ("generated", "ground")
@@ -167,6 +174,15 @@ def _cycle(graph: dict[str, set[str]]) -> list[str] | None:
             if found:
                 return found
     return None
+
+
+def test_the_image_pipeline_imports_only_its_earlier_steps():
+    listed = set(IMAGE_PIPELINE)
+    in_package = sorted(m for m in MODULES if m == "selfcal.images" or m.startswith("selfcal.images."))
+    assert sorted(listed) == in_package, "list every module of selfcal.images in IMAGE_PIPELINE"
+    for position, module in enumerate(IMAGE_PIPELINE):
+        later = sorted(set(IMAGE_PIPELINE[position:]) & GRAPH[module])
+        assert not later, f"{module} imports a later step of the image pipeline: {later}"
 
 
 def test_there_are_no_import_circles():

@@ -44,6 +44,12 @@ PUBLIC_NAMES: dict[str, set[str]] = {
         "run_claims", "write_report",
     },
     "selfcal.beyond": {"SIZES", "run_beyond"},
+    "selfcal.images": {
+        "IMAGE_METHODS", "BundleAdjustment", "ImageCalibration", "LinearResult", "bundle_adjust",
+        "calibrate_images", "epipole_from_fundamental", "fundamental_from_points",
+        "intrinsics_error", "kruppa_linear", "normalizing_intrinsics", "projective_reconstruction",
+        "quadric_linear", "refine_kruppa", "refine_quadric",
+    },
     "selfcal.kernels": {
         "kruppa_L", "kruppa_R", "kruppa_block", "quadric_L", "quadric_R", "quadric_block",
     },

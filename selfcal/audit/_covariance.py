@@ -7,7 +7,7 @@ the RMS error of fx over noise draws of the same geometry (the end-to-end study'
 
 * validation: one fixed geometry per rig (the rig's first), every noise level of
   :data:`SIGMAS`, :data:`VALIDATION_DRAWS` draws per (rig, method, sigma) cell;
-* the maximum-likelihood covariance (the metric bundle adjustment, :mod:`selfcal._bundle`):
+* the maximum-likelihood covariance (the metric bundle adjustment, :mod:`selfcal.images._bundle`):
   :data:`ML_DRAWS` draws of the rig's first geometry, each adjusted from either linear step's K;
 * ranking: :data:`RANKING_GEOMETRIES` geometries per rig at :data:`RANKING_SIGMA`, each with
   :data:`RANKING_DRAWS` draws, for Spearman's rho of predicted against observed error, the
@@ -32,10 +32,10 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.stats import chi2
 
-from selfcal._images import calibrate_images
 from selfcal._random import trial_draws
 from selfcal.beyond._scene import OTHER_RIG, PAPER_RIG, RigConfig, Scene, scene_from_config
 from selfcal.beyond._stats import CONFIDENCE
+from selfcal.images._calibrate import calibrate_images
 
 __all__ = [
     "COVARIANCE_SIZES",
@@ -83,7 +83,7 @@ RANKING_CHUNK = 5
 ML_DRAWS = 200
 
 #: Two bundle adjustments of one draw reach the same minimum when their fx agree to this
-#: relative distance: converged adjustments stop at a step of ~256 eps kappa (selfcal._bundle),
+#: relative distance: converged adjustments stop at a step of ~256 eps kappa (selfcal.images._bundle),
 #: far below it, while different minima differ by percents.
 SAME_MINIMUM_TOL = 1e-6
 

@@ -17,11 +17,11 @@ import numpy as np
 
 import selfcal as sc
 from selfcal._random import trial_draws
-from selfcal._reconstruct import normalizing_intrinsics, projective_reconstruction
-from selfcal._routes import intrinsics_error
-from selfcal._twoview import epipole_from_fundamental, fundamental_from_points
 from selfcal.beyond._experiment import linear_steps_from_two_view
 from selfcal.beyond._scene import PAPER_RIG
+from selfcal.images._linear import intrinsics_error
+from selfcal.images._reconstruct import normalizing_intrinsics, projective_reconstruction
+from selfcal.images._twoview import epipole_from_fundamental, fundamental_from_points
 
 __all__ = ["IMAGE_FAMILIES", "PIXEL_NOISE", "image_curves"]
 

@@ -3,7 +3,7 @@ skew, unit aspect ratio and a known principal point (Bougnoux's formula, in Pose
 ``focals_from_fundamental``), against selfcal's Kruppa route restricted to that case.
 
 selfcal's route: with the principal point moved to the origin, ``C = diag(f^2, f^2, 1)``, and
-the Kruppa residual of the main experiment (:func:`selfcal._routes.kruppa_residuals`)
+the Kruppa residual of the main experiment (:func:`selfcal.images._linear.kruppa_residuals`)
 is minimised over f alone (Levenberg-Marquardt), started from the linear solution of
 ``(L - s R)(f^2 a + b) = 0`` in the unknowns ``(f^2, s, s f^2)`` (``a = vech(diag(1, 1, 0))``,
 ``b = vech(diag(0, 0, 1))``), exact at zero noise.
@@ -19,9 +19,9 @@ from scipy.optimize import least_squares
 
 from selfcal._geometry import cross_matrix
 from selfcal._matrices import kruppa_blocks
-from selfcal._routes import REFINE_TOL, kruppa_residuals
-from selfcal._twoview import epipole_from_fundamental
 from selfcal._validation import as_array
+from selfcal.images._linear import REFINE_TOL, kruppa_residuals
+from selfcal.images._twoview import epipole_from_fundamental
 
 __all__ = [
     "focal_from_fundamental_kruppa",

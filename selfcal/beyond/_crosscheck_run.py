@@ -9,13 +9,13 @@ from typing import Any
 import numpy as np
 
 from selfcal._simulate import simulation_from_motion
-from selfcal._twoview import fundamental_from_points_opencv
 from selfcal.beyond._crosscheck import (
     focal_condition_number,
     focal_from_fundamental_kruppa,
     focals_from_fundamental_poselib,
 )
 from selfcal.beyond._scene import PAPER_RIG, pixels_with_noise, scene_from_config
+from selfcal.images._twoview import fundamental_from_points_opencv
 
 __all__ = ["SPECIAL_RIG", "crosscheck_data", "AGREEMENT_TOL"]
 

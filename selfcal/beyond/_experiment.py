@@ -12,8 +12,9 @@ from numpy.typing import NDArray
 
 from selfcal._linalg import CONDITION_KINDS, condition_number, row_normalize
 from selfcal._matrices import kruppa_matrix, quadric_matrix
-from selfcal._reconstruct import normalizing_intrinsics, projective_reconstruction
-from selfcal._routes import (
+from selfcal._simulate import image_pairs, simulation_from_motion
+from selfcal.beyond._scene import RigConfig, Scene, pixels_with_noise, scene_from_config
+from selfcal.images._linear import (
     LinearResult,
     intrinsics_error,
     kruppa_linear,
@@ -22,14 +23,13 @@ from selfcal._routes import (
     refine_kruppa,
     refine_quadric,
 )
-from selfcal._simulate import image_pairs, simulation_from_motion
-from selfcal._twoview import (
+from selfcal.images._reconstruct import normalizing_intrinsics, projective_reconstruction
+from selfcal.images._twoview import (
     epipole_from_fundamental,
     fundamental_distance,
     fundamental_from_points,
     fundamental_from_points_opencv,
 )
-from selfcal.beyond._scene import RigConfig, Scene, pixels_with_noise, scene_from_config
 
 __all__ = ["METHODS", "NOISE_LEVELS", "PARAMETERS", "run_end_to_end", "paper_conditions",
            "linear_steps_from_two_view"]

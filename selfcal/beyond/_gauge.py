@@ -6,7 +6,7 @@ Gauges (each a family of options; the first option is the paper's choice):
 * ``unit``: the unit of translation, ``t -> lambda t`` (remark 1; section 3.3 gives no unit).
 * ``frame_ad``: the projective frame through ``H = [[K^-1, 0], [a^T, d]]`` (footnote 2).
 * ``frame_H``: any invertible 4x4 ``G`` (``P_k -> P_k G``), then back to camera 1 = [I | 0]
-  (:func:`selfcal._reconstruct.canonicalize`, without rescaling): s' stays 1.
+  (:func:`selfcal.images._reconstruct.canonicalize`, without rescaling): s' stays 1.
 * ``image``: image coordinates ``x -> T x`` (pixels; Pollefeys' ``K_N^-1``; Hartley's
   isotropic scaling about the centre; the ideal ``K^-1``): ``F -> T^-T F T^-1``, ``e' -> T e'``,
   ``s -> s / det(T)^2``, ``P_k -> T P_k diag(T^-1, 1)``, s' unchanged.
@@ -26,7 +26,6 @@ from numpy.typing import NDArray
 from selfcal._linalg import CONDITION_KINDS, condition_number, row_normalize
 from selfcal._matrices import kruppa_matrix, quadric_matrix
 from selfcal._random import trial_draws
-from selfcal._reconstruct import canonicalize, normalizing_intrinsics
 from selfcal._simulate import (
     PAPER_A,
     PAPER_D,
@@ -37,6 +36,7 @@ from selfcal._simulate import (
 )
 from selfcal._validation import EPS
 from selfcal.audit._intervals import changes_hands, share_record
+from selfcal.images._reconstruct import canonicalize, normalizing_intrinsics
 
 __all__ = [
     "GAUGES",

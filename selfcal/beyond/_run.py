@@ -9,7 +9,6 @@ from typing import Any
 import numpy as np
 
 from selfcal._io import write_json_atomic
-from selfcal._reconstruct import RECONSTRUCTION_REFINEMENTS
 from selfcal.audit._intervals import CONFIDENCE as INTERVAL_CONFIDENCE
 from selfcal.beyond._analysis import (
     b1_verdict,
@@ -32,6 +31,7 @@ from selfcal.beyond._render import (
 from selfcal.beyond._report import fmt, write_npz, write_rows_csv, write_trials_csv
 from selfcal.beyond._scene import OTHER_RIG, PAPER_RIG
 from selfcal.beyond._stats import BOOTSTRAP_RESAMPLES, CONFIDENCE
+from selfcal.images._reconstruct import RECONSTRUCTION_REFINEMENTS
 
 __all__ = ["run_beyond", "SIZES"]
 

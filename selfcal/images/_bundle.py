@@ -2,7 +2,7 @@
 
 The linear self-calibration steps (Kruppa, eq. (1), (2); dual quadric, eq. (3), (4)) are
 overdetermined algebraic least-squares problems: their estimates, and the first-order
-covariance propagated through them (:mod:`selfcal._covariance`), depend on the projective
+covariance propagated through them (:mod:`selfcal.images._covariance`), depend on the projective
 frame and the image normalisation they are solved in. The maximum-likelihood estimate under
 independent isotropic Gaussian pixel noise does not: it minimises the reprojection error in
 pixels over the intrinsics ``(fx, fy, skew, u0, v0)`` (constant over the images), every
@@ -18,7 +18,7 @@ scale), so ``J^T J`` has a 7-dimensional null space. The iteration works in the 
 block of the covariance is the same for every gauge fixing and equals that of the
 pseudo-inverse of the full ``J^T J`` (:func:`ml_covariance`, ``gauge="pseudo-inverse"``).
 
-The start is a metric reconstruction for the linear step's K (:mod:`selfcal._metric`: the
+The start is a metric reconstruction for the linear step's K (:mod:`selfcal.images._metric`: the
 essential matrix of images 1 and 2, triangulation, calibrated resection of the other cameras).
 """
 
@@ -31,13 +31,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from selfcal._geometry import cross_matrix, rotation_from_axis_angle
-from selfcal._metric import (
+from selfcal._validation import EPS, as_array, positive_int
+from selfcal.images._metric import (
     MetricReconstruction,
     checked_intrinsics,
     checked_views,
     metric_reconstruction,
 )
-from selfcal._validation import EPS, as_array, positive_int
 
 __all__ = [
     "BundleAdjustment",

@@ -1,6 +1,6 @@
 """First-order propagation of pixel noise through the image-based self-calibration routes.
 
-The linear routes of :mod:`selfcal._routes` are smooth maps from the image points ``x``
+The linear routes of :mod:`selfcal.images._linear` are smooth maps from the image points ``x``
 (n images of N points) to ``theta = (fx, fy, skew, u0, v0)``. Their Jacobian ``J = d theta / d x``
 gives the first-order covariance ``sigma^2 J J^T`` of theta for isotropic, independent pixel
 noise of standard deviation ``sigma`` (Hartley and Zisserman, sec. 5.2, "forward propagation of
@@ -9,14 +9,14 @@ Computation", ch. 3).
 
 ``J`` is propagated forward, one tangent per pixel coordinate (arrays carry the directions on a
 trailing axis ``D = 2 n N``), through every step of the chain (the two-view and reconstruction
-steps in :mod:`selfcal._tangents`, the linear steps here):
+steps in :mod:`selfcal.images._tangents`, the linear steps here):
 
 * Hartley's normalising similarity, the eight-point design matrix and its null vector, the
-  rank-2 projection of F (:mod:`selfcal._twoview`), the epipoles;
+  rank-2 projection of F (:mod:`selfcal.images._twoview`), the epipoles;
 * the projective reconstruction: canonical cameras, DLT triangulation and resection (with the
   projective normalisation of the points, whose derivative is taken in the symmetric gauge
   ``dN = N E``, ``E = E^T``, which leaves the resected camera unchanged), the refinement rounds,
-  the frame of camera 1 (:mod:`selfcal._reconstruct`);
+  the frame of camera 1 (:mod:`selfcal.images._reconstruct`);
 * the coefficient blocks of A(s), B(s') (derivative kernels generated from SymPy,
   :mod:`selfcal._generated.jacobians`), the row normalisation, the scales;
 * the scale / null-vector alternation at its fixed point ``v = Phi(v, data)``, differentiated
@@ -46,8 +46,15 @@ from selfcal._generated.jacobians import (
 )
 from selfcal._geometry import homogeneous
 from selfcal._matrices import kruppa_blocks, kruppa_matrix, quadric_blocks, quadric_matrix
-from selfcal._routes import ALTERNATION_TOL, kruppa_linear, quadric_linear, rank3_dual_quadric
-from selfcal._tangents import (
+from selfcal._validation import EPS
+from selfcal._vech import unvech, vech
+from selfcal.images._linear import (
+    ALTERNATION_TOL,
+    kruppa_linear,
+    quadric_linear,
+    rank3_dual_quadric,
+)
+from selfcal.images._tangents import (
     _rows_unit_tangent,
     _unit_tangent,
     epipole_tangent,
@@ -55,8 +62,6 @@ from selfcal._tangents import (
     null_vector_tangent,
     reconstruction_tangent,
 )
-from selfcal._validation import EPS
-from selfcal._vech import unvech, vech
 
 __all__ = [
     "ChainTangents",
@@ -84,7 +89,7 @@ FIXED_POINT_MAX_ITER = 50
 
 #: The polishing stops when the null vector moves by less than this times the effective
 #: condition number ``sigma_1 / sigma_(c-1)`` of the matrix: the rounding floor of its SVD
-#: null vector (as :data:`selfcal._routes.ALTERNATION_TOL`).
+#: null vector (as :data:`selfcal.images._linear.ALTERNATION_TOL`).
 FIXED_POINT_TOL = ALTERNATION_TOL
 
 
@@ -174,7 +179,7 @@ def _scales_tangent(
     Lv: NDArray[np.float64], Rv: NDArray[np.float64], dLv: NDArray[np.float64], dRv: NDArray[np.float64]
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """The least-squares scales ``s = (Lv . Rv) / (Rv . Rv)`` of every block (m,)
-    (:func:`selfcal._routes` ``_scales``) and their tangents (m, D)."""
+    (:func:`selfcal.images._linear` ``_scales``) and their tangents (m, D)."""
     RR = np.sum(Rv * Rv, -1)
     s = np.sum(Lv * Rv, -1) / RR
     ds = (
@@ -263,7 +268,7 @@ def _unvech_tangent(dv: NDArray[np.float64]) -> NDArray[np.float64]:
 def _rank3_tangent(
     Omega: NDArray[np.float64], dOmega: NDArray[np.float64]
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """:func:`selfcal._routes.rank3_dual_quadric` (value) and its first-order tangent."""
+    """:func:`selfcal.images._linear.rank3_dual_quadric` (value) and its first-order tangent."""
     O3, _ = rank3_dual_quadric(Omega)
     w, V = np.linalg.eigh(Omega)
     i = int(np.argmin(np.abs(w)))

@@ -1,6 +1,6 @@
 """Forward tangents of the two-view and reconstruction steps of the image-based routes.
 
-Each function returns a step's value, as :mod:`selfcal._twoview` and :mod:`selfcal._reconstruct`
+Each function returns a step's value, as :mod:`selfcal.images._twoview` and :mod:`selfcal.images._reconstruct`
 compute it, and its tangent: arrays of tangents carry the perturbation directions on a trailing
 axis ``D``. Every SVD null vector is differentiated as the eigenvector of ``M^T M`` of the
 smallest eigenvalue, ``dv = -sum_{j != n} v_j (v_j^T dG v) / (lambda_j - lambda_n)`` with
@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from selfcal._geometry import homogeneous
-from selfcal._reconstruct import RECONSTRUCTION_REFINEMENTS
+from selfcal.images._reconstruct import RECONSTRUCTION_REFINEMENTS
 
 __all__ = [
     "epipole_tangent",
@@ -146,7 +146,7 @@ def fundamental_tangent(
     x_i: NDArray[np.float64], dx_i: NDArray[np.float64],
     x_j: NDArray[np.float64], dx_j: NDArray[np.float64],
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """The normalised eight-point F (..., 3, 3) of :func:`selfcal._twoview.fundamental_from_points`
+    """The normalised eight-point F (..., 3, 3) of :func:`selfcal.images._twoview.fundamental_from_points`
     and its tangent (..., 3, 3, D), from points (..., N, 2) and their tangents (..., N, 2, D)."""
     Ti, dTi = _hartley_tangent(x_i, dx_i)
     Tj, dTj = _hartley_tangent(x_j, dx_j)
@@ -190,7 +190,7 @@ def left_null_tangent(
 def epipole_tangent(
     F: NDArray[np.float64], dF: NDArray[np.float64]
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """:func:`selfcal._twoview.epipole_from_fundamental` (e3 >= 0) and its tangent."""
+    """:func:`selfcal.images._twoview.epipole_from_fundamental` (e3 >= 0) and its tangent."""
     e, de = left_null_tangent(F, dF)
     sign = np.where(e[..., 2:3] < 0, -1.0, 1.0)
     return e * sign, de * sign[..., None]
@@ -202,7 +202,7 @@ def epipole_tangent(
 def _triangulate_tangent(
     P: NDArray[np.float64], dP: NDArray[np.float64], x: NDArray[np.float64], dx: NDArray[np.float64]
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """:func:`selfcal._reconstruct.triangulate` for one trial: P (v, 3, 4), x (v, N, 2).
+    """:func:`selfcal.images._reconstruct.triangulate` for one trial: P (v, 3, 4), x (v, N, 2).
 
     Per point, the 2v x 4 rows ``u P^3 - P^1``, ``w P^3 - P^2`` (row-normalised); as in
     :func:`_resect_tangent` only ``dM X`` and ``dM^T M X`` are formed.
@@ -253,7 +253,7 @@ def _triangulate_tangent(
 def _resect_tangent(
     X: NDArray[np.float64], dX: NDArray[np.float64], x: NDArray[np.float64], dx: NDArray[np.float64]
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """:func:`selfcal._reconstruct.resect` for one camera: X (N, 4), x (N, 2).
+    """:func:`selfcal.images._reconstruct.resect` for one camera: X (N, 4), x (N, 2).
 
     The 2N x 12 DLT rows ``[Xn, 0, -u Xn]``, ``[0, Xn, -v Xn]`` (row-normalised) are never
     differentiated as a whole: the null vector's tangent needs only ``dM p`` and ``dM^T M p``,
@@ -318,7 +318,7 @@ def _resect_tangent(
 def _canonicalize_tangent(
     P: NDArray[np.float64], dP: NDArray[np.float64]
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """:func:`selfcal._reconstruct.canonicalize` (normalize=True) for one trial, P (n, 3, 4)."""
+    """:func:`selfcal.images._reconstruct.canonicalize` (normalize=True) for one trial, P (n, 3, 4)."""
     M, m = P[0, :, :3], P[0, :, 3]
     dM, dm = dP[0, :, :3], dP[0, :, 3]
     Minv = np.linalg.inv(M)
@@ -343,7 +343,7 @@ def reconstruction_tangent(
     xn: NDArray[np.float64], dxn: NDArray[np.float64],
     K_N: NDArray[np.float64], *, refinements: int = RECONSTRUCTION_REFINEMENTS,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """:func:`selfcal._reconstruct.projective_reconstruction`'s ``P_N`` (n, 3, 4) and its tangent,
+    """:func:`selfcal.images._reconstruct.projective_reconstruction`'s ``P_N`` (n, 3, 4) and its tangent,
     one trial, from F12 in pixels and the normalised points ``xn`` (n, N, 2)."""
     FN = K_N.T @ F12 @ K_N
     dFN = np.einsum("ba,bcD,cd->adD", K_N, dF12, K_N)

@@ -1,5 +1,5 @@
 """A metric reconstruction from the images for given intrinsics: the start of the bundle
-adjustment (:mod:`selfcal._bundle`).
+adjustment (:mod:`selfcal.images._bundle`).
 
 ``E = K^T F12 K`` from the eight-point F of images 1 and 2 (Hartley and Zisserman, "Multiple
 View Geometry", 2nd ed., eq. 9.12), its four decompositions into (R, t) with the cheirality
@@ -18,9 +18,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from selfcal._geometry import homogeneous
-from selfcal._reconstruct import resect, triangulate
-from selfcal._twoview import fundamental_from_points
 from selfcal._validation import EPS, as_array, positive_int
+from selfcal.images._reconstruct import resect, triangulate
+from selfcal.images._twoview import fundamental_from_points
 
 __all__ = [
     "MetricReconstruction",
@@ -165,9 +165,9 @@ def metric_reconstruction(x: Any, K: Any) -> MetricReconstruction:
     """A metric reconstruction from the images for given intrinsics K (the bundle's start).
 
     ``E = K^T F12 K`` with F12 the normalised eight-point F of images 1 and 2
-    (:func:`selfcal._twoview.fundamental_from_points`), its motion by the cheirality test
+    (:func:`selfcal.images._twoview.fundamental_from_points`), its motion by the cheirality test
     (:func:`motion_from_essential`), the points triangulated from images 1 and 2; every further
-    camera resected linearly in calibrated coordinates (:func:`selfcal._reconstruct.resect`),
+    camera resected linearly in calibrated coordinates (:func:`selfcal.images._reconstruct.resect`),
     its sign set so that its left block has a positive determinant, the block replaced by the
     nearest rotation (SVD) and the translation divided by the block's mean singular value; then
     the points triangulated again from all views.

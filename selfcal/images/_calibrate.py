@@ -1,12 +1,12 @@
 """Self-calibration from image points, with the first-order covariance of the intrinsics.
 
-:func:`calibrate_images` runs one of the image-based routes of :mod:`selfcal._routes` end to
+:func:`calibrate_images` runs one of the image-based routes of :mod:`selfcal.images._linear` end to
 end (normalised eight-point F of every pair, epipoles, a projective reconstruction for the
 dual quadric, the linear Kruppa (paper eq. (1), (2)) or dual-quadric (eq. (3), (4)) step with
 its scales estimated, optionally the nonlinear refinement) and, given the pixel noise level,
 the covariance of ``(fx, fy, skew, u0, v0)`` propagated to first order through the whole chain
-(:mod:`selfcal._covariance`; Hartley and Zisserman, sec. 5.2). With ``bundle=True`` the linear
-step's K starts a metric bundle adjustment (:mod:`selfcal._bundle`; H&Z sec. 18.1) and the
+(:mod:`selfcal.images._covariance`; Hartley and Zisserman, sec. 5.2). With ``bundle=True`` the linear
+step's K starts a metric bundle adjustment (:mod:`selfcal.images._bundle`; H&Z sec. 18.1) and the
 covariance is that of the maximum-likelihood estimate, which depends on the pixels alone.
 """
 
@@ -18,20 +18,20 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from selfcal._bundle import bundle_adjust, ml_jacobian
 from selfcal._calibrate import calibrate_quadric
-from selfcal._covariance import parameters_jacobian
-from selfcal._reconstruct import normalizing_intrinsics, projective_reconstruction
-from selfcal._routes import (
+from selfcal._simulate import image_pairs
+from selfcal._vech import vech
+from selfcal.images._bundle import bundle_adjust, ml_jacobian
+from selfcal.images._covariance import parameters_jacobian
+from selfcal.images._linear import (
     kruppa_linear,
     plane_from_dual_quadric,
     quadric_linear,
     refine_kruppa,
     refine_quadric,
 )
-from selfcal._simulate import image_pairs
-from selfcal._twoview import epipole_from_fundamental, fundamental_from_points
-from selfcal._vech import vech
+from selfcal.images._reconstruct import normalizing_intrinsics, projective_reconstruction
+from selfcal.images._twoview import epipole_from_fundamental, fundamental_from_points
 
 __all__ = ["IMAGE_METHODS", "ImageCalibration", "calibrate_images"]
 
@@ -236,7 +236,7 @@ def calibrate_images(
     sigma : float or None
         Standard deviation (px) of independent isotropic pixel noise. None: no covariance.
     refine : bool
-        Add the nonlinear refinement of :mod:`selfcal._routes` (scale-free residuals). The
+        Add the nonlinear refinement of :mod:`selfcal.images._linear` (scale-free residuals). The
         covariance is that of the linear step, so ``refine=True`` with ``sigma`` is refused.
     image_size : (width, height), optional
         Image size in pixels for Pollefeys' normalising intrinsics ``K_N``; default the
@@ -244,7 +244,7 @@ def calibrate_images(
     normalized : bool
         Run the linear step in ``K_N^-1`` image coordinates (default) or in pixels.
     bundle : bool
-        Start a metric bundle adjustment from the linear step's K (:func:`selfcal._bundle.
+        Start a metric bundle adjustment from the linear step's K (:func:`selfcal.images._bundle.
         bundle_adjust`: Levenberg-Marquardt on K, the motions and the points, minimising the
         reprojection error in pixels; Hartley and Zisserman sec. 18.1) and return its
         maximum-likelihood K. With ``sigma``, the covariance is the maximum-likelihood one,
