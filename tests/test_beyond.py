@@ -29,14 +29,14 @@ from selfcal.beyond._experiment import METHODS, run_end_to_end
 from selfcal.beyond._gauge import GAUGE_TOL_FACTOR, UNITS, matrices_in_gauge
 from selfcal.beyond._scene import OTHER_RIG, PAPER_RIG, pixels_with_noise, scene_from_config
 from selfcal.beyond._stats import stratified_spearman
-from selfcal.images._linear import (
+from selfcal.images._reconstruct import normalizing_intrinsics, projective_reconstruction
+from selfcal.images._refine import (
     REFINE_TOL,
     _theta,
     kruppa_residuals,
     refine_kruppa,
     refine_quadric,
 )
-from selfcal.images._reconstruct import normalizing_intrinsics, projective_reconstruction
 from selfcal.images._twoview import (
     fundamental_distance,
     fundamental_from_points,

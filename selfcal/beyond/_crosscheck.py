@@ -20,7 +20,7 @@ from scipy.optimize import least_squares
 from selfcal._geometry import cross_matrix
 from selfcal._matrices import kruppa_blocks
 from selfcal._validation import as_array
-from selfcal.images._linear import REFINE_TOL, kruppa_residuals
+from selfcal.images._refine import REFINE_TOL, kruppa_residuals
 from selfcal.images._twoview import epipole_from_fundamental
 
 __all__ = [

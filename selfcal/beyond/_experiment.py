@@ -20,10 +20,9 @@ from selfcal.images._linear import (
     kruppa_linear,
     plane_from_dual_quadric,
     quadric_linear,
-    refine_kruppa,
-    refine_quadric,
 )
 from selfcal.images._reconstruct import normalizing_intrinsics, projective_reconstruction
+from selfcal.images._refine import refine_kruppa, refine_quadric
 from selfcal.images._twoview import (
     epipole_from_fundamental,
     fundamental_distance,

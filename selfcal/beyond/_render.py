@@ -10,7 +10,7 @@ import numpy as np
 from selfcal.audit._intervals import CONFIDENCE as INTERVAL_CONFIDENCE
 from selfcal.beyond._gauge import GAUGES
 from selfcal.beyond._report import fmt, save_figure
-from selfcal.images._linear import REFINE_METHOD
+from selfcal.images._refine import REFINE_METHOD
 
 __all__ = ["figure_error_vs_noise", "figure_condition_vs_error", "gauge_table_markdown", "markdown"]
 

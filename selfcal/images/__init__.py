@@ -25,10 +25,9 @@ from selfcal.images._linear import (
     intrinsics_error,
     kruppa_linear,
     quadric_linear,
-    refine_kruppa,
-    refine_quadric,
 )
 from selfcal.images._reconstruct import normalizing_intrinsics, projective_reconstruction
+from selfcal.images._refine import refine_kruppa, refine_quadric
 from selfcal.images._twoview import epipole_from_fundamental, fundamental_from_points
 
 __all__ = [

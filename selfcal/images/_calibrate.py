@@ -18,20 +18,28 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from selfcal._calibrate import calibrate_quadric
+from selfcal._calibrate import intrinsics_from_conic
+from selfcal._motions import nearest_motion
 from selfcal._simulate import image_pairs
-from selfcal._vech import vech
+from selfcal._vech import unvech
 from selfcal.images._bundle import bundle_adjust, ml_jacobian
 from selfcal.images._covariance import parameters_jacobian
 from selfcal.images._linear import (
+    NEAR_CRITICAL_MARGIN,
+    RESIDUAL_NOISE_FACTOR,
+    LinearResult,
     kruppa_linear,
     plane_from_dual_quadric,
     quadric_linear,
-    refine_kruppa,
-    refine_quadric,
 )
+from selfcal.images._metric import metric_reconstruction
 from selfcal.images._reconstruct import normalizing_intrinsics, projective_reconstruction
-from selfcal.images._twoview import epipole_from_fundamental, fundamental_from_points
+from selfcal.images._refine import refine_kruppa, refine_quadric
+from selfcal.images._twoview import (
+    epipolar_inconsistency,
+    epipole_from_fundamental,
+    fundamental_from_points,
+)
 
 __all__ = ["IMAGE_METHODS", "ImageCalibration", "calibrate_images"]
 
@@ -65,9 +73,10 @@ class ImageCalibration:
     jacobian : ndarray (..., 5, 2 n N) or None
         ``d params / d x``, columns in the order of ``x[..., :, :, :].reshape(-1)``.
     valid : ndarray (...) of bool
-        The linear step gave a positive definite conic (and, with ``sigma``, the chain was
-        differentiable: no critical configuration). K, params and the covariance are NaN
-        where it is False.
+        ``status == "ok"``: the scale-free equations were solved (:mod:`selfcal.images.
+        _scales`), the capture is neither critical nor near-critical for them, the linear step
+        gave a positive definite conic, and (with ``sigma``) the chain was differentiable. K,
+        params and the covariance are NaN where it is False.
     method : str
         The route of the linear step.
     refined : bool
@@ -76,6 +85,25 @@ class ImageCalibration:
         K, params and the covariance are those of the maximum-likelihood bundle adjustment
         started from the linear step (``bundle=True``); ``valid`` is then also False where it
         did not converge or K is not determined.
+    status : ndarray (...) of str
+        ``"ok"`` or why there is no K: ``"critical"`` (the scale-free equations' solutions form
+        a family), ``"near-critical"`` (the data's noise reaches the gap that separates the
+        solution from such a family), ``"not converged"``, ``"inconsistent"`` (no conic fits the
+        equations within the data's noise), ``"not definite"`` (the linear step's conic is not
+        positive definite), ``"not differentiable"`` (the covariance chain), ``"bundle"`` (the
+        bundle adjustment did not converge or does not determine K).
+    residual : ndarray (...)
+        The scale-free residual of the linear step's scales (root mean square sine over the
+        equations; 0 for exact data).
+    inconsistency : ndarray (...)
+        The data's inconsistency it is judged against (the largest ``sigma_9 / sigma_8`` of the
+        pairs' eight-point systems, :func:`selfcal.images.epipolar_inconsistency`).
+    gap : ndarray (...)
+        Smallest over largest singular value of the scale-free equations' Jacobian at their
+        solution, in normalised coordinates (0 for a critical capture).
+    start : ndarray (...) of str
+        The start the scales were found from (``"f=0.5"``: the prior with that focal length
+        relative to ``w + h``; ``"kruppa"``: the dual quadric of the Kruppa conic).
     """
 
     K: NDArray[np.float64]
@@ -87,6 +115,11 @@ class ImageCalibration:
     method: str
     refined: bool
     bundled: bool = False
+    status: NDArray[np.str_] | None = None
+    residual: NDArray[np.float64] | None = None
+    inconsistency: NDArray[np.float64] | None = None
+    gap: NDArray[np.float64] | None = None
+    start: NDArray[np.str_] | None = None
 
 
 def _validated_points(x: Any) -> NDArray[np.float64]:
@@ -130,15 +163,61 @@ def _image_size(x: NDArray[np.float64], image_size: Any) -> tuple[float, float]:
     return width, height
 
 
-def _rank3_from_final_matrix(lin: Any) -> Any:
-    """The dual-quadric result with K from the final B(s') of the alternation solved by
-    :func:`selfcal.calibrate_quadric` with ``enforce_rank3=True``: where B's null space is
-    two-dimensional (a fixating capture), the rank-3 constraint det Omega*(lambda) = 0 picks the
-    solution; elsewhere K is that of B's null vector. A null space of dimension >= 3, or two
-    rank-3 solutions, raises the ValueError naming the null-space dimension."""
-    K, ok = calibrate_quadric(lin.matrix, enforce_rank3=True, return_valid=True)
-    K = np.where(ok[..., None, None], K, np.nan)
-    return dataclasses.replace(lin, K=K, valid=np.asarray(ok, dtype=bool))
+#: What each method's scale-free equations are about, for the messages.
+_UNKNOWN = {"kruppa": "conic", "quadric": "dual quadric", "quadric_rank3": "dual quadric"}
+
+
+def _nearest_family(x: NDArray[np.float64], K: NDArray[np.float64]) -> str:
+    """The nearest critical family of the motion reconstructed with K (:func:`selfcal.
+    _motions.nearest_motion`), as text; K may be off on a critical capture, which moves the
+    motion only within the family's own ambiguity."""
+    try:
+        motion = metric_reconstruction(x, K)
+    except ValueError as error:
+        return f"the motion could not be reconstructed ({error})"
+    nearest = nearest_motion(motion.R[1:], motion.t[1:])
+    return f"nearest motion family {nearest['motion'].replace('_', ' ')} (departure {nearest['departure']:.2g} rad)"
+
+
+def _refusal(
+    method: str, lin: LinearResult, inconsistency: float, x: NDArray[np.float64],
+    K_N: NDArray[np.float64], normalized: bool,
+) -> str:
+    """The one-line reason that one trial has no K."""
+    status = str(lin.status[0])
+    what = _UNKNOWN[method]
+    if status in ("critical", "near-critical"):
+        K, ok = intrinsics_from_conic(unvech(lin.solution[0, :6]))
+        K_pixels = (K_N @ K if normalized else K) if bool(ok) else K_N
+        family = _nearest_family(x, K_pixels)
+        if status == "critical":
+            return (
+                f"x: the capture is critical for the scale-free {method} equations: their"
+                f" solutions form a family of dimension {int(lin.family[0])} (gap"
+                f" {lin.gap[0]:.1e}), so K is not determined; {family}"
+            )
+        return (
+            f"x: the capture is near-critical for the scale-free {method} equations: the gap"
+            f" {lin.gap[0]:.1e} that separates their solution from a family is within"
+            f" {NEAR_CRITICAL_MARGIN:g}x the data's inconsistency {inconsistency:.1e}, so the"
+            f" noise can make it critical; {family}"
+        )
+    if status == "not converged":
+        return (
+            f"x: the scale-free {method} equations did not converge from any start (residual"
+            f" {lin.residual[0]:.1e} after {int(lin.iterations[0])} iterations)"
+        )
+    if status == "inconsistent":
+        return (
+            f"x: no {what} fits the {method} equations within the data's noise: the best"
+            f" residual {lin.residual[0]:.1e} exceeds {RESIDUAL_NOISE_FACTOR:g}x the"
+            f" inconsistency {inconsistency:.1e} (outliers, or images the model does not"
+            " describe)"
+        )
+    return (
+        f"x: the linear {method} step gave no positive definite conic at the estimated scales"
+        f" (residual {lin.residual[0]:.1e}): noise too large for this capture"
+    )
 
 
 def _propagated(
@@ -293,60 +372,54 @@ def calibrate_images(
     K_N = normalizing_intrinsics(*_image_size(arr, image_size))
     frame = np.eye(3) if normalized else K_N
     pairs = image_pairs(n, "all")
+    i = [p[0] - 1 for p in pairs]
+    j = [p[1] - 1 for p in pairs]
+    inconsistency = np.max(epipolar_inconsistency(flat[:, i], flat[:, j]), axis=-1)
     if method == "kruppa":
-        i = [p[0] - 1 for p in pairs]
-        j = [p[1] - 1 for p in pairs]
         F = fundamental_from_points(flat[:, i], flat[:, j])
         e = epipole_from_fundamental(F)
         if normalized:
             F = K_N.T @ F @ K_N
             e = np.asarray(np.linalg.solve(K_N, e[..., None])[..., 0], dtype=np.float64)
-        lin = kruppa_linear(F, e, frame @ frame.T)
+        lin = kruppa_linear(F, e, frame, inconsistency=inconsistency)
     else:
         F12 = fundamental_from_points(flat[:, 0], flat[:, 1])
         P_N, P_pix, _ = projective_reconstruction(F12, flat, K_N)
         P = P_N if normalized else P_pix
-        lin = quadric_linear(P, frame)
-        if method == "quadric_rank3":
-            lin = _rank3_from_final_matrix(lin)
-    if batch == () and not lin.valid[0]:
-        raise ValueError(
-            f"x: the linear {method} step gave no positive definite conic (a degenerate or too"
-            " noisy configuration)"
+        lin = quadric_linear(
+            P, frame, inconsistency=inconsistency, rank3=method == "quadric_rank3"
         )
+    if batch == () and not lin.valid[0]:
+        raise ValueError(_refusal(method, lin, inconsistency[0], flat[0], K_N, normalized))
     K = lin.K
     if refine:
         K = K.copy()
-        for t in range(T):
-            start = lin.K[t] if lin.valid[t] else frame
+        for t in np.flatnonzero(lin.valid):
             if method == "kruppa":
-                fit = refine_kruppa(F[t], e[t], start)
+                fit = refine_kruppa(F[t], e[t], lin.K[t])
             else:
                 assert lin.omega is not None
-                b = plane_from_dual_quadric(lin.omega[t]) if lin.valid[t] else np.zeros(3)
-                fit = refine_quadric(P[t, 1:], start, b)
+                fit = refine_quadric(P[t, 1:], lin.K[t], plane_from_dual_quadric(lin.omega[t]))
             K[t] = fit.K if fit.valid else np.nan
     if normalized:
         K = K_N @ K
     params = np.stack([K[:, 0, 0], K[:, 1, 1], K[:, 0, 1], K[:, 0, 2], K[:, 1, 2]], axis=-1)
     covariance = std = jacobian = None
     valid = lin.valid.copy()
+    status = lin.status.copy()
     if noise is not None:
         jac = np.full((T, 5, 2 * n * N), np.nan)
-        for t in range(T):
-            if not valid[t]:
-                continue
-            start = None
-            if method == "kruppa":
-                start = vech(lin.K[t] @ lin.K[t].T)
+        for t in np.flatnonzero(valid):
             try:
                 jac[t] = parameters_jacobian(
-                    flat[t], method, K_N, normalized=normalized, pairs=pairs, start=start
+                    flat[t], method, K_N, normalized=normalized, pairs=pairs,
+                    solution=lin.solution[t] if method == "kruppa" else None,
                 ).jacobian
             except ValueError:
                 if batch == ():
                     raise
                 valid[t] = False
+                status[t] = "not differentiable"
         params[~valid] = np.nan
         K[~valid] = np.nan
         covariance, std, jacobian = _propagated(jac, noise, batch)
@@ -359,4 +432,9 @@ def calibrate_images(
         valid=valid.reshape(batch),
         method=method,
         refined=bool(refine),
+        status=status.reshape(batch),
+        residual=lin.residual.reshape(batch),
+        inconsistency=inconsistency.reshape(batch),
+        gap=lin.gap.reshape(batch),
+        start=np.array(lin.start, dtype=str).reshape(batch),
     )

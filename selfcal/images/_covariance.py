@@ -18,9 +18,14 @@ steps in :mod:`selfcal.images._tangents`, the linear steps here):
   ``dN = N E``, ``E = E^T``, which leaves the resected camera unchanged), the refinement rounds,
   the frame of camera 1 (:mod:`selfcal.images._reconstruct`);
 * the coefficient blocks of A(s), B(s') (derivative kernels generated from SymPy,
-  :mod:`selfcal._generated.jacobians`), the row normalisation, the scales;
-* the scale / null-vector alternation at its fixed point ``v = Phi(v, data)``, differentiated
-  implicitly: ``dv = (I - Phi_v)^-1 Phi_data``;
+  :mod:`selfcal._generated.jacobians`);
+* the solution ``v`` of the scale-free equations (:mod:`selfcal.images._scales`), a stationary
+  point of ``Phi(v) = sum_k sin^2 angle(W L_k v, W R_k v)``, differentiated implicitly:
+  ``H dv = -d(grad Phi)/d data``, with the exact Hessian ``H`` of Phi and the gauge
+  ``v^T dv = 0`` (Phi does not depend on the scale of v, so H v = 0 and the system is
+  bordered); on the quadric side also the frame of the linear step (:func:`selfcal.images.
+  _linear.affine_frame`), which moves with the solution's plane at infinity;
+* the least-squares scales at v, the row normalisation, the null vector of A(s) or B(s');
 * the rank-3 projection of Omega* (first-order eigenvalue perturbation; ``"quadric_rank3"``
   takes the final B(s')'s null vector itself, as :func:`selfcal.calibrate_quadric` with
   ``enforce_rank3=True`` does where that null space is one-dimensional) and K from C (the
@@ -34,26 +39,27 @@ M^T dM``; at a consistent system (``M v = 0``) this is ``dv = -M^+ dM v`` on the
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from selfcal._calibrate import intrinsics_from_conic
 from selfcal._generated.jacobians import (
     conic_jacobian_from_intrinsics,
     kruppa_block_jacobian,
     quadric_block_jacobian,
 )
 from selfcal._geometry import homogeneous
-from selfcal._matrices import kruppa_blocks, kruppa_matrix, quadric_blocks, quadric_matrix
+from selfcal._matrices import kruppa_blocks, quadric_blocks
 from selfcal._validation import EPS
-from selfcal._vech import unvech, vech
+from selfcal._vech import unvech
 from selfcal.images._linear import (
-    ALTERNATION_TOL,
+    cameras_in_frame,
     kruppa_linear,
     quadric_linear,
     rank3_dual_quadric,
 )
+from selfcal.images._scales import ISO
 from selfcal.images._tangents import (
     _rows_unit_tangent,
     _unit_tangent,
@@ -65,13 +71,10 @@ from selfcal.images._tangents import (
 
 __all__ = [
     "ChainTangents",
-    "FIXED_POINT_MAX_ITER",
-    "FIXED_POINT_TOL",
     "NULLITY_TOL",
-    "fixed_point_kruppa",
-    "fixed_point_quadric",
     "null_vector_tangent",
     "parameters_jacobian",
+    "stationary_tangent",
 ]
 
 #: A second singular value below ``NULLITY_TOL`` times the largest makes the null space of the
@@ -81,89 +84,90 @@ __all__ = [
 #: reconstruction up to ~1e5 on the study's rigs; sqrt(eps) ~ 1.5e-8 stays above that floor.
 NULLITY_TOL = float(np.sqrt(EPS))
 
-#: Newton steps that polish the route's stopped alternation to its fixed point before it is
-#: differentiated (the route stops at a thousandth of the statistical uncertainty; the implicit
-#: derivative is that of the exact fixed point). Newton converges quadratically from there in
-#: 2-5 steps (measured); 50 steps without settling mean there is no fixed point nearby.
-FIXED_POINT_MAX_ITER = 50
-
-#: The polishing stops when the null vector moves by less than this times the effective
-#: condition number ``sigma_1 / sigma_(c-1)`` of the matrix: the rounding floor of its SVD
-#: null vector (as :data:`selfcal.images._linear.ALTERNATION_TOL`).
-FIXED_POINT_TOL = ALTERNATION_TOL
+#: The bordered Hessian of the scale-free residual (c + 1 square) is singular when its
+#: condition number exceeds 1 / ``HESSIAN_RTOL``: the solutions form a family to rounding (a
+#: critical capture, which the route refuses before), and no derivative exists.
+HESSIAN_RTOL = float(np.sqrt(EPS))
 
 
-# ----------------------------------------------------------------------------- linear steps
+# ----------------------------------------------------------------------------- scale-free solution
 
 
-def _kruppa_map(
-    v: NDArray[np.float64], F: NDArray[np.float64], e: NDArray[np.float64]
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """One round of the Kruppa alternation: scales at v, then the null vector (sign of v)."""
-    L, R = kruppa_blocks(F, e)
-    Lv, Rv = L @ v, R @ v
-    s = np.sum(Lv * Rv, -1) / np.sum(Rv * Rv, -1)
-    A = kruppa_matrix(F, e, s)
-    A = A / np.linalg.norm(A, axis=-1, keepdims=True)
-    _, sv, Vt = np.linalg.svd(A, full_matrices=False)
-    w = Vt[-1]
-    return w * np.sign(w @ v), sv[0] / sv[-2]
-
-
-def _quadric_map(
-    v: NDArray[np.float64], Pk: NDArray[np.float64]
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    Lb, R = quadric_blocks(Pk)
-    Lv, Rv = Lb @ v, R @ v
-    s = np.sum(Lv * Rv, -1) / np.sum(Rv * Rv, -1)
-    B = quadric_matrix(Pk, s)
-    B = B / np.linalg.norm(B, axis=-1, keepdims=True)
-    _, sv, Vt = np.linalg.svd(B, full_matrices=False)
-    w = Vt[-1]
-    return w * np.sign(w @ v), sv[0] / sv[-2]
-
-
-def _polish(step: Any, v: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Newton's method on ``v = Phi(v)``: ``v <- v + (I - Phi_v)^-1 (Phi(v) - v)``, unit norm.
-
-    ``step(v)`` returns ``(Phi(v), Phi_v, kappa)``; the route's own plain iteration converges
-    linearly (slowly near critical motions), Newton's quadratically from its stopped iterate.
-    """
-    change = np.inf
-    for _ in range(FIXED_POINT_MAX_ITER):
-        w, dphi, kappa = step(v)
-        change = float(np.max(np.abs(w - v)))
-        if change <= FIXED_POINT_TOL * kappa:
-            return w
-        v = v + np.linalg.solve(np.eye(v.size) - dphi, w - v)
-        v = v / np.linalg.norm(v)
-    raise ValueError(
-        f"images: the scale / null-vector alternation has no fixed point near the route's"
-        f" estimate ({FIXED_POINT_MAX_ITER} Newton steps, last change {change:.1e}): there is"
-        " nothing to differentiate"
+def _angle_derivatives(
+    a: NDArray[np.float64], b: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], ...]:
+    """First and second derivatives of ``f(a, b) = sin^2 angle(a, b) = 1 - cos^2`` per block:
+    ``f_a, f_b`` (m, 6) and ``f_aa, f_ab, f_bb`` (m, 6, 6)."""
+    na = np.linalg.norm(a, axis=-1, keepdims=True)
+    nb = np.linalg.norm(b, axis=-1, keepdims=True)
+    ah, bh = a / na, b / nb
+    cos = np.sum(ah * bh, axis=-1, keepdims=True)
+    ga = (bh - cos * ah) / na  # d cos / d a
+    gb = (ah - cos * bh) / nb
+    eye = np.eye(a.shape[-1])
+    outer = lambda u, w: u[..., :, None] * w[..., None, :]  # noqa: E731 - a one-line product
+    c2 = cos[..., None]
+    caa = -(outer(ah, ga) + outer(ga, ah)) / na[..., None] - c2 * (eye - outer(ah, ah)) / na[..., None] ** 2
+    cbb = -(outer(bh, gb) + outer(gb, bh)) / nb[..., None] - c2 * (eye - outer(bh, bh)) / nb[..., None] ** 2
+    cab = ((eye - outer(bh, bh)) / nb[..., None] - outer(ah, gb)) / na[..., None]
+    return (
+        -2 * cos * ga,
+        -2 * cos * gb,
+        -2 * (outer(ga, ga) + c2 * caa),
+        -2 * (outer(ga, gb) + c2 * cab),
+        -2 * (outer(gb, gb) + c2 * cbb),
     )
 
 
-def fixed_point_kruppa(v: NDArray[np.float64], F: NDArray[np.float64], e: NDArray[np.float64]) -> NDArray[np.float64]:
-    """The fixed point of the Kruppa alternation (unit F, e of one trial) reached from v."""
-    m = F.shape[0]
+def stationary_tangent(
+    v: NDArray[np.float64], L: NDArray[np.float64], R: NDArray[np.float64],
+    dL: NDArray[np.float64] | None, dR: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """Tangent (c, D) of a stationary point v (c,) of the scale-free residual
+    ``Phi(v) = sum_k sin^2 angle(W L_k v, W R_k v)``, from the blocks' tangents.
 
-    def step(u: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
-        w, dw, sv = _kruppa_map_tangent(F, np.zeros((m, 3, 3, 6)), e, np.zeros((m, 3, 6)), u, np.eye(6))
-        return w, dw, float(sv[0] / sv[-2])
+    Parameters
+    ----------
+    v : ndarray (c,)
+    L, R : ndarray (m, 6, c)
+    dL : ndarray (m, 6, c, D) or None
+        None: L does not depend on the data (the quadric side's ``[I_6 | 0]``).
+    dR : ndarray (m, 6, c, D)
 
-    return _polish(step, v)
-
-
-def fixed_point_quadric(v: NDArray[np.float64], Pk: NDArray[np.float64]) -> NDArray[np.float64]:
-    """The fixed point of the quadric alternation (cameras 2..n of one trial) reached from v."""
-    m = Pk.shape[0]
-
-    def step(u: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
-        w, dw, sv = _quadric_map_tangent(Pk, np.zeros((m, 3, 4, 10)), u, np.eye(10))
-        return w, dw, float(sv[0] / sv[-2])
-
-    return _polish(step, v)
+    Returns
+    -------
+    ndarray (c, D)
+        ``dv`` with ``v^T dv = 0``, from ``H dv = -d(grad Phi)`` with the exact Hessian H.
+    """
+    A = L * ISO[:, None]
+    B = R * ISO[:, None]
+    dB = dR * ISO[:, None, None]
+    a, b = A @ v, B @ v
+    fa, fb, faa, fab, fbb = _angle_derivatives(a, b)
+    fba = np.swapaxes(fab, -1, -2)
+    H = np.einsum("kic,kij,kjd->cd", A, faa, A) + np.einsum("kic,kij,kjd->cd", A, fab, B)
+    H = H + np.einsum("kic,kij,kjd->cd", B, fba, A) + np.einsum("kic,kij,kjd->cd", B, fbb, B)
+    db = np.einsum("kicD,c->kiD", dB, v)
+    G = np.einsum("kicD,ki->cD", dB, fb)
+    G = G + np.einsum("kic,kij,kjD->cD", A, fab, db) + np.einsum("kic,kij,kjD->cD", B, fbb, db)
+    if dL is not None:
+        dA = dL * ISO[:, None, None]
+        da = np.einsum("kicD,c->kiD", dA, v)
+        G = G + np.einsum("kicD,ki->cD", dA, fa)
+        G = G + np.einsum("kic,kij,kjD->cD", A, faa, da) + np.einsum("kic,kij,kjD->cD", B, fba, da)
+    c = v.size
+    bordered = np.zeros((c + 1, c + 1))
+    bordered[:c, :c] = H
+    bordered[:c, c] = bordered[c, :c] = v / np.linalg.norm(v)
+    sv = np.linalg.svd(bordered, compute_uv=False)
+    if sv[-1] <= HESSIAN_RTOL * sv[0]:
+        raise ValueError(
+            "images: expected a capture whose scale-free equations determine their solution but"
+            f" the residual's Hessian is singular there (condition number {sv[0] / sv[-1]:.1e}):"
+            " a family of solutions (critical configuration), nothing to differentiate"
+        )
+    rhs = np.concatenate([-G, np.zeros((1, G.shape[-1]))], axis=0)
+    return np.asarray(np.linalg.solve(bordered, rhs)[:c], dtype=np.float64)
 
 
 def _check_nullity(sv: NDArray[np.float64], side: str) -> None:
@@ -189,76 +193,32 @@ def _scales_tangent(
     return s, ds
 
 
-def _kruppa_map_tangent(
-    F: NDArray[np.float64], dF: NDArray[np.float64], e: NDArray[np.float64], de: NDArray[np.float64],
+
+def _linear_step_tangent(
     v: NDArray[np.float64], dv: NDArray[np.float64],
-) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-    """One round of the Kruppa alternation ``w = Phi(v, F, e)`` (the sign of v) and its tangent,
-    from the tangents of F (m, 3, 3, D), e (m, 3, D) and v (6, D); also the singular values."""
-    m = F.shape[0]
-    L, R = kruppa_blocks(F, e)
-    JL = kruppa_block_jacobian(F, e, np.zeros(m)).reshape(m, 6, 6, 13)
-    JR = -kruppa_block_jacobian(F, e, np.ones(m)).reshape(m, 6, 6, 13)[..., 9:12]
-    dL = np.einsum("kijp,kpD->kijD", JL[..., :9], dF.reshape(m, 9, -1))
-    dR = np.einsum("kijp,kpD->kijD", JR, de)
-    Lv, Rv = L @ v, R @ v
-    dLv = np.einsum("kijD,j->kiD", dL, v) + np.einsum("kij,jD->kiD", L, dv)
-    dRv = np.einsum("kijD,j->kiD", dR, v) + np.einsum("kij,jD->kiD", R, dv)
-    s, ds = _scales_tangent(Lv, Rv, dLv, dRv)
+    L: NDArray[np.float64], R: NDArray[np.float64],
+    dL: NDArray[np.float64] | None, dR: NDArray[np.float64], side: str,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The linear step at the scales of the solution v: the least-squares scales (Frobenius)
+    and their tangents, the rows of ``L - s R`` normalised, their null vector (signed like v)
+    and its tangent (c,), (c, D)."""
+    D = dv.shape[-1]
+    dL_v = np.zeros(L.shape[:-1] + (D,)) if dL is None else np.einsum("kicD,c->kiD", dL, v)
+    a = (L @ v) * ISO
+    b = (R @ v) * ISO
+    da = (dL_v + np.einsum("kic,cD->kiD", L, dv)) * ISO[:, None]
+    db = (np.einsum("kicD,c->kiD", dR, v) + np.einsum("kic,cD->kiD", R, dv)) * ISO[:, None]
+    s, ds = _scales_tangent(a, b, da, db)
+    m, _, c = L.shape
     blocks = L - s[:, None, None] * R
-    dblocks = dL - s[:, None, None, None] * dR - ds[:, None, None, :] * R[..., None]
-    A, dA = _rows_unit_tangent(blocks.reshape(6 * m, 6), dblocks.reshape(6 * m, 6, -1))
-    w, dw, sv = null_vector_tangent(A, dA)
-    sign = np.sign(w @ v)
-    return w * sign, dw * sign, sv
-
-
-def _kruppa_fixed_point_tangent(
-    F: NDArray[np.float64], dF: NDArray[np.float64], e: NDArray[np.float64], de: NDArray[np.float64],
-    v: NDArray[np.float64],
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Tangent of the Kruppa fixed point v (6,) from F (m, 3, 3), e (m, 3) and their tangents."""
-    m, D = F.shape[0], dF.shape[-1]
-    # directions: the data's D, then the six of v (implicit differentiation of v = Phi(v, data))
-    dFa = np.concatenate([dF, np.zeros((m, 3, 3, 6))], axis=-1)
-    dea = np.concatenate([de, np.zeros((m, 3, 6))], axis=-1)
-    dva = np.concatenate([np.zeros((6, D)), np.eye(6)], axis=-1)
-    _, dw, sv = _kruppa_map_tangent(F, dFa, e, dea, v, dva)
-    _check_nullity(sv, "Kruppa")
-    return v, np.asarray(np.linalg.solve(np.eye(6) - dw[:, D:], dw[:, :D]), dtype=np.float64)
-
-
-def _quadric_map_tangent(
-    Pk: NDArray[np.float64], dPk: NDArray[np.float64], v: NDArray[np.float64], dv: NDArray[np.float64]
-) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-    """One round of the quadric alternation ``w = Phi(v, P_2..P_n)`` and its tangent, from the
-    tangents of the cameras (m, 3, 4, D) and of v (10, D); also the singular values."""
-    m = Pk.shape[0]
-    Lb, R = quadric_blocks(Pk)
-    JR = -quadric_block_jacobian(Pk, np.ones(m)).reshape(m, 6, 10, 13)[..., :12]
-    dR = np.einsum("kijp,kpD->kijD", JR, dPk.reshape(m, 12, -1))
-    Lv, Rv = Lb @ v, R @ v
-    dLv = np.einsum("kij,jD->kiD", Lb, dv)
-    dRv = np.einsum("kijD,j->kiD", dR, v) + np.einsum("kij,jD->kiD", R, dv)
-    s, ds = _scales_tangent(Lv, Rv, dLv, dRv)
-    blocks = Lb - s[:, None, None] * R
     dblocks = -s[:, None, None, None] * dR - ds[:, None, None, :] * R[..., None]
-    B, dB = _rows_unit_tangent(blocks.reshape(6 * m, 10), dblocks.reshape(6 * m, 10, -1))
-    w, dw, sv = null_vector_tangent(B, dB)
-    sign = np.sign(w @ v)
-    return w * sign, dw * sign, sv
-
-
-def _quadric_fixed_point_tangent(
-    Pk: NDArray[np.float64], dPk: NDArray[np.float64], v: NDArray[np.float64]
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Tangent of the quadric fixed point v (10,) from cameras 2..n (m, 3, 4) and tangents."""
-    m, D = Pk.shape[0], dPk.shape[-1]
-    dPa = np.concatenate([dPk, np.zeros((m, 3, 4, 10))], axis=-1)
-    dva = np.concatenate([np.zeros((10, D)), np.eye(10)], axis=-1)
-    _, dw, sv = _quadric_map_tangent(Pk, dPa, v, dva)
-    _check_nullity(sv, "dual-quadric")
-    return v, np.asarray(np.linalg.solve(np.eye(10) - dw[:, D:], dw[:, :D]), dtype=np.float64)
+    if dL is not None:
+        dblocks = dblocks + dL
+    M, dM = _rows_unit_tangent(blocks.reshape(6 * m, c), dblocks.reshape(6 * m, c, D))
+    w, dw, sv = null_vector_tangent(M, dM)
+    _check_nullity(sv, side)
+    sign = 1.0 if w @ v >= 0 else -1.0
+    return w * sign, dw * sign
 
 
 def _unvech_tangent(dv: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -286,8 +246,6 @@ def _rank3_tangent(
 
 def _parameters_tangent(C: NDArray[np.float64], dC: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """theta (5,) of ``C = lambda K K^T`` and its tangent (5, D), from dC (3, 3, D)."""
-    from selfcal._calibrate import intrinsics_from_conic
-
     K, ok = intrinsics_from_conic(C)
     if not ok:
         raise ValueError("images: expected a positive definite conic C but the linear step gave none")
@@ -300,14 +258,6 @@ def _parameters_tangent(C: NDArray[np.float64], dC: NDArray[np.float64]) -> tupl
     return theta, np.linalg.solve(system, dvech)[:5]
 
 
-def _start(lin: Any, omega: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
-    """The route's null vector (unit vech C, or vech Omega*) to polish from."""
-    if not lin.valid[0]:
-        raise ValueError("images: expected a positive definite conic C but the linear step gave none")
-    v = vech(lin.K[0] @ lin.K[0].T) if omega is None else vech(omega)
-    return v / np.linalg.norm(v)
-
-
 @dataclass(frozen=True)
 class ChainTangents:
     """The Jacobian of one trial and the conditioning it went through.
@@ -315,7 +265,7 @@ class ChainTangents:
     Attributes
     ----------
     theta : ndarray (5,)
-        ``(fx, fy, skew, u0, v0)`` at the differentiated fixed point.
+        ``(fx, fy, skew, u0, v0)`` at the differentiated solution.
     jacobian : ndarray (5, 2 n N)
         ``d theta / d x``, columns ordered like ``x.reshape(-1)`` (image, point, coordinate).
     """
@@ -324,9 +274,162 @@ class ChainTangents:
     jacobian: NDArray[np.float64]
 
 
+
+
+def _kruppa_blocks_tangent(
+    F: NDArray[np.float64], dF: NDArray[np.float64], e: NDArray[np.float64], de: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Kruppa's blocks L, R (m, 6, 6) and their tangents (m, 6, 6, D)."""
+    m = F.shape[0]
+    L, R = kruppa_blocks(F, e)
+    JL = kruppa_block_jacobian(F, e, np.zeros(m)).reshape(m, 6, 6, 13)
+    JR = -kruppa_block_jacobian(F, e, np.ones(m)).reshape(m, 6, 6, 13)[..., 9:12]
+    dL = np.einsum("kijp,kpD->kijD", JL[..., :9], dF.reshape(m, 9, -1))
+    dR = np.einsum("kijp,kpD->kijD", JR, de)
+    return L, R, dL, dR
+
+
+def _quadric_blocks_tangent(
+    Pk: NDArray[np.float64], dPk: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """The dual quadric's blocks L (constant), R (m, 6, 10) and R's tangent (m, 6, 10, D)."""
+    m = Pk.shape[0]
+    L, R = quadric_blocks(Pk)
+    JR = -quadric_block_jacobian(Pk, np.ones(m)).reshape(m, 6, 10, 13)[..., :12]
+    return L, R, np.einsum("kijp,kpD->kijD", JR, dPk.reshape(m, 12, -1))
+
+
+def _frame_tangent(
+    P: NDArray[np.float64], dP: NDArray[np.float64], H: NDArray[np.float64],
+    db: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """Tangent (4, 4, D) of :func:`selfcal.images._linear.affine_frame` ``H = [[I, 0], [-b^T,
+    d]]`` from the cameras' tangent and the plane's, ``d^2 = (sum |Q_k|_F^2 / 3) / sum |m_k|^2``
+    with ``Q_k = M_k - m_k b^T``."""
+    b = -H[3, :3]
+    d = H[3, 3]
+    M, m = P[1:, :, :3], P[1:, :, 3]
+    dM, dm = dP[1:, :, :3], dP[1:, :, 3]
+    Q = M - m[..., None] * b
+    dQ = dM - dm[:, :, None, :] * b[None, None, :, None] - m[:, :, None, None] * db[None, None]
+    SQ, Sm = np.sum(Q * Q) / 3, np.sum(m * m)
+    dSQ = 2 * np.einsum("kij,kijD->D", Q, dQ) / 3
+    dSm = 2 * np.einsum("ki,kiD->D", m, dm)
+    dH = np.zeros((4, 4, dP.shape[-1]))
+    dH[3, :3] = -db
+    dH[3, 3] = 0.5 * d * (dSQ / SQ - dSm / Sm)
+    return dH
+
+
+def _cameras_in_frame_tangent(
+    P: NDArray[np.float64], dP: NDArray[np.float64], H: NDArray[np.float64], dH: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """Tangent of :func:`selfcal.images._linear.cameras_in_frame` for one trial (n, 3, 4, D)."""
+    moved = P @ H
+    dmoved = np.einsum("kabD,bc->kacD", dP, H) + np.einsum("kab,bcD->kacD", P, dH)
+    _, dout = _unit_tangent(moved[1:], dmoved[1:], (-2, -1))
+    return np.concatenate([np.zeros((1,) + dout.shape[1:]), dout], axis=0)
+
+
+def _kruppa_chain(
+    x: NDArray[np.float64], K_N: NDArray[np.float64], normalized: bool,
+    pairs: tuple[tuple[int, int], ...], solution: NDArray[np.float64] | None,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """C (3, 3) of the Kruppa route in the route's frame and its tangent (3, 3, D)."""
+    n, N, _ = x.shape
+    D = 2 * n * N
+    i = [p[0] - 1 for p in pairs]
+    j = [p[1] - 1 for p in pairs]
+    # F of the pair (i, j) depends on images i and j only: 4N local directions, scattered
+    local = np.eye(4 * N).reshape(2, N, 2, 4 * N)
+    m = len(pairs)
+    F, dF_local = fundamental_tangent(
+        x[i], np.broadcast_to(local[0], (m, N, 2, 4 * N)),
+        x[j], np.broadcast_to(local[1], (m, N, 2, 4 * N)),
+    )
+    dF = np.zeros((m, 3, 3, D))
+    for k in range(m):
+        dF[k, ..., 2 * N * i[k]: 2 * N * (i[k] + 1)] = dF_local[k, ..., : 2 * N]
+        dF[k, ..., 2 * N * j[k]: 2 * N * (j[k] + 1)] = dF_local[k, ..., 2 * N:]
+    e, de = epipole_tangent(F, dF)
+    if normalized:
+        Kinv = np.linalg.inv(K_N)
+        F = K_N.T @ F @ K_N
+        dF = np.einsum("ba,kbcD,cd->kadD", K_N, dF, K_N)
+        e = e @ Kinv.T
+        de = np.einsum("ab,kbD->kaD", Kinv, de)
+    F, dF = _unit_tangent(F, dF, (-2, -1))
+    e, de = _unit_tangent(e, de, (-1,))
+    if solution is None:
+        solution = kruppa_linear(F[None], e[None], np.eye(3) if normalized else K_N).solution[0]
+    v = solution / np.linalg.norm(solution)
+    L, R, dL, dR = _kruppa_blocks_tangent(F, dF, e, de)
+    dv = stationary_tangent(v, L, R, dL, dR)
+    w, dw = _linear_step_tangent(v, dv, L, R, dL, dR, "Kruppa")
+    return unvech(w), _unvech_tangent(dw)
+
+
+def _quadric_chain(
+    x: NDArray[np.float64], K_N: NDArray[np.float64], normalized: bool, method: str,
+    frame: NDArray[np.float64] | None, camera_scales: NDArray[np.float64] | None,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """C (3, 3) of the dual-quadric route in the route's frame and its tangent (3, 3, D)."""
+    n, N, _ = x.shape
+    D = 2 * n * N
+    dx = np.eye(D).reshape(n, N, 2, D)
+    Kinv = np.linalg.inv(K_N)
+    F12, dF12 = fundamental_tangent(x[0], dx[0], x[1], dx[1])
+    xn = (homogeneous(x) @ Kinv.T)[..., :2]
+    dxn = np.einsum("ab,vnbD->vnaD", Kinv[:2, :2], dx)
+    P, dP = reconstruction_tangent(F12, dF12, xn, dxn, K_N)
+    if not normalized:
+        T = np.eye(4)
+        T[:3, :3] = Kinv
+        P = K_N @ P @ T
+        dP = np.einsum("ab,kbcD,cd->kadD", K_N, dP, T)
+        P[1:], dP[1:] = _unit_tangent(P[1:], dP[1:], (-2, -1))
+    if frame is not None:
+        G = np.asarray(frame, dtype=np.float64)
+        P = P @ G
+        dP = np.einsum("kabD,bc->kacD", dP, G)
+        P[0] = np.eye(3, 4)
+        dP[0] = 0.0
+    if camera_scales is not None:
+        scales = np.asarray(camera_scales, dtype=np.float64)
+        P[1:] = P[1:] * scales[:, None, None]
+        dP[1:] = dP[1:] * scales[:, None, None, None]
+    # the route's solution and frame on this reconstruction (the sign of a resected camera 1
+    # picks one of two frames related by diag(1, 1, 1, -1); K does not depend on it)
+    lin = quadric_linear(P[None], np.eye(3) if normalized else K_N)
+    assert lin.frame is not None
+    H = lin.frame[0]
+    P_affine = cameras_in_frame(P[None], H[None])[0]
+    v = lin.solution[0] / np.linalg.norm(lin.solution[0])
+    # the solution's plane at infinity in the affine frame is 0; with H held, its tangent is
+    # the original plane's tangent over d (planes map by H^T)
+    dP_held = _cameras_in_frame_tangent(P, dP, H, np.zeros((4, 4, D)))
+    L, R, dR_held = _quadric_blocks_tangent(P_affine[1:], dP_held[1:])
+    dv_held = stationary_tangent(v, L, R, None, dR_held)
+    Omega, dOmega = unvech(v), _unvech_tangent(dv_held)
+    db = -H[3, 3] * np.linalg.solve(Omega[:3, :3], dOmega[:3, 3])
+    dH = _frame_tangent(P, dP, H, db)
+    dP_affine = _cameras_in_frame_tangent(P, dP, H, dH)
+    _, _, dR = _quadric_blocks_tangent(P_affine[1:], dP_affine[1:])
+    dv = stationary_tangent(v, L, R, None, dR)
+    w, dw = _linear_step_tangent(v, dv, L, R, None, dR, "dual-quadric")
+    if method == "quadric":
+        O3, dO3 = _rank3_tangent(unvech(w), _unvech_tangent(dw))
+    else:
+        # the final B(s') solved as by calibrate_quadric(..., enforce_rank3=True) with its
+        # one-dimensional null space (a two-dimensional one, where the rank-3 constraint picks
+        # the root, was refused above as critical): C is the null vector's own block
+        O3, dO3 = unvech(w), _unvech_tangent(dw)
+    return O3[:3, :3], dO3[:3, :3]
+
+
 def parameters_jacobian(
     x: NDArray[np.float64], method: str, K_N: NDArray[np.float64], *, normalized: bool,
-    pairs: tuple[tuple[int, int], ...], start: NDArray[np.float64] | None = None,
+    pairs: tuple[tuple[int, int], ...], solution: NDArray[np.float64] | None = None,
     frame: NDArray[np.float64] | None = None, camera_scales: NDArray[np.float64] | None = None,
 ) -> ChainTangents:
     """``d theta / d x`` of one trial of the linear route ``method`` (``"kruppa"``, ``"quadric"``
@@ -342,81 +445,20 @@ def parameters_jacobian(
         The route runs in ``K_N^-1`` coordinates (True) or in pixels.
     pairs : tuple of (i, j)
         The Kruppa pairs (1-based).
-    start : ndarray (6,), optional
-        Kruppa only: the route's null vector ``vech(C)`` (the route's frame) to polish the fixed
-        point from; by default the linear step is run again on the chain's own F and e.
+    solution : ndarray (6,), optional
+        Kruppa only: the route's solution of the scale-free equations (``vech C`` in the route's
+        frame, :attr:`selfcal.images.LinearResult.solution`); by default the linear step is run
+        again on the chain's own F and e.
     frame : ndarray (4, 4), optional
         Quadric only: move the reconstruction to another projective frame, ``P_k -> P_k H``
         (H must keep camera 1 = ``[I | 0]``: ``H = [[I, 0], [c^T, d]]``) before the linear step.
     camera_scales : ndarray (n - 1,), optional
         Quadric only: rescale cameras 2..n before the linear step.
     """
-    n, N, _ = x.shape
-    D = 2 * n * N
-    dx = np.eye(D).reshape(n, N, 2, D)
-    Kinv = np.linalg.inv(K_N)
     if method == "kruppa":
-        i = [p[0] - 1 for p in pairs]
-        j = [p[1] - 1 for p in pairs]
-        # F of the pair (i, j) depends on images i and j only: 4N local directions, scattered
-        local = np.eye(4 * N).reshape(2, N, 2, 4 * N)
-        m = len(pairs)
-        F, dF_local = fundamental_tangent(
-            x[i], np.broadcast_to(local[0], (m, N, 2, 4 * N)),
-            x[j], np.broadcast_to(local[1], (m, N, 2, 4 * N)),
-        )
-        dF = np.zeros((m, 3, 3, D))
-        for k in range(m):
-            dF[k, ..., 2 * N * i[k]: 2 * N * (i[k] + 1)] = dF_local[k, ..., : 2 * N]
-            dF[k, ..., 2 * N * j[k]: 2 * N * (j[k] + 1)] = dF_local[k, ..., 2 * N:]
-        e, de = epipole_tangent(F, dF)
-        if normalized:
-            F = K_N.T @ F @ K_N
-            dF = np.einsum("ba,kbcD,cd->kadD", K_N, dF, K_N)
-            e = e @ Kinv.T
-            de = np.einsum("ab,kbD->kaD", Kinv, de)
-        F, dF = _unit_tangent(F, dF, (-2, -1))
-        e, de = _unit_tangent(e, de, (-1,))
-        if start is None:
-            start = _start(kruppa_linear(F[None], e[None], np.eye(3) if normalized else K_N @ K_N.T))
-        v = fixed_point_kruppa(start / np.linalg.norm(start), F, e)
-        v, dv = _kruppa_fixed_point_tangent(F, dF, e, de, v)
-        C, dC = unvech(v), _unvech_tangent(dv)
+        C, dC = _kruppa_chain(x, K_N, normalized, pairs, solution)
     elif method in ("quadric", "quadric_rank3"):
-        F12, dF12 = fundamental_tangent(x[0], dx[0], x[1], dx[1])
-        xn = (homogeneous(x) @ Kinv.T)[..., :2]
-        dxn = np.einsum("ab,vnbD->vnaD", Kinv[:2, :2], dx)
-        P, dP = reconstruction_tangent(F12, dF12, xn, dxn, K_N)
-        if not normalized:
-            T = np.eye(4)
-            T[:3, :3] = Kinv
-            P = K_N @ P @ T
-            dP = np.einsum("ab,kbcD,cd->kadD", K_N, dP, T)
-            P[1:], dP[1:] = _unit_tangent(P[1:], dP[1:], (-2, -1))
-        if frame is not None:
-            H = np.asarray(frame, dtype=np.float64)
-            P = P @ H
-            dP = np.einsum("kabD,bc->kacD", dP, H)
-            P[0] = np.eye(3, 4)
-            dP[0] = 0.0
-        if camera_scales is not None:
-            scales = np.asarray(camera_scales, dtype=np.float64)
-            P[1:] = P[1:] * scales[:, None, None]
-            dP[1:] = dP[1:] * scales[:, None, None, None]
-        # the route's linear step in this reconstruction's frame (the sign of a resected camera
-        # 1 picks one of two frames related by diag(1, 1, 1, -1); K does not depend on it)
-        lin = quadric_linear(P[None], np.eye(3) if normalized else K_N)
-        assert lin.omega is not None
-        v = fixed_point_quadric(_start(lin, lin.omega[0]), P[1:])
-        v, dv = _quadric_fixed_point_tangent(P[1:], dP[1:], v)
-        if method == "quadric":
-            O3, dO3 = _rank3_tangent(unvech(v), _unvech_tangent(dv))
-        else:
-            # the final B(s') solved as by calibrate_quadric(..., enforce_rank3=True) with its
-            # one-dimensional null space (a two-dimensional one, where the rank-3 constraint
-            # picks the root, was refused above as critical): C is the null vector's own block
-            O3, dO3 = unvech(v), _unvech_tangent(dv)
-        C, dC = O3[:3, :3], dO3[:3, :3]
+        C, dC = _quadric_chain(x, K_N, normalized, method, frame, camera_scales)
     else:
         raise ValueError(
             f"method: expected 'kruppa', 'quadric' or 'quadric_rank3' but got {method!r}"

@@ -1,22 +1,28 @@
-"""Self-calibration from estimated epipolar geometry and a projective reconstruction, with the
-scale factors estimated (not given, unlike the paper's section 3.3).
+"""The linear self-calibration steps from estimated epipolar geometry or a projective
+reconstruction, with the scale factors estimated (not given, unlike the paper's section 3.3).
 
-* Kruppa (eq. (1) and (2)): ``F C F^T = s [e']_x C [e']_x^T`` per pair, ``C = K K^T`` constant.
-  Linear step: the scale of each pair estimated from the current C (a prior to start:
-  Pollefeys' ``K_N``), then ``x`` = the null vector of the row-normalised ``A(s)``, repeated
-  until the scales settle (block coordinate descent of ``sum_k ||(L_k - s_k R_k) x||^2``).
-* Absolute dual quadric (eq. (3) and (4)): ``P_k Omega* P_k^T = s'_k C`` with camera 1 =
-  ``[I | 0]``, so ``C`` = the upper-left 3x3 block of ``Omega*``. Linear step: Pollefeys'
-  linear equations (zero skew, principal point at the centre, unit aspect, focal near ``w + h``,
-  as soft weighted constraints; Pollefeys et al. IJCV 2004, sec. 5.3) give a first ``Omega*``,
-  then the same scale/null-vector alternation on the row-normalised ``B(s')``, then rank-3
-  enforcement (the eigenvalue of smallest magnitude set to 0).
-* Nonlinear refinement of each with :func:`scipy.optimize.least_squares` on its own
-  scale-free residuals (each side divided by its Frobenius norm, so the scale is eliminated):
-  over the five entries of K for Kruppa, over K and the plane at infinity for the quadric.
-  The minimiser is SciPy's trust-region method ``"trf"`` (without bounds: a Levenberg-Marquardt
-  trust region whose subproblem is solved exactly from an SVD of the Jacobian), not MINPACK's
-  ``"lm"``: see :data:`REFINE_METHOD`.
+Each step has two stages:
+
+1. **The scales.** The scale-free equations are solved (:mod:`selfcal.images._scales`): the
+   conic C (Kruppa, eq. (1), (2)) or the dual quadric Omega* (eq. (3), (4)) that minimises the
+   sum over the equations of the squared sine between their two sides, from several starts,
+   keeping the least residual. Each equation's scale is then its least-squares scale there.
+2. **The paper's linear step at those scales.** ``x`` = the null vector of the row-normalised
+   ``A(s)`` (Kruppa), or ``y`` = that of the row-normalised ``B(s')`` followed by the rank-3
+   projection of Omega* (the eigenvalue of least magnitude set to 0), and K from C.
+
+At zero noise the scales of stage 1 are the true ones on every capture that is not critical,
+so stage 2 returns the true K to the rounding of the data. A capture whose scale-free equations
+have a family of solutions (a critical motion: the residual's Jacobian is singular there) or
+whose best solution does not fit the data within their noise is reported, not solved.
+
+Starts. Kruppa: the conics ``diag(f^2, f^2, 1)`` of a camera with focal length ``f`` (times
+``K0``, the route's prior: Pollefeys' ``K_N`` in pixels, I in normalised coordinates) for every
+``f`` of :data:`FOCAL_PRIORS`. Dual quadric: Pollefeys' linear equations (zero skew, principal
+point at the centre, unit aspect, focal length ``f``, as soft weighted constraints; Pollefeys et
+al., IJCV 2004, sec. 5.3) for every ``f`` of :data:`FOCAL_PRIORS`, and the dual quadric of the
+conic that solves the scale-free Kruppa equations of the reconstruction's own cameras (the plane
+at infinity and the scales then follow by linear least squares).
 
 The "normalised" variants run the same code in Pollefeys' normalised image coordinates
 ``x_N = K_N^-1 x`` (``F_N = K_N^T F K_N``, ``e'_N = K_N^-1 e'``, ``P_N = K_N^-1 P``) and map
@@ -30,55 +36,58 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import least_squares
 
-from selfcal._calibrate import intrinsics_from_conic
-from selfcal._geometry import cross_matrix
+from selfcal._calibrate import calibrate_quadric, intrinsics_from_conic
 from selfcal._linalg import row_normalize
 from selfcal._matrices import kruppa_blocks, kruppa_matrix, quadric_blocks, quadric_matrix
+from selfcal._simulate import image_pairs
 from selfcal._validation import EPS, as_array
 from selfcal._vech import unvech, vech
+from selfcal.images._reconstruct import fundamental_from_cameras
+from selfcal.images._scales import (
+    ISO,
+    ScaleFit,
+    block_scales,
+    fit_scale_free,
+    scale_free_singular_values,
+)
 
 __all__ = [
     "LinearResult",
-    "Refinement",
     "kruppa_linear",
     "quadric_linear",
     "rank3_dual_quadric",
-    "refine_kruppa",
-    "refine_quadric",
+    "dual_quadric_from_conic",
     "intrinsics_error",
-    "kruppa_residuals",
-    "quadric_residuals",
     "plane_from_dual_quadric",
-    "ALTERNATION_MAX_ITER",
-    "ALTERNATION_TOL",
+    "conic_congruence",
+    "affine_frame",
+    "cameras_in_frame",
+    "quadric_congruence",
+    "FOCAL_PRIORS",
     "POLLEFEYS_WEIGHTS",
-    "REFINE_METHOD",
+    "RESIDUAL_FLOOR",
+    "RESIDUAL_NOISE_FACTOR",
+    "FAMILY_GAP",
+    "NEAR_CRITICAL_MARGIN",
+    "STATUSES",
 ]
 
-#: Most rounds of the scale / null-vector alternation. Measured on the rigs of the experiment:
-#: at zero noise the scales settle to ALTERNATION_TOL in 10-60 rounds from the prior; a trial
-#: that has not settled by then is reported as "not converged".
-ALTERNATION_MAX_ITER = 200
+#: Why a linear step gave no K (``LinearResult.status``), in the order they are judged.
+STATUSES = ("ok", "critical", "near-critical", "not converged", "inconsistent", "not definite")
 
-#: The alternation stops when no scale changes by more than ``ALTERNATION_TOL * kappa`` in a
-#: round, ``kappa`` = the effective condition number of the current matrix: the null vector,
-#: and so the scales (ratios of its quadratic forms), are known only to ~kappa * eps, and 64 eps
-#: covers the few rounded operations between them.
-ALTERNATION_TOL = 64 * EPS
-
-#: ... plus this fraction of ``sigma_min / sigma_(c-1)``: with noisy data the null vector, and
-#: so the scales, are determined only to about that relative amount (Wedin's bound: the data
-#: inconsistency sigma_min over the gap sigma_(c-1)); changes a thousand times smaller than the
-#: statistical uncertainty do not matter. At zero noise sigma_min is at rounding level and the
-#: first term rules.
-ALTERNATION_STAT = 1e-3
+#: Focal lengths of the starts, relative to the prior's (Pollefeys' ``w + h``): a factor 2
+#: apart, they put every focal length from ~0.18 to ~2.8 (w + h) (a 14 mm to a 170 mm lens on a
+#: full-frame sensor) within a factor sqrt(2) of a start. Measured on drawn general captures
+#: (3-8 images, focal lengths 0.28-1.1 (w + h)): from the single start f = 1 the Kruppa step
+#: ends in a local minimum on 2 % of them, the quadric step on 12 %; from these four starts
+#: (and, for the quadric, the Kruppa conic's start) on none.
+FOCAL_PRIORS = (0.25, 0.5, 1.0, 2.0)
 
 #: Weights of Pollefeys' soft linear constraints on ``omega*_k = P_k Omega* P_k^T`` in normalised
 #: image coordinates (IJCV 2004, eq. (14)): (w11-w33)/9, (w22-w33)/9 (focal within a factor 3 of
-#: w + h), (w11-w22)/0.2 (aspect ratio within 20%), w12/0.1 (skew), w13/0.1, w23/0.1 (principal
-#: point within 10% of the image size from the centre).
+#: the prior), (w11-w22)/0.2 (aspect ratio within 20%), w12/0.1 (skew), w13/0.1, w23/0.1
+#: (principal point within 10% of the image size from the centre).
 POLLEFEYS_WEIGHTS: dict[str, float] = {
     "focal": 1 / 9,
     "aspect": 1 / 0.2,
@@ -86,41 +95,37 @@ POLLEFEYS_WEIGHTS: dict[str, float] = {
     "principal": 1 / 0.1,
 }
 
-#: The minimiser of the refinement, :func:`scipy.optimize.least_squares` ``method``. Not
-#: ``"lm"``: the C port of MINPACK in the installed SciPy (1.17.1) reads past the end of the
-#: Jacobian. Its ``qrfac`` recomputes a pivot column's norm as ``enorm(m - j, a + (j + 1) +
-#: lda k)``, one element more than the column holds below row j (seen in the binary; valgrind:
-#: "invalid read of size 8, 0 bytes after a block of size 1536", the 24 x 8 quadric Jacobian).
-#: The recomputation runs when a column nearly cancels (a near-degenerate Jacobian); for the
-#: last column the extra element is whatever the heap holds there, so the same seed gave
-#: different refined quadric results from run to run (an off-by-one in MINPACK is fixed
-#: upstream by scipy/scipy#24323). ``"trf"`` is NumPy and LAPACK code without it; with the
-#: tolerances below it reaches the same minima (measured on the paper's rig at 1 and 2 px:
-#: the converged Kruppa costs agree with ``"lm"`` to a relative 3e-13).
-REFINE_METHOD = "trf"
+#: A scale-free residual (root mean square sine) below sqrt(eps) is at the rounding level of
+#: the chain: measured at zero noise on drawn general captures, the true solution's residual is
+#: 1e-14 .. 2e-13, the local minima's above 1e-6.
+RESIDUAL_FLOOR = float(np.sqrt(EPS))
 
-#: Tolerances of the nonlinear refinement (relative change of parameters and cost): the
-#: residuals are differences of unit-norm matrices, computed to ~10 eps; 1e4 eps stops the
-#: iteration once it is at the rounding floor of a problem with a condition number up to
-#: ~1e3, and makes the zero-noise solution exact to ~1e-12. Only ``ftol`` and ``xtol`` are
-#: used: ``"trf"``'s ``gtol`` bounds the absolute gradient ``||J^T r||_inf`` (MINPACK's is a
-#: scale-free cosine), which in pixel units is tiny far from the minimum (measured: stops at
-#: 1e-3 relative error in K at zero noise), so it is switched off (``gtol=None``).
-REFINE_TOL = 1e4 * EPS
+#: With noise, the solution fits the data when its residual is at most this many times the
+#: data's inconsistency (the largest ``sigma_9 / sigma_8`` of the pairs' Hartley-normalised
+#: eight-point systems, Wedin's relative perturbation of their null vectors, :func:`selfcal.
+#: images.epipolar_inconsistency`). Measured on drawn general captures at 0.1 to 2 px: the
+#: minimum's residual is 0.02 to 1.09 times the inconsistency (99th percentile 1.04), so a
+#: factor 4 leaves margin; a residual far above it is no solution of the equations.
+RESIDUAL_NOISE_FACTOR = 4.0
 
-#: Evaluations of the residual (and Jacobian) allowed per refinement. Measured on the rigs of
-#: the experiment (default run): median 6-9 evaluations, 90th percentile 15-53, except the
-#: pixel-coordinate quadric on the paper's rig, badly scaled, whose median reaches the cap.
-#: 100 bounds the run time; a refinement stopped there keeps its last iterate and is
-#: reported as not converged.
-REFINE_MAX_NFEV = 100
+#: The scale-free equations' solutions form a family (a critical capture) when singular values
+#: of their Jacobian at the solution fall below this fraction of the largest (columns scaled to
+#: unit norm, normalised coordinates): measured on drawn captures of the critical families at
+#: zero noise, 2e-17 to 5e-12; one microradian out of a family (departure 1e-6), above 3e-7.
+#: sqrt(eps) lies between: a family to half the digits counts as one.
+FAMILY_GAP = float(np.sqrt(EPS))
+
+#: A capture is near-critical for the scale-free equations when the gap that separates their
+#: solution from a family (the smallest singular value over the largest) is at most this many
+#: times the data's inconsistency: the noise then can close it (Wedin: the solution moves by
+#: ~ inconsistency / gap). Measured on drawn near-critical captures at 0.1 to 2 px: with
+#: inconsistency / gap in [1, 3) the median error of K is 15-34 %, above 3 it is 65-91 %; the
+#: factor 2 is the margin of :data:`selfcal._diagnose.NEAR_CRITICAL_GAP`.
+NEAR_CRITICAL_MARGIN = 2.0
 
 #: Largest |eigenvalue| of a rank-3-enforced Omega* of the wrong sign, relative to the largest,
 #: still accepted as rounding: the eigenvalues of a symmetric 4x4 are accurate to ~4 eps ||.||.
 PSD_TOL = 64 * EPS
-
-# sqrt(2) on the off-diagonal entries of vech: ||iso * vech(M)|| = ||M||_F
-_ISO3 = np.array([1.0, np.sqrt(2), np.sqrt(2), 1.0, np.sqrt(2), 1.0])
 
 
 @dataclass(frozen=True)
@@ -130,105 +135,192 @@ class LinearResult:
     Attributes
     ----------
     K : ndarray (T, 3, 3)
-        Intrinsics (NaN where the conic is not positive definite).
+        Intrinsics (NaN where not ``valid``).
     valid : ndarray (T,) of bool
-        C (and Omega*, quadric side) positive semi-definite with C definite.
+        ``status == "ok"``.
+    status : ndarray (T,) of str
+        ``"ok"`` or the first reason of :data:`STATUSES` that there is no K: ``"critical"`` (the
+        scale-free equations' solutions form a family: ``family`` > 0, or > 1 for the rank-3
+        route), ``"near-critical"`` (their gap is within :data:`NEAR_CRITICAL_MARGIN` of the
+        data's inconsistency), ``"not converged"``, ``"inconsistent"`` (not ``consistent``),
+        ``"not definite"`` (C, or on the quadric side the rank-3 Omega*, is not definite).
+    family : ndarray (T,) of int
+        Dimension of the scale-free equations' family of solutions through the kept one (the
+        singular values below :data:`FAMILY_GAP` of the largest).
     converged : ndarray (T,) of bool
-        The scale alternation settled within :data:`ALTERNATION_MAX_ITER` rounds.
+        The scale-free equations' iteration met its stop rule from the kept start.
+    consistent : ndarray (T,) of bool
+        The kept solution's residual is at the rounding level (:data:`RESIDUAL_FLOOR`) or within
+        :data:`RESIDUAL_NOISE_FACTOR` of the data's inconsistency: it solves the equations.
     iterations : ndarray (T,) of int
+        Iterations of the kept start.
+    residual : ndarray (T,)
+        The scale-free residual (root mean square sine over the equations) of the kept solution.
+    singular_values : ndarray (T, c - 1)
+        Singular values of the scale-free residual's Jacobian there (in normalised
+        coordinates), largest first: those at the rounding level count the dimensions of a
+        family of solutions (a critical capture).
+    solution : ndarray (T, c)
+        The solution of the scale-free equations (``vech C`` or ``vech Omega*``, the route's
+        frame) whose scales were taken.
+    start : tuple of str
+        The start each trial kept (``"f=0.5"``: the prior with that focal length; ``"kruppa"``:
+        the quadric started from the Kruppa conic).
     matrix : ndarray (T, r, c)
-        The final row-normalised coefficient matrix ``A(s)`` or ``B(s')`` (the matrix whose
-        null vector was taken, and whose condition number is the "estimated" one).
+        The final row-normalised coefficient matrix ``A(s)`` or ``B(s')`` at the estimated
+        scales (the matrix whose null vector was taken, and whose condition number is the
+        "estimated" one).
     scales : ndarray (T, m)
         The estimated scales.
     omega : ndarray (T, 4, 4) or None
-        Rank-3 dual quadric (quadric side), in the variant's frame.
+        Rank-3 dual quadric (quadric side), in the frame of the reconstruction.
+    frame : ndarray (T, 4, 4) or None
+        Quadric side: the change of frame ``H`` (:func:`affine_frame`) of the linear step:
+        ``matrix`` and ``solution`` belong to the cameras :func:`cameras_in_frame` ``(P, H)``.
     """
 
     K: NDArray[np.float64]
     valid: NDArray[np.bool_]
+    status: NDArray[np.str_]
+    family: NDArray[np.int64]
     converged: NDArray[np.bool_]
+    consistent: NDArray[np.bool_]
     iterations: NDArray[np.int64]
+    residual: NDArray[np.float64]
+    singular_values: NDArray[np.float64]
+    solution: NDArray[np.float64]
+    start: tuple[str, ...]
     matrix: NDArray[np.float64]
     scales: NDArray[np.float64]
     omega: NDArray[np.float64] | None = None
+    frame: NDArray[np.float64] | None = None
+
+    @property
+    def gap(self) -> NDArray[np.float64]:
+        """Smallest over largest singular value (T,) of the scale-free residual's Jacobian."""
+        sv = self.singular_values
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.where(sv[:, 0] > 0, sv[:, -1] / sv[:, 0], 0.0)
 
 
-def _align(v: NDArray[np.float64], previous: NDArray[np.float64]) -> NDArray[np.float64]:
+def conic_congruence(K0: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The matrix T (6, 6) with ``vech(K0 C K0^T) = T vech(C)`` for every symmetric C."""
+    basis = unvech(np.eye(6))
+    return np.stack([vech(K0 @ b @ K0.T) for b in basis], axis=-1)
+
+
+def quadric_congruence(K0: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The matrix T (10, 10) with ``vech(G Omega G^T) = T vech(Omega)``, ``G = diag(K0, 1)``."""
+    G = np.eye(4)
+    G[:3, :3] = K0
+    basis = unvech(np.eye(10))
+    return np.stack([vech(G @ b @ G.T) for b in basis], axis=-1)
+
+
+def _null_vector(M: NDArray[np.float64], previous: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The SVD null vector of M (T, r, c), signed like ``previous`` (T, c)."""
+    _, _, Vt = np.linalg.svd(M, full_matrices=False)
+    v = Vt[..., -1, :]
     sign = np.where(np.einsum("...i,...i->...", v, previous) < 0, -1.0, 1.0)
     return v * sign[..., None]
 
 
-def _null_vector(M: NDArray[np.float64], previous: NDArray[np.float64]) -> NDArray[np.float64]:
-    _, _, Vt = np.linalg.svd(M, full_matrices=False)
-    return _align(Vt[..., -1, :], previous)
+def _consistent(
+    fit: ScaleFit, inconsistency: NDArray[np.float64] | None
+) -> NDArray[np.bool_]:
+    bound = np.full(fit.residual.shape, RESIDUAL_FLOOR)
+    if inconsistency is not None:
+        bound = bound + RESIDUAL_NOISE_FACTOR * np.asarray(inconsistency, dtype=np.float64)
+    return np.asarray(fit.residual <= bound, dtype=bool)
 
 
-def _scales(Lv: NDArray[np.float64], Rv: NDArray[np.float64]) -> NDArray[np.float64]:
-    """argmin_s ||Lv - s Rv|| per pair: (Lv . Rv) / (Rv . Rv)."""
-    return np.einsum("...i,...i->...", Lv, Rv) / np.einsum("...i,...i->...", Rv, Rv)
+def _inconsistency(value: Any, T: int) -> NDArray[np.float64] | None:
+    if value is None:
+        return None
+    return np.broadcast_to(np.asarray(value, dtype=np.float64), (T,))
 
 
-def _alternate(
-    build: Any, Lv_of: Any, Rv_of: Any, v: NDArray[np.float64]
-) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[Any], NDArray[Any]]:
-    """Scale / null-vector alternation on the trials still moving.
-
-    ``build(s, idx)`` is the row-normalised matrix of trials ``idx`` at scales ``s``;
-    ``Lv_of(v, idx)``, ``Rv_of(v, idx)`` the two sides of every block at null vectors ``v``.
-    A trial stops when no scale changes by more than
-    ``ALTERNATION_TOL * kappa + ALTERNATION_STAT * sigma_min / sigma_(c-1)`` (see the constants).
-    """
-    T = v.shape[0]
-    everyone = np.arange(T)
-    converged = np.zeros(T, dtype=bool)
-    iterations = np.zeros(T, dtype=np.int64)
-    v = v.copy()
-    s = _scales(Lv_of(v, everyone), Rv_of(v, everyone))
-    for it in range(1, ALTERNATION_MAX_ITER + 1):
-        idx = np.flatnonzero(~converged)
-        if idx.size == 0:
-            break
-        _, sv, Vt = np.linalg.svd(build(s[idx], idx), full_matrices=False)
-        v[idx] = _align(Vt[..., -1, :], v[idx])
-        s_new = _scales(Lv_of(v[idx], idx), Rv_of(v[idx], idx))
-        change = np.max(np.abs(s_new - s[idx]) / np.abs(s_new), axis=-1)
-        s[idx] = s_new
-        iterations[idx] = it
-        floor = ALTERNATION_TOL * sv[..., 0] / sv[..., -2] + ALTERNATION_STAT * sv[..., -1] / sv[..., -2]
-        converged[idx] = change <= floor
-    M = build(s, everyone)
-    v = _null_vector(M, v)
-    return v, s, M, converged, iterations
+def _status(
+    sv: NDArray[np.float64], fit: ScaleFit, consistent: NDArray[np.bool_],
+    definite: NDArray[np.bool_], inconsistency: NDArray[np.float64] | None, allowed: int,
+) -> tuple[NDArray[np.str_], NDArray[np.int64]]:
+    """The status of every trial (:data:`STATUSES`) and the family dimensions."""
+    top = sv[:, :1]
+    family = np.asarray(np.sum(sv <= FAMILY_GAP * top, axis=-1), dtype=np.int64)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        gap = np.where(top[:, 0] > 0, sv[:, -1 - allowed] / top[:, 0], 0.0)
+    noise = np.zeros_like(gap) if inconsistency is None else inconsistency
+    status = np.full(sv.shape[0], "ok", dtype=object)
+    checks = (
+        ("not definite", ~definite),
+        ("inconsistent", ~consistent),
+        ("not converged", ~fit.converged),
+        ("near-critical", gap <= NEAR_CRITICAL_MARGIN * noise),
+        ("critical", family > allowed),
+    )
+    for name, failed in checks:  # the last that applies is the first of STATUSES
+        status[failed] = name
+    return status.astype(str), family
 
 
-def kruppa_linear(F: Any, e: Any, C0: Any) -> LinearResult:
+def _kruppa_fit(
+    F: NDArray[np.float64], e: NDArray[np.float64], K0: NDArray[np.float64]
+) -> tuple[ScaleFit, NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Stage 1 for unit F (T, m, 3, 3), e (T, m, 3): the fit in the coordinates of ``K0``
+    (conic ``K0 C K0^T`` in the route's frame), the congruence and the blocks L, R."""
+    L, R = kruppa_blocks(F, e)
+    T6 = conic_congruence(K0)
+    starts = np.stack([vech(np.diag([f * f, f * f, 1.0])) for f in FOCAL_PRIORS])
+    starts = np.broadcast_to(starts, (F.shape[0],) + starts.shape)
+    return fit_scale_free(L @ T6, R @ T6, starts), T6, L, R
+
+
+def kruppa_linear(F: Any, e: Any, K0: Any, *, inconsistency: Any = None) -> LinearResult:
     """Linear Kruppa calibration with the pair scales estimated (see the module docstring).
 
     Parameters
     ----------
     F : array_like (T, m, 3, 3)
-        Fundamental matrices of m pairs (any scale).
+        Fundamental matrices of m pairs (any scale), in the route's frame.
     e : array_like (T, m, 3)
         Their epipoles ``e'`` (``e'^T F = 0``, any scale).
-    C0 : array_like (3, 3)
-        Prior conic starting the scale estimates (``K_N K_N^T``, or I in normalised coordinates).
+    K0 : array_like (3, 3)
+        The route's prior intrinsics (``K_N`` in pixels, I in normalised coordinates): the
+        starts' focal lengths are relative to it, and the iteration runs in its coordinates.
+    inconsistency : array_like (T,), optional
+        The data's inconsistency (:func:`selfcal.images.epipolar_inconsistency`) that the
+        residual is judged against; without it only a residual at the rounding level counts
+        as a solution.
     """
     F = as_array(F, "F", (None, None, 3, 3), allow_object=False)
     e = as_array(e, "e", (None, None, 3), allow_object=False)
+    K0 = as_array(K0, "K0", (3, 3), allow_object=False)
     F = F / np.linalg.norm(F, axis=(-2, -1), keepdims=True)
     e = e / np.linalg.norm(e, axis=-1, keepdims=True)
-    L, R = kruppa_blocks(F, e)
-    x0 = np.broadcast_to(vech(as_array(C0, "C0", (3, 3), allow_object=False)), (F.shape[0], 6))
-    x0 = x0 / np.linalg.norm(x0, axis=-1, keepdims=True)
-    x, s, A, converged, iterations = _alternate(
-        lambda s, idx: row_normalize(kruppa_matrix(F[idx], e[idx], s)),
-        lambda x, idx: (L[idx] @ x[:, None, :, None])[..., 0],
-        lambda x, idx: (R[idx] @ x[:, None, :, None])[..., 0],
-        x0,
+    fit, T6, L, R = _kruppa_fit(F, e, K0)
+    # judged in normalised coordinates, where the rows are of one size (as selfcal.diagnose)
+    K0inv = np.linalg.inv(K0)
+    F_N, e_N = K0.T @ F @ K0, e @ K0inv.T
+    F_N = F_N / np.linalg.norm(F_N, axis=(-2, -1), keepdims=True)
+    e_N = e_N / np.linalg.norm(e_N, axis=-1, keepdims=True)
+    sv = scale_free_singular_values(fit.v, *kruppa_blocks(F_N, e_N))
+    x_fit = fit.v @ T6.T
+    s = block_scales(x_fit, L, R)
+    A = row_normalize(kruppa_matrix(F, e, s))
+    x = _null_vector(A, x_fit)
+    K, definite = intrinsics_from_conic(unvech(x))
+    noise = _inconsistency(inconsistency, F.shape[0])
+    consistent = _consistent(fit, noise)
+    status, family = _status(sv, fit, consistent, definite, noise, 0)
+    ok = status == "ok"
+    K[~ok] = np.nan
+    return LinearResult(
+        K=K, valid=ok, status=status, family=family, converged=fit.converged,
+        consistent=consistent,
+        iterations=fit.iterations, residual=fit.residual, singular_values=sv,
+        solution=x_fit, start=tuple(f"f={FOCAL_PRIORS[i]:g}" for i in fit.start), matrix=A,
+        scales=s,
     )
-    K, ok = intrinsics_from_conic(unvech(x))
-    return LinearResult(K=K, valid=ok, converged=converged, iterations=iterations, matrix=A, scales=s)
 
 
 def rank3_dual_quadric(Omega: Any) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
@@ -269,214 +361,193 @@ def _pollefeys_rows(P: NDArray[np.float64], K0: NDArray[np.float64]) -> NDArray[
     return rows.reshape(P.shape[0], -1, 10)
 
 
-def quadric_linear(P: Any, K0: Any) -> LinearResult:
-    """Linear dual-quadric calibration with the camera scales estimated (module docstring).
+def dual_quadric_from_conic(P: Any, C: Any) -> NDArray[np.float64]:
+    """The dual quadric ``vech(Omega*)`` (T, 10) whose conic is C, fitted to the cameras.
+
+    With ``Omega* = [[C, -u], [-u^T, w]]`` (``u = C b`` for the plane at infinity (b, 1),
+    ``w = b^T C b``) and ``P_k = [M_k | m_k]``, camera k's equation ``P_k Omega* P_k^T = s'_k C``
+    is linear in ``(u, w, s'_k)``: ``M C M^T - M u m^T - m u^T M^T + w m m^T - s'_k C = 0``.
+    They are solved in the least-squares sense (Frobenius norm) over all cameras 2..n.
 
     Parameters
     ----------
     P : array_like (T, n, 3, 4)
-        Projective cameras of all n views, camera 1 = ``[I | 0]``.
+        Cameras, camera 1 = ``[I | 0]``.
+    C : array_like (T, 3, 3)
+        Conics.
+    """
+    P = as_array(P, "P", (None, None, 3, 4), allow_object=False)
+    C = as_array(C, "C", (None, 3, 3), allow_object=False)
+    M, m = P[:, 1:, :, :3], P[:, 1:, :, 3]
+    T, k = M.shape[:2]
+    iso = lambda S: vech(S) * ISO  # noqa: E731 - a one-line isometry
+    cols = []
+    for j in range(3):
+        Mu = M[..., :, j]  # M e_j
+        S = -(Mu[..., :, None] * m[..., None, :])
+        cols.append(iso(S + np.swapaxes(S, -1, -2)))
+    cols.append(iso(m[..., :, None] * m[..., None, :]))
+    A = np.zeros((T, k, 6, 4 + k))
+    A[..., :4] = np.stack(cols, axis=-1)
+    Ck = np.broadcast_to(iso(C)[:, None, :], (T, k, 6))
+    for i in range(k):
+        A[:, i, :, 4 + i] = -Ck[:, i]
+    b = -iso(M @ C[:, None] @ np.swapaxes(M, -1, -2))
+    z = (np.linalg.pinv(A.reshape(T, 6 * k, 4 + k)) @ b.reshape(T, 6 * k, 1))[..., 0]
+    Omega = np.zeros((T, 4, 4))
+    Omega[:, :3, :3] = C
+    Omega[:, :3, 3] = -z[:, :3]
+    Omega[:, 3, :3] = -z[:, :3]
+    Omega[:, 3, 3] = z[:, 3]
+    return vech(Omega)
+
+
+def _quadric_starts(P_int: NDArray[np.float64]) -> tuple[NDArray[np.float64], tuple[str, ...]]:
+    """The starts (T, S, 10) of the quadric step for cameras in normalised coordinates."""
+    T, n = P_int.shape[:2]
+    starts = []
+    for f in FOCAL_PRIORS:
+        y0 = _null_vector(_pollefeys_rows(P_int, np.diag([f, f, 1.0])), np.ones((T, 10)))
+        starts.append(y0 * np.where(y0[:, 5:6] < 0, -1.0, 1.0))
+    pairs = image_pairs(n, "all")
+    i = [p[0] - 1 for p in pairs]
+    j = [p[1] - 1 for p in pairs]
+    F, e = fundamental_from_cameras(P_int[:, i], P_int[:, j])
+    kruppa, _, _, _ = _kruppa_fit(F, e, np.eye(3))
+    starts.append(dual_quadric_from_conic(P_int, unvech(kruppa.v)))
+    names = tuple(f"f={f:g}" for f in FOCAL_PRIORS) + ("kruppa",)
+    return np.stack(starts, axis=1), names
+
+
+def affine_frame(Omega: NDArray[np.float64], P: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The frame of the linear step on the quadric side, ``H = [[I, 0], [-b^T, 1]] diag(1, 1,
+    1, d)`` (T, 4, 4), from a dual quadric ``Omega`` (T, 4, 4) and the cameras P (T, n, 3, 4).
+
+    ``P_k H = [Q_k | d m_k]`` with ``Q_k = M_k - m_k b^T``: the frame where Omega's plane at
+    infinity ``(b, 1)`` is ``(0, 0, 0, 1)`` (so ``H^-1 Omega H^-T`` has a vanishing last column
+    when Omega has rank 3), its fourth coordinate scaled so that the cameras' last columns have
+    the root-mean-square norm of their other columns (``d^2 sum |m_k|^2 = sum |Q_k|_F^2 / 3``).
+    Both are fixed by Omega, not by the frame the reconstruction came in. Camera 1 stays
+    ``[I | 0]``. Where C is singular, b = 0.
+    """
+    C = Omega[..., :3, :3]
+    ok = np.abs(np.linalg.det(C)) > EPS * np.linalg.norm(C, axis=(-2, -1)) ** 3
+    safe = np.where(ok[..., None, None], C, np.eye(3))
+    b = np.where(ok[..., None], -np.linalg.solve(safe, Omega[..., :3, 3:4])[..., 0], 0.0)
+    H = np.broadcast_to(np.eye(4), Omega.shape).copy()
+    H[..., 3, :3] = -b
+    moved = P[:, 1:] @ H[:, None]
+    columns = np.sum(moved[..., :3] ** 2, axis=(-3, -2, -1)) / 3
+    last = np.sum(moved[..., 3] ** 2, axis=(-2, -1))
+    H[..., 3, 3] = np.sqrt(columns / last)
+    return H
+
+
+def cameras_in_frame(P: NDArray[np.float64], H: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``P_k H`` (T, n, 3, 4), cameras 2..n scaled to unit Frobenius norm (which changes only
+    the scales s'_k of eq. (3)); camera 1 stays ``[I | 0]`` for ``H = [[I, 0], [c^T, d]]``."""
+    out = P @ H[:, None]
+    norms = np.linalg.norm(out, axis=(-2, -1), keepdims=True)
+    norms[:, 0] = 1.0
+    out = out / norms
+    out[:, 0] = np.eye(3, 4)
+    return out
+
+
+def _rank3_intrinsics(B: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_]]:
+    """K of every B (T, r, 10) by :func:`selfcal.calibrate_quadric` with the rank-3
+    constraint, whether it is definite, and whether the constraint left the solution unique
+    (False: a null space of dimension >= 3, or two rank-3 roots: critical)."""
+    T = B.shape[0]
+    try:
+        K, ok = calibrate_quadric(B, enforce_rank3=True, return_valid=True)
+        return K, ok, np.ones(T, dtype=bool)
+    except ValueError:
+        K = np.full((T, 3, 3), np.nan)
+        ok = np.zeros(T, dtype=bool)
+        unique = np.ones(T, dtype=bool)
+        for t in range(T):
+            try:
+                K[t], ok[t] = calibrate_quadric(B[t], enforce_rank3=True, return_valid=True)
+            except ValueError:
+                unique[t] = False
+        return K, ok, unique
+
+
+def quadric_linear(
+    P: Any, K0: Any, *, inconsistency: Any = None, rank3: bool = False
+) -> LinearResult:
+    """Linear dual-quadric calibration with the camera scales estimated (module docstring).
+
+    The scale-free equations are solved in the reconstruction's frame, then again (from that
+    solution) after moving the reconstruction to the frame where the solution's plane at
+    infinity is ``(0, 0, 0, 1)`` (:func:`affine_frame`): the residual does not depend on the
+    frame, but a frame whose plane at infinity is far from ``(0, 0, 0, 1)`` gives Omega* a last
+    column many orders larger than C and the products ``P_k Omega* P_k^T`` lose those digits
+    (measured: up to 2e-8 relative error of K at zero noise). The linear step at the estimated
+    scales runs in that frame too (``matrix`` and ``solution`` are in it; ``omega`` is mapped
+    back to the reconstruction's frame).
+
+    Parameters
+    ----------
+    P : array_like (T, n, 3, 4)
+        Projective cameras of all n views, camera 1 = ``[I | 0]``, in the route's frame.
     K0 : array_like (3, 3)
-        The prior of Pollefeys' soft constraints (``K_N`` in pixels, I in normalised
-        coordinates).
+        The route's prior intrinsics (``K_N`` in pixels, I in normalised coordinates).
+    inconsistency : array_like (T,), optional
+        As for :func:`kruppa_linear`.
+    rank3 : bool
+        Solve the final B(s') with the rank-3 constraint (:func:`selfcal.calibrate_quadric`
+        with ``enforce_rank3=True``) instead of the null vector and the rank-3 projection: a
+        one-dimensional family of solutions of the scale-free equations (a fixating capture,
+        where B(s') has a two-dimensional null space at the true scales) is then resolved by
+        ``det Omega* = 0``, and only a larger family, or several rank-3 roots, is critical.
     """
     P = as_array(P, "P", (None, None, 3, 4), allow_object=False)
     if not np.array_equal(P[:, 0], np.broadcast_to(np.eye(3, 4), P[:, 0].shape)):
         raise ValueError("P: expected camera 1 = [I | 0] (the frame of eq. (3)) but it is not")
     K0 = as_array(K0, "K0", (3, 3), allow_object=False)
-    Pk = P[:, 1:]
-    _, R = quadric_blocks(Pk)
-    y0 = _null_vector(_pollefeys_rows(P, K0), np.ones((P.shape[0], 10)))
-    y0 = y0 * np.where(y0[:, 5:6] < 0, -1.0, 1.0)
-    y, s, B, converged, iterations = _alternate(
-        lambda s, idx: row_normalize(quadric_matrix(Pk[idx], s)),
-        lambda y, idx: np.broadcast_to(y[:, None, :6], (idx.size,) + R.shape[1:-1]),
-        lambda y, idx: (R[idx] @ y[:, None, :, None])[..., 0],
-        y0,
-    )
+    T10 = quadric_congruence(K0)
+    G = np.eye(4)
+    G[:3, :3] = K0
+    starts, names = _quadric_starts(np.linalg.inv(K0) @ P @ G)
+    L, R = quadric_blocks(P[:, 1:])
+    first = fit_scale_free(L @ T10, R @ T10, starts)
+    H = affine_frame(unvech(first.v @ T10.T), P)
+    P_affine = cameras_in_frame(P, H)
+    Hinv = np.linalg.inv(H)
+    start = vech(Hinv @ unvech(first.v @ T10.T) @ np.swapaxes(Hinv, -1, -2)) @ np.linalg.inv(T10).T
+    Pk = P_affine[:, 1:]
+    L, R = quadric_blocks(Pk)
+    fit = fit_scale_free(L @ T10, R @ T10, start[:, None])
+    # judged in normalised coordinates (the cameras K0^-1 P_k G of the same frame)
+    P_N = np.linalg.inv(K0) @ Pk @ G
+    P_N = P_N / np.linalg.norm(P_N, axis=(-2, -1), keepdims=True)
+    sv = scale_free_singular_values(fit.v, *quadric_blocks(P_N))
+    y_fit = fit.v @ T10.T
+    s = block_scales(y_fit, L, R)
+    B = row_normalize(quadric_matrix(Pk, s))
+    y = _null_vector(B, y_fit)
     O3, psd = rank3_dual_quadric(unvech(y))
-    K, ok = intrinsics_from_conic(O3[..., :3, :3])
-    ok &= psd
+    noise = _inconsistency(inconsistency, P.shape[0])
+    consistent = _consistent(fit, noise)
+    if rank3:
+        K, definite, unique = _rank3_intrinsics(B)
+        status, family = _status(sv, fit, consistent, definite, noise, 1)
+        status = np.where(unique, status, "critical")
+    else:
+        K, definite = intrinsics_from_conic(O3[..., :3, :3])
+        status, family = _status(sv, fit, consistent, definite & psd, noise, 0)
+    ok = status == "ok"
     K[~ok] = np.nan
     return LinearResult(
-        K=K, valid=ok, converged=converged, iterations=iterations, matrix=B, scales=s, omega=O3
+        K=K, valid=ok, status=status, family=family, converged=fit.converged,
+        consistent=consistent,
+        iterations=first.iterations + fit.iterations, residual=fit.residual,
+        singular_values=sv, solution=y_fit,
+        start=tuple(names[i] for i in first.start), matrix=B, scales=s,
+        omega=H @ O3 @ np.swapaxes(H, -1, -2), frame=H,
     )
-
-
-# vech positions in a flattened 3x3 and the sqrt 2 weights of the off-diagonal entries
-_VECH_FLAT = np.array([0, 1, 2, 4, 5, 8])
-# dK / dtheta for theta = (fx, fy, skew, u, v): unit matrices at (0,0), (1,1), (0,1), (0,2), (1,2)
-_DK = np.zeros((5, 3, 3))
-for _j, (_a, _b) in enumerate(((0, 0), (1, 1), (0, 1), (0, 2), (1, 2))):
-    _DK[_j, _a, _b] = 1.0
-
-
-def _upper(theta: NDArray[np.float64]) -> NDArray[np.float64]:
-    return np.array([[theta[0], theta[2], theta[3]], [0.0, theta[1], theta[4]], [0.0, 0.0, 1.0]])
-
-
-def _theta(K: NDArray[np.float64]) -> NDArray[np.float64]:
-    return np.array([K[0, 0], K[1, 1], K[0, 1], K[0, 2], K[1, 2]])
-
-
-def _conic_and_derivatives(theta: NDArray[np.float64]) -> tuple[NDArray[Any], NDArray[Any]]:
-    """C = K K^T (3, 3) and dC/dtheta (5, 3, 3)."""
-    K = _upper(theta)
-    DKKt = _DK @ K.T
-    return K @ K.T, DKKt + np.swapaxes(DKKt, -1, -2)
-
-
-def _unit_and_derivative(
-    M: NDArray[np.float64], dM: NDArray[np.float64]
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """U = M / ||M||_F (..., 3, 3) and dU for derivatives dM (p, ..., 3, 3)."""
-    norm = np.sqrt(np.einsum("...ij,...ij->...", M, M))[..., None, None]
-    U = M / norm
-    dU = dM / norm - U * np.einsum("...ij,...ij->...", U, dM)[..., None, None] / norm
-    return U, dU
-
-
-def _iso_rows(M: NDArray[np.float64]) -> NDArray[np.float64]:
-    """(..., 3, 3) -> (..., 6): vech with sqrt 2 on the off-diagonal entries (an isometry)."""
-    return M.reshape(M.shape[:-2] + (9,))[..., _VECH_FLAT] * _ISO3
-
-
-@dataclass(frozen=True)
-class Refinement:
-    """Outcome of one nonlinear refinement.
-
-    Attributes
-    ----------
-    K : ndarray (3, 3)
-        The last iterate's intrinsics (canonical factor of ``C = K K^T``; NaN if not finite).
-    valid : bool
-        K is finite with C positive definite.
-    converged : bool
-        ``least_squares`` reported convergence (status > 0: the ``ftol`` or ``xtol`` test of
-        :data:`REFINE_TOL`) within :data:`REFINE_MAX_NFEV` evaluations.
-    nfev : int
-    """
-
-    K: NDArray[np.float64]
-    valid: bool
-    converged: bool
-    nfev: int
-
-
-def _finish_refinement(theta: NDArray[np.float64], fit: Any) -> Refinement:
-    if not np.all(np.isfinite(theta)):
-        return Refinement(np.full((3, 3), np.nan), False, False, int(fit.nfev))
-    K = _upper(theta)
-    K, ok = intrinsics_from_conic(K @ K.T)
-    return Refinement(K, bool(ok), bool(fit.status > 0), int(fit.nfev))
-
-
-def kruppa_residuals(
-    theta: NDArray[np.float64], F: NDArray[np.float64], E: NDArray[np.float64]
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Scale-free Kruppa residuals (6m,) and their Jacobian (6m, 5) at K = K(theta).
-
-    Pair k: ``iso(U(F_k C F_k^T) - U(E_k C E_k^T))`` with ``U(M) = M / ||M||_F``, ``E_k =
-    [e'_k]_x``, ``C = K K^T``; ``iso`` is vech with sqrt 2 on the off-diagonal entries.
-    """
-    C, dC = _conic_and_derivatives(theta)
-    Ft, Et = np.swapaxes(F, -1, -2), np.swapaxes(E, -1, -2)
-    A = F @ C @ Ft
-    B = E @ C @ Et
-    dA = F[None] @ dC[:, None] @ Ft[None]  # (5, m, 3, 3)
-    dB = E[None] @ dC[:, None] @ Et[None]
-    UA, dUA = _unit_and_derivative(A, dA)
-    UB, dUB = _unit_and_derivative(B, dB)
-    r = _iso_rows(UA - UB).ravel()
-    J = _iso_rows(dUA - dUB).reshape(5, -1).T
-    return r, J
-
-
-def quadric_residuals(
-    p: NDArray[np.float64], P: NDArray[np.float64]
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Scale-free dual-quadric residuals (6(n-1),) and Jacobian (6(n-1), 8) at (K, b) = p.
-
-    ``Omega* = G C G^T`` with ``G = [I; -b^T]`` (so ``Omega* = [[C, -C b], [-b^T C, b^T C b]]``,
-    rank 3, PSD), ``C = K K^T``; camera k: ``X_k = P_k Omega* P_k^T = Q_k C Q_k^T`` with
-    ``Q_k = M_k - m_k b^T`` (``P_k = [M_k | m_k]``); residual ``iso(U(X_k) - U(C))``.
-    """
-    C, dC = _conic_and_derivatives(p[:5])
-    b = p[5:]
-    M, m = P[:, :, :3], P[:, :, 3]
-    Q = M - m[:, :, None] * b[None, None, :]
-    Qt = np.swapaxes(Q, -1, -2)
-    X = Q @ C @ Qt
-    dX_theta = Q[None] @ dC[:, None] @ Qt[None]  # (5, k, 3, 3)
-    # dQ/db_i = -m e_i^T: dX = dQ C Q^T + Q C dQ^T
-    QC = Q @ C  # (k, 3, 3)
-    dXb = -np.einsum("ka,kdi->kiad", m, QC)  # [k, i, a, d] = -m_a (Q C)_{d i}
-    dXb = dXb + np.swapaxes(dXb, -1, -2)
-    dX = np.concatenate([dX_theta, np.moveaxis(dXb, 1, 0)], axis=0)  # (8, k, 3, 3)
-    UX, dUX = _unit_and_derivative(X, dX)
-    UC, dUC = _unit_and_derivative(C, dC)
-    dUC8 = np.concatenate([dUC, np.zeros((3, 3, 3))], axis=0)  # (8, 3, 3)
-    r = _iso_rows(UX - UC[None]).ravel()
-    J = _iso_rows(dUX - dUC8[:, None]).reshape(8, -1).T
-    return r, J
-
-
-def _least_squares(fun: Any, start: NDArray[np.float64]) -> Any:
-    cache: dict[str, Any] = {}
-
-    def residual(q: NDArray[np.float64]) -> NDArray[np.float64]:
-        r, J = fun(q)
-        cache["x"], cache["J"] = q.copy(), J
-        return r
-
-    def jacobian(q: NDArray[np.float64]) -> NDArray[np.float64]:
-        if "x" not in cache or not np.array_equal(cache["x"], q):
-            residual(q)
-        return cache["J"]
-
-    return least_squares(
-        residual, start, jac=jacobian, method=REFINE_METHOD, x_scale="jac",
-        xtol=REFINE_TOL, ftol=REFINE_TOL, gtol=None, max_nfev=REFINE_MAX_NFEV,
-    )
-
-
-def refine_kruppa(F: Any, e: Any, K_init: Any) -> Refinement:
-    """Trust-region least squares (:data:`REFINE_METHOD`) on the scale-free Kruppa residuals
-    of one trial (:func:`kruppa_residuals`, analytic Jacobian), over the five entries of K.
-
-    Parameters
-    ----------
-    F, e : array_like (m, 3, 3), (m, 3)
-    K_init : array_like (3, 3)
-
-    Returns
-    -------
-    Refinement
-    """
-    F = as_array(F, "F", (None, 3, 3), allow_object=False)
-    F = F / np.linalg.norm(F, axis=(-2, -1), keepdims=True)
-    e = as_array(e, "e", (None, 3), allow_object=False)
-    E = cross_matrix(e / np.linalg.norm(e, axis=-1, keepdims=True))
-    fit = _least_squares(lambda q: kruppa_residuals(q, F, E), _theta(np.asarray(K_init, float)))
-    return _finish_refinement(fit.x, fit)
-
-
-def refine_quadric(P: Any, K_init: Any, b_init: Any) -> Refinement:
-    """Trust-region least squares (:data:`REFINE_METHOD`) on the scale-free dual-quadric
-    residuals of one trial (:func:`quadric_residuals`, analytic Jacobian), over K and the plane
-    at infinity (b, 1).
-
-    Parameters
-    ----------
-    P : array_like (n-1, 3, 4)
-        Cameras 2..n (camera 1 = [I | 0]).
-    K_init : array_like (3, 3)
-    b_init : array_like (3,)
-    """
-    P = as_array(P, "P", (None, 3, 4), allow_object=False)
-    start = np.concatenate([_theta(np.asarray(K_init, dtype=float)), np.asarray(b_init, float)])
-    fit = _least_squares(lambda q: quadric_residuals(q, P), start)
-    return _finish_refinement(fit.x[:5], fit)
 
 
 def plane_from_dual_quadric(Omega: Any) -> NDArray[np.float64]:

@@ -38,6 +38,7 @@ __all__ = [
     "resect",
     "canonicalize",
     "projective_reconstruction",
+    "fundamental_from_cameras",
     "RECONSTRUCTION_REFINEMENTS",
 ]
 
@@ -201,3 +202,28 @@ def projective_reconstruction(
     norms = np.linalg.norm(P, axis=(-2, -1), keepdims=True)
     norms[..., 0, :, :] = 1.0
     return P_N, P / norms, X
+
+
+def fundamental_from_cameras(P_i: Any, P_j: Any) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The fundamental matrix of two projective cameras and its epipole (H&Z result 9.1).
+
+    Parameters
+    ----------
+    P_i, P_j : array_like (..., 3, 4)
+        Cameras of views i and j (any projective frame).
+
+    Returns
+    -------
+    F : ndarray (..., 3, 3)
+        ``F = [e']_x P_j P_i^+`` of unit Frobenius norm (``x_j^T F x_i = 0``).
+    e : ndarray (..., 3)
+        ``e' = P_j c_i`` of unit norm, the image in view j of camera i's centre ``c_i`` (its
+        null vector), the left null vector of F.
+    """
+    P_i = as_array(P_i, "P_i", (3, 4), allow_object=False)
+    P_j = as_array(P_j, "P_j", (3, 4), allow_object=False)
+    _, _, Vt = np.linalg.svd(P_i)
+    e = (P_j @ Vt[..., 3, :, None])[..., 0]
+    e = e / np.linalg.norm(e, axis=-1, keepdims=True)
+    F = cross_matrix(e) @ P_j @ np.linalg.pinv(P_i)
+    return F / np.linalg.norm(F, axis=(-2, -1), keepdims=True), e

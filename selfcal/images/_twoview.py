@@ -20,6 +20,7 @@ __all__ = [
     "fundamental_from_points",
     "fundamental_from_points_opencv",
     "epipole_from_fundamental",
+    "epipolar_inconsistency",
     "normalized_fundamental",
     "fundamental_distance",
 ]
@@ -73,6 +74,27 @@ def fundamental_distance(F1: Any, F2: Any) -> NDArray[np.float64]:
     return np.minimum(np.linalg.norm(a - b, axis=(-2, -1)), np.linalg.norm(a + b, axis=(-2, -1)))
 
 
+def _eight_point(
+    x_i: NDArray[np.float64], x_j: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """F (..., 3, 3) of the normalised eight-point algorithm and ``sigma_9 / sigma_8`` (...) of
+    its Hartley-normalised design matrix."""
+    Ti, Tj = _hartley_transform(x_i), _hartley_transform(x_j)
+    pi = (Ti[..., None, :, :] @ homogeneous(x_i)[..., None])[..., 0]
+    pj = (Tj[..., None, :, :] @ homogeneous(x_j)[..., None])[..., 0]
+    # row of the linear system: kron(pj, pi) . vec(F) = 0 (F row-major)
+    M = (pj[..., :, None] * pi[..., None, :]).reshape(pi.shape[:-1] + (9,))
+    _, sv, Vt = np.linalg.svd(M, full_matrices=False)
+    Fn = Vt[..., -1, :].reshape(pi.shape[:-2] + (3, 3))
+    U, S, Wt = np.linalg.svd(Fn)
+    S[..., 2] = 0.0
+    Fn = (U * S[..., None, :]) @ Wt
+    F = np.swapaxes(Tj, -1, -2) @ Fn @ Ti
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ratio = sv[..., -1] / sv[..., -2]
+    return F / np.linalg.norm(F, axis=(-2, -1), keepdims=True), ratio
+
+
 def fundamental_from_points(x_i: Any, x_j: Any) -> NDArray[np.float64]:
     """Normalised eight-point algorithm (Hartley 1997), batched.
 
@@ -87,19 +109,24 @@ def fundamental_from_points(x_i: Any, x_j: Any) -> NDArray[np.float64]:
         Rank 2, unit Frobenius norm, ``x_j^T F x_i ~ 0``: the SVD null vector of the
         Hartley-normalised linear system, its smallest singular value set to 0, denormalised.
     """
-    x_i, x_j = _matched_points(x_i, x_j)
-    Ti, Tj = _hartley_transform(x_i), _hartley_transform(x_j)
-    pi = (Ti[..., None, :, :] @ homogeneous(x_i)[..., None])[..., 0]
-    pj = (Tj[..., None, :, :] @ homogeneous(x_j)[..., None])[..., 0]
-    # row of the linear system: kron(pj, pi) . vec(F) = 0 (F row-major)
-    M = (pj[..., :, None] * pi[..., None, :]).reshape(pi.shape[:-1] + (9,))
-    _, _, Vt = np.linalg.svd(M, full_matrices=False)
-    Fn = Vt[..., -1, :].reshape(pi.shape[:-2] + (3, 3))
-    U, S, Wt = np.linalg.svd(Fn)
-    S[..., 2] = 0.0
-    Fn = (U * S[..., None, :]) @ Wt
-    F = np.swapaxes(Tj, -1, -2) @ Fn @ Ti
-    return F / np.linalg.norm(F, axis=(-2, -1), keepdims=True)
+    return _eight_point(*_matched_points(x_i, x_j))[0]
+
+
+def epipolar_inconsistency(x_i: Any, x_j: Any) -> NDArray[np.float64]:
+    """How far the matches are from any epipolar geometry, relative: ``sigma_9 / sigma_8`` (...)
+    of the Hartley-normalised eight-point system.
+
+    ``sigma_9`` is the residual of the best F and ``sigma_8`` the gap that separates it, so the
+    ratio bounds the relative perturbation of F's null vector to first order (Wedin, BIT 1972):
+    it is at the rounding level for exact matches and grows linearly with the pixel noise. The
+    scale-free residual of the self-calibration equations is judged against it
+    (:data:`selfcal.images._linear.RESIDUAL_NOISE_FACTOR`).
+
+    Parameters
+    ----------
+    x_i, x_j : array_like (..., N, 2), N >= 8
+    """
+    return _eight_point(*_matched_points(x_i, x_j))[1]
 
 
 def fundamental_from_points_opencv(x_i: Any, x_j: Any) -> NDArray[np.float64]:

@@ -1,0 +1,349 @@
+"""The scales of the self-calibration equations, estimated by solving the scale-free equations.
+
+Each equation of the paper holds only up to an unknown scale: Kruppa's pair k (eq. (1), (2)),
+``F_k C F_k^T = s_k [e'_k]_x C [e'_k]_x^T``, and the dual quadric's camera k (eq. (3), (4)),
+``P_k Omega* P_k^T = s'_k C`` with ``C = Omega*[:3, :3]`` (camera 1 = ``[I | 0]``). With the
+unknowns ``v = vech(C)`` or ``vech(Omega*)`` and the blocks ``L_k v``, ``R_k v`` of the
+coefficient matrices (:func:`selfcal.kruppa_blocks`, :func:`selfcal.quadric_blocks`), equation
+k says that the two symmetric matrices ``L_k v`` and ``R_k v`` are parallel. Its scale-free
+residual is the sine of the angle between them (Frobenius inner product),
+
+    r_k(v) = a_k / |a_k| - cos_k b_k / |b_k|,   |r_k| = sin angle(a_k, b_k),
+
+with ``a_k = W L_k v``, ``b_k = W R_k v`` and ``W`` the isometry from vech to the Frobenius
+norm (sqrt 2 on the off-diagonal entries). It does not depend on the scale of v, of any F_k,
+e'_k or P_k, nor on the scales s_k, which it eliminates; it vanishes exactly for the conics
+(dual quadrics) that satisfy every equation with some scales (Hartley, "Kruppa's equations
+derived from the fundamental matrix", PAMI 1997, and Lourakis and Deriche's simplified Kruppa
+equations eliminate the scale the same way; Triggs, "Autocalibration and the absolute
+quadric", CVPR 1997, minimises the dual quadric's scale-free residual).
+
+The scales are those of the minimiser ``v`` of ``sum_k |r_k(v)|^2`` subject to ``|vech C| = 1``
+(C is not zero for any camera): each ``s_k`` is the least-squares scale ``<a_k, b_k> /
+|b_k|^2`` of its equation at ``v``. The minimum is found by Levenberg-Marquardt (an exact
+trust-region subproblem from the SVD of the column-scaled Jacobian, Nielsen's damping rule;
+Madsen, Nielsen and Tingleff, "Methods for non-linear least squares problems", 2004, sec. 3.2)
+from several starts, keeping the one of least residual: the residual is not convex, and from
+one start a few percent of drawn captures end in a local minimum. At zero noise the true C
+(Omega*) is a zero of the residual and, on a capture that is not critical, the only one; the
+iteration converges to it quadratically, to the rounding of the data.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from selfcal._validation import EPS
+
+__all__ = [
+    "ScaleFit",
+    "block_scales",
+    "fit_scale_free",
+    "scale_free_residual",
+    "scale_free_residuals",
+    "scale_free_singular_values",
+    "MAX_ITERATIONS",
+]
+
+#: The isometry from vech (c11, c12, c13, c22, c23, c33) to the Frobenius norm of the matrix.
+ISO = np.array([1.0, np.sqrt(2), np.sqrt(2), 1.0, np.sqrt(2), 1.0])
+
+#: Entries of v whose norm is fixed to 1: the conic C, the first six unknowns on both sides
+#: (v = vech C for Kruppa; the upper-left block of Omega* on the quadric side). Fixing the norm
+#: of C, not of all of v, keeps the quadric's trivial zero away: ``C = 0, s'_k = 0`` satisfies
+#: every row of B(s') but no camera has a zero image of the absolute conic.
+CONIC = slice(0, 6)
+
+#: Cap on Levenberg-Marquardt iterations (accepted and rejected steps) from one start.
+#: Measured on drawn general captures (3-8 images, 60 points): the start that wins takes a
+#: median of 8 iterations at zero noise, the 99th percentile about 40; a start that has not
+#: stopped by the cap is reported as not converged (it may still be kept if no start did
+#: better).
+MAX_ITERATIONS = 100
+
+#: Stop rule, for a solution (zero residual): the undamped Gauss-Newton step (in the
+#: column-scaled variables, where every column of the Jacobian has unit norm) is below
+#: ``STEP_FLOOR_FACTOR * eps * kappa``, with ``kappa`` the condition number of the
+#: column-scaled Jacobian: the residuals are computed to ~eps each, so the step is determined
+#: only to ~eps kappa; the factor covers the ~6m rounded terms of each inner product. That
+#: step is taken as the last one.
+STEP_FLOOR_FACTOR = 256
+
+#: Stop rule, for a least-squares minimum (noisy data): the residual's component in the range
+#: of the Jacobian, ``|U^T r|`` (the square root of the decrease the Gauss-Newton step
+#: predicts), is below ``STATIONARY_FACTOR * eps * |r|``: the residual is orthogonal to every
+#: direction of descent to the rounding of its own entries, a stationary point (MINPACK's
+#: gradient test, More et al. 1980, as a cosine). Measured at 0.5 px: the cosine falls by
+#: about three orders per iteration, from 7e-10 to 1e-15 in the last step.
+STATIONARY_FACTOR = 256
+
+#: Levenberg-Marquardt damping: ``mu`` times the largest squared singular value of the
+#: column-scaled Jacobian; ``mu`` starts here and follows Nielsen's gain-ratio rule.
+DAMPING_START = 1e-3
+#: Damping above this (relative) means no descent direction was found: the step is ~1e-12 of
+#: the gradient step, below any rounding floor, and the iteration stops (not converged).
+DAMPING_MAX = 1e12
+
+#: Singular values of the column-scaled Jacobian below this fraction of the largest are
+#: treated as zero in the Gauss-Newton step (its minimum-norm solution): they are at the
+#: rounding level of ~6m rounded terms, so the step along them is rounding noise. On a capture
+#: whose solutions form a family (the dual quadric of a fixating capture, resolved afterwards
+#: by the rank-3 constraint) this lets the iteration stop on the family.
+TRUNCATION = 1024 * EPS
+
+#: Two starts' residuals (root mean square sine) closer than this are the same minimum reached
+#: to the rounding of the chain (sqrt(eps): half the digits); the kept start is then one whose
+#: iteration met its stop rule.
+RESIDUAL_TIE = float(np.sqrt(EPS))
+
+#: A step is accepted when it lowers the cost, or raises it by no more than the cost's own
+#: rounding (each residual is a difference of unit vectors, computed to ~eps): at the rounding
+#: floor the cost cannot tell steps apart.
+COST_ROUNDING_FACTOR = 64
+
+
+@dataclass(frozen=True)
+class ScaleFit:
+    """The minimiser of the scale-free residual, batched over problems.
+
+    Attributes
+    ----------
+    v : ndarray (T, c)
+        ``vech C`` (c = 6) or ``vech Omega*`` (c = 10) with ``|vech C| = 1``: the start of least
+        residual after its iteration.
+    residual : ndarray (T,)
+        Its scale-free residual: the root mean square over the equations of the sine of the
+        angle between their two sides (0 for an exact solution).
+    converged : ndarray (T,) of bool
+        The kept start's iteration met the stop rule (:data:`STEP_FLOOR_FACTOR`).
+    iterations : ndarray (T,) of int
+        Its iterations.
+    start : ndarray (T,) of int
+        Index of the kept start.
+    """
+
+    v: NDArray[np.float64]
+    residual: NDArray[np.float64]
+    converged: NDArray[np.bool_]
+    iterations: NDArray[np.int64]
+    start: NDArray[np.int64]
+
+
+def _sides(
+    v: NDArray[np.float64], L: NDArray[np.float64], R: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """``W L_k v`` and ``W R_k v`` (..., m, 6) for v (..., c), L and R (..., m, 6, c)."""
+    a = np.einsum("...kic,...c->...ki", L, v) * ISO
+    b = np.einsum("...kic,...c->...ki", R, v) * ISO
+    return a, b
+
+
+def block_scales(v: NDArray[np.float64], L: NDArray[np.float64], R: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The least-squares scale ``<a_k, b_k> / |b_k|^2`` (Frobenius) of every equation (..., m)."""
+    a, b = _sides(v, L, R)
+    return np.einsum("...ki,...ki->...k", a, b) / np.einsum("...ki,...ki->...k", b, b)
+
+
+def scale_free_residuals(
+    v: NDArray[np.float64], L: NDArray[np.float64], R: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The scale-free residuals and their Jacobian (see the module docstring).
+
+    Parameters
+    ----------
+    v : ndarray (..., c)
+    L, R : ndarray (..., m, 6, c)
+        The two sides' blocks of every equation.
+
+    Returns
+    -------
+    r : ndarray (..., m, 6)
+        ``a_k / |a_k| - cos_k b_k / |b_k|`` (NaN where a side vanishes).
+    J : ndarray (..., m, 6, c)
+        ``d r / d v``.
+    """
+    a, b = _sides(v, L, R)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        na = np.linalg.norm(a, axis=-1, keepdims=True)
+        nb = np.linalg.norm(b, axis=-1, keepdims=True)
+        ah, bh = a / na, b / nb
+    cos = np.sum(ah * bh, axis=-1, keepdims=True)
+    r = ah - cos * bh
+    WL = L * ISO[:, None]
+    WR = R * ISO[:, None]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        # d ah = (I - ah ah^T) W L / |a|, likewise for bh
+        dah = (WL - ah[..., None] * np.einsum("...ki,...kic->...kc", ah, WL)[..., None, :]) / na[..., None]
+        dbh = (WR - bh[..., None] * np.einsum("...ki,...kic->...kc", bh, WR)[..., None, :]) / nb[..., None]
+    dcos = np.einsum("...ki,...kic->...kc", bh, dah) + np.einsum("...ki,...kic->...kc", ah, dbh)
+    J = dah - cos[..., None] * dbh - bh[..., None] * dcos[..., None, :]
+    return r, J
+
+
+def scale_free_residual(v: NDArray[np.float64], L: NDArray[np.float64], R: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Root mean square over the equations of the sine between their two sides (...,)."""
+    r, _ = scale_free_residuals(v, L, R)
+    return np.sqrt(np.mean(np.sum(r * r, axis=-1), axis=-1))
+
+
+def _normalised(v: NDArray[np.float64]) -> NDArray[np.float64]:
+    return v / np.linalg.norm(v[..., CONIC], axis=-1, keepdims=True)
+
+
+def _tangent_basis(v: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Orthonormal basis (..., c, c - 1) of the tangent space of ``|v[CONIC]| = 1`` at v.
+
+    The conic part: columns 2..6 of the Householder reflection taking ``u = v[CONIC]`` to a
+    multiple of e_1 (orthonormal and orthogonal to u); the other entries are free.
+    """
+    c = v.shape[-1]
+    u = v[..., CONIC] / np.linalg.norm(v[..., CONIC], axis=-1, keepdims=True)
+    w = u.copy()
+    w[..., 0] += np.where(u[..., 0] >= 0, 1.0, -1.0)
+    H = np.eye(6) - 2 * w[..., :, None] * w[..., None, :] / np.sum(w * w, axis=-1)[..., None, None]
+    B = np.zeros(v.shape[:-1] + (c, c - 1))
+    B[..., :6, :5] = H[..., :, 1:]
+    B[..., 6:, 5:] = np.eye(c - 6)
+    return B
+
+
+def _flat(r: NDArray[np.float64], J: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Residuals (P, 6m) and Jacobian (P, 6m, c) of problems (P, m, 6, ...)."""
+    P = r.shape[0]
+    return r.reshape(P, -1), J.reshape(P, -1, J.shape[-1])
+
+
+def _trial(
+    v: NDArray[np.float64], B: NDArray[np.float64], scaled: NDArray[np.float64],
+    D: NDArray[np.float64], L: NDArray[np.float64], R: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """The point after a step (column-scaled variables) and its residuals, Jacobian and cost."""
+    scaled = np.where(np.isfinite(scaled), scaled, 0.0)
+    v_new = _normalised(v + np.einsum("pab,pb->pa", B, scaled / D))
+    r_new, J_new = _flat(*scale_free_residuals(v_new, L, R))
+    cost_new = np.sum(r_new * r_new, axis=-1)
+    return v_new, r_new, J_new, np.where(np.isfinite(cost_new), cost_new, np.inf)
+
+
+def _levenberg_marquardt(
+    L: NDArray[np.float64], R: NDArray[np.float64], v0: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_], NDArray[np.int64]]:
+    """Minimise ``sum |r_k|^2`` over v for every problem: v0 (P, c), L and R (P, m, 6, c).
+
+    Every iteration tries the Gauss-Newton step and the damped step and keeps the one of
+    lower cost: near a solution the Gauss-Newton step converges quadratically, while
+    Nielsen's rule lowers the damping by at most a factor 3 a step and, in a narrow valley
+    (condition numbers ~1e4 in pixel coordinates), holds it above the valley's curvature for
+    hundreds of steps (measured: 5 % decrease a step at 0.65 gain).
+
+    Returns the last accepted v, its cost, whether the stop rule was met, and the iterations.
+    """
+    P, c = v0.shape
+    v = _normalised(v0)
+    r, J = _flat(*scale_free_residuals(v, L, R))
+    cost = np.sum(r * r, axis=-1)
+    cost = np.where(np.isfinite(cost), cost, np.inf)
+    mu = np.full(P, DAMPING_START)
+    nu = np.full(P, 2.0)
+    converged = np.zeros(P, dtype=bool)
+    stopped = ~np.isfinite(cost)
+    iterations = np.zeros(P, dtype=np.int64)
+    for _ in range(MAX_ITERATIONS):
+        idx = np.flatnonzero(~(converged | stopped))
+        if idx.size == 0:
+            break
+        iterations[idx] += 1
+        B = _tangent_basis(v[idx])
+        Jt = J[idx] @ B
+        D = np.linalg.norm(Jt, axis=-2)
+        D = np.where(D > 0, D, 1.0)
+        U, S, Vt = np.linalg.svd(Jt / D[:, None, :], full_matrices=False)
+        Ur = np.einsum("pri,pr->pi", U, r[idx])
+        kept = S > TRUNCATION * S[:, :1]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            kappa = S[:, 0] / np.min(np.where(kept, S, np.inf), axis=-1)
+            gauss_newton = -np.einsum("pij,pi->pj", Vt, np.where(kept, Ur / S, 0.0))
+        last = (np.linalg.norm(gauss_newton, axis=-1) <= STEP_FLOOR_FACTOR * EPS * kappa) | (
+            np.linalg.norm(Ur, axis=-1) <= STATIONARY_FACTOR * EPS * np.sqrt(cost[idx])
+        )
+        damped = -np.einsum("pij,pi->pj", Vt, Ur * S / (S**2 + mu[idx, None] * S[:, :1] ** 2))
+        gn = _trial(v[idx], B, gauss_newton, D, L[idx], R[idx])
+        dm = _trial(v[idx], B, damped, D, L[idx], R[idx])
+        rounding = COST_ROUNDING_FACTOR * EPS * (np.sqrt(cost[idx]) + EPS)
+        take_gn = last | (gn[3] <= dm[3])
+        v_new, r_new, J_new, cost_new = (
+            np.where(take_gn[(slice(None),) + (None,) * (a.ndim - 1)], a, b) for a, b in zip(gn, dm, strict=True)
+        )
+        accept = cost_new <= cost[idx] + rounding
+        # Nielsen's rule on the damped step's gain ratio; a Gauss-Newton success lowers it by 3
+        moved = S * np.einsum("pij,pj->pi", Vt, np.where(np.isfinite(damped), damped, 0.0))
+        predicted = -(2 * np.sum(Ur * moved, axis=-1) + np.sum(moved**2, axis=-1))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            gain = (cost[idx] - dm[3]) / predicted
+        good = (dm[3] <= cost[idx] + rounding) & (predicted > 0) & (gain > 0)
+        factor = np.maximum(1 / 3, 1 - (2 * np.where(good, gain, 0.0) - 1) ** 3)
+        mu_idx = np.where(accept & take_gn, mu[idx] / 3, np.where(good, mu[idx] * factor, mu[idx] * nu[idx]))
+        nu[idx] = np.where(accept, 2.0, nu[idx] * 2)
+        mu[idx] = mu_idx
+        keep = idx[accept]
+        v[keep], r[keep], J[keep], cost[keep] = v_new[accept], r_new[accept], J_new[accept], cost_new[accept]
+        converged[idx[last]] = True
+        stopped[idx[~last & ~accept & (mu_idx > DAMPING_MAX)]] = True
+    return v, cost, converged, iterations
+
+
+def scale_free_singular_values(
+    v: NDArray[np.float64], L: NDArray[np.float64], R: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """Singular values (T, c - 1), largest first, of the scale-free residual's Jacobian at v
+    (T, c) on the tangent space of ``|vech C| = 1``, its columns scaled to unit norm (so that
+    the units of the unknowns do not count): as many at the rounding level as the solutions'
+    family has dimensions at a solution (none on a capture that determines it)."""
+    _, J = _flat(*scale_free_residuals(v, L, R))
+    Jt = np.where(np.isfinite(J), J, 0.0) @ _tangent_basis(v)
+    D = np.linalg.norm(Jt, axis=-2, keepdims=True)
+    return np.asarray(np.linalg.svd(Jt / np.where(D > 0, D, 1.0), compute_uv=False), dtype=np.float64)
+
+
+def fit_scale_free(
+    L: NDArray[np.float64], R: NDArray[np.float64], starts: NDArray[np.float64]
+) -> ScaleFit:
+    """The minimiser of the scale-free residual from several starts (module docstring).
+
+    Parameters
+    ----------
+    L, R : ndarray (T, m, 6, c)
+        The blocks of the m equations of T problems (c = 6: Kruppa, c = 10: dual quadric).
+    starts : ndarray (T, S, c)
+        S starts per problem (any scale; ``vech C`` must not vanish).
+
+    Returns
+    -------
+    ScaleFit
+        The start of least residual after its iteration (of those within
+        :data:`RESIDUAL_TIE` of it, the first whose iteration met its stop rule).
+    """
+    T, S, c = starts.shape
+    m = L.shape[-3]
+    Lp = np.broadcast_to(L[:, None], (T, S) + L.shape[1:]).reshape((T * S,) + L.shape[1:])
+    Rp = np.broadcast_to(R[:, None], (T, S) + R.shape[1:]).reshape((T * S,) + R.shape[1:])
+    v, cost, converged, iterations = _levenberg_marquardt(Lp, Rp, starts.reshape(T * S, c))
+    cost = cost.reshape(T, S)
+    residual = np.sqrt(cost / m)
+    converged = converged.reshape(T, S)
+    # the first converged start among those within RESIDUAL_TIE of the lowest, else the lowest
+    good = converged & (residual <= np.min(residual, axis=1, keepdims=True) + RESIDUAL_TIE)
+    best = np.where(np.any(good, axis=1), np.argmax(good, axis=1), np.argmin(residual, axis=1))
+    rows = np.arange(T)
+    finite = np.isfinite(cost[rows, best])
+    pick = rows * S + best
+    return ScaleFit(
+        v=v[pick],
+        residual=np.where(finite, residual[rows, best], np.nan),
+        converged=converged[rows, best] & finite,
+        iterations=iterations[pick],
+        start=best.astype(np.int64),
+    )
