@@ -1,7 +1,7 @@
-"""First-order propagation through the image-based routes (selfcal/images/_covariance.py and the step
-tangents of selfcal/images/_tangents.py): every step's
-tangent against central differences, the whole chain against central differences of the
-differentiated fixed point, and what the covariance is (and is not) invariant to."""
+"""First-order propagation through the image-based routes (selfcal/images/_covariance.py and
+the step tangents of selfcal/images/_tangents.py): every step's tangent against central
+differences, the whole chain against central differences of the route's estimate, and what
+the covariance is (and is not) invariant to."""
 
 from __future__ import annotations
 
@@ -34,22 +34,23 @@ STEP_FD_REL_TOL = 1e-6
 STEP_H = 1e-6
 
 #: The whole chain in pixels: h = 1e-3 px on coordinates of ~500 px (relative step 2e-6). The
-#: differentiated fixed point is polished to FIXED_POINT_TOL * kappa (~1e-12), which enters a
+#: route's solution is converged to its rounding floor (~eps kappa, ~1e-12), which enters a
 #: difference quotient as ~1e-12 / h = 1e-9 relative to a derivative of order 1; the curvature
 #: of the chain (null vectors with gaps ~1e-3 in the reconstruction) gives ~h^2 / gap^2 ~ 1e-6.
 #: 1e-5 relative covers both; a wrong term in any step errs by >1e-2 (measured).
 CHAIN_FD_REL_TOL = 1e-5
 CHAIN_H = 1e-3
 
-#: Invariance of the covariance under rescaling the cameras: the scales s'_k absorb the
-#: rescaling exactly and row normalisation removes it, so only rounding differs: ~kappa eps
-#: with kappa (the conditioning of the chain) ~1e4 here; 1e-9 relative.
+#: Invariance of the covariance under rescaling the cameras or moving them to another
+#: projective frame: the scale-free equations and the linear step's own frame absorb both
+#: exactly, so only rounding differs: ~kappa eps with kappa (the conditioning of the chain)
+#: ~1e4 here (measured 1e-14); 1e-9 relative.
 GAUGE_REL_TOL = 1e-9
 assert GAUGE_REL_TOL > 1e4 * EPS
 
-#: The covariance moves by more than this (relative, max entry) when the reconstruction's
-#: projective frame or the image normalisation changes (measured: 21-33 %): the linear steps
-#: are not frame-invariant estimators, row normalisation weights the equations by the frame.
+#: The covariance moves by more than this (relative, max entry) when the image normalisation
+#: changes (measured: 9 % for Kruppa, 67 % for the quadric): row normalisation and the
+#: residual's Frobenius angle weight the equations by the image coordinates.
 FRAME_EFFECT = 0.05
 
 
@@ -157,9 +158,33 @@ def _aligned_rows(X: np.ndarray, ref: np.ndarray) -> np.ndarray:
     return X * np.sign(np.sum(X * ref, axis=-1, keepdims=True))
 
 
+def _solved(method: str, point: tuple[np.ndarray, ...]) -> np.ndarray:
+    """The solution of the scale-free equations (unit norm, normalised coordinates) for the
+    Kruppa pairs' (F, e) or the cameras 2..n, by the route's own solver."""
+    from selfcal._matrices import kruppa_blocks, quadric_blocks
+    from selfcal._vech import vech
+    from selfcal.images._linear import FOCAL_PRIORS, _quadric_starts
+    from selfcal.images._scales import fit_scale_free
+
+    if method == "kruppa":
+        L, R = kruppa_blocks(*point)
+        starts = np.stack([vech(np.diag([f * f, f * f, 1.0])) for f in FOCAL_PRIORS])[None]
+    else:
+        Pk = point[0]
+        L, R = quadric_blocks(Pk)
+        starts = _quadric_starts(np.concatenate([np.eye(3, 4)[None], Pk])[None])[0]
+    v = fit_scale_free(L[None], R[None], starts).v[0]
+    return v / np.linalg.norm(v)
+
+
 @pytest.mark.parametrize("method", ["kruppa", "quadric"])
-def test_alternation_round_tangent_matches_central_differences(method: str) -> None:
-    """One round ``w = Phi(v, data)`` of the scale / null-vector alternation."""
+def test_the_scale_free_solutions_tangent_matches_central_differences(method: str) -> None:
+    """The implicit derivative of the minimiser of sum_k sin^2 angle(L_k v, R_k v), against
+    central differences of the minimiser itself (re-solved), on noisy data (a nonzero
+    residual, where the Hessian's second-order terms count)."""
+    from selfcal._matrices import kruppa_blocks, quadric_blocks
+    from selfcal.images._reconstruct import projective_reconstruction
+
     x = _scene_points(0.5)
     K_N = normalizing_intrinsics(OTHER_RIG.width, OTHER_RIG.height)
     rng = np.random.default_rng(3)
@@ -168,29 +193,49 @@ def test_alternation_round_tangent_matches_central_differences(method: str) -> N
         pairs = image_pairs(5, "all")
         F = fundamental_from_points(xn[[p[0] - 1 for p in pairs]], xn[[p[1] - 1 for p in pairs]])
         e = epipole_from_fundamental(F)
-        v = rng.normal(size=6) + np.array([1, 0, 0, 1, 0, 1.0])
-        v /= np.linalg.norm(v)
-        dF, de, dv = rng.normal(size=F.shape), rng.normal(size=e.shape), rng.normal(size=6)
-        w, dw, _ = cv._kruppa_map_tangent(F, dF[..., None], e, de[..., None], v, dv[:, None])
-        def step(*z: np.ndarray) -> np.ndarray:
-            return cv._kruppa_map(z[2], z[0], z[1])[0]
-
-        point, direction = (F, e, v), (dF, de, dv)
+        point: tuple[np.ndarray, ...] = (F / np.linalg.norm(F, axis=(-2, -1), keepdims=True), e)
+        dF, de = rng.normal(size=F.shape), rng.normal(size=e.shape)
+        direction: tuple[np.ndarray, ...] = (dF, de)
+        L, R, dL, dR = cv._kruppa_blocks_tangent(point[0], dF[..., None], e, de[..., None])
     else:
-        from selfcal.images._reconstruct import projective_reconstruction
-
         P_N, _, _ = projective_reconstruction(fundamental_from_points(x[0], x[1]), x, K_N)
-        Pk = P_N[1:]
-        v = rng.normal(size=10) + np.array([1, 0, 0, 1, 0, 1, 0, 0, 0, 1.0])
-        v /= np.linalg.norm(v)
-        dP, dv = rng.normal(size=Pk.shape), rng.normal(size=10)
-        w, dw, _ = cv._quadric_map_tangent(Pk, dP[..., None], v, dv[:, None])
-        def step(*z: np.ndarray) -> np.ndarray:
-            return cv._quadric_map(z[1], z[0])[0]
+        point = (P_N[1:],)
+        dP = rng.normal(size=P_N[1:].shape)
+        direction = (dP,)
+        L, R, dR = cv._quadric_blocks_tangent(P_N[1:], dP[..., None])
+        dL = None
+        _ = quadric_blocks
+    _ = kruppa_blocks
+    v = _solved(method, point)
+    dv = cv.stationary_tangent(v, L, R, dL, dR)[:, 0]
+    def solved(*z: np.ndarray) -> np.ndarray:
+        u = _solved(method, z)
+        return u * np.sign(u @ v)
 
-        point, direction = (Pk, v), (dP, dv)
-    assert np.allclose(w, step(*point), atol=1e-13)
-    assert _rel(dw[:, 0], _central_many(step, point, direction, STEP_H)) < STEP_FD_REL_TOL
+    fd = _central_many(solved, point, direction, STEP_H)
+    # the solution is known up to scale: compare the components orthogonal to v
+    project = np.eye(v.size) - np.outer(v, v)
+    assert _rel(project @ dv, project @ fd) < STEP_FD_REL_TOL
+
+
+def test_a_family_of_solutions_has_no_derivative() -> None:
+    """Control of the implicit derivative: on a fixating capture the scale-free Kruppa
+    equations have a family of solutions (critical for Kruppa with unknown scales, Sturm 2000),
+    the Hessian is singular and the chain refuses to differentiate."""
+    from selfcal._matrices import kruppa_blocks
+    from selfcal._simulate import simulate
+
+    sim = simulate(3, 1, 2, motion="fixating", pairs="all")
+    F = sim.F[0] / np.linalg.norm(sim.F[0], axis=(-2, -1), keepdims=True)
+    e = sim.e[0] / np.linalg.norm(sim.e[0], axis=-1, keepdims=True)
+    L, R = kruppa_blocks(F, e)
+    from selfcal._vech import vech
+
+    v = vech(sim.K @ sim.K.T)
+    v = v / np.linalg.norm(v)
+    _, _, dL, dR = cv._kruppa_blocks_tangent(F, np.ones(F.shape + (1,)), e, np.ones(e.shape + (1,)))
+    with pytest.raises(ValueError, match="family of solutions"):
+        cv.stationary_tangent(v, L, R, dL, dR)
 
 
 def test_rank3_and_parameter_tangents_match_central_differences() -> None:
@@ -236,15 +281,6 @@ def test_chain_jacobian_matches_central_differences(method: str, normalized: boo
     assert _rel(base.jacobian @ direction.reshape(-1), fd) < CHAIN_FD_REL_TOL
 
 
-def test_an_alternation_without_a_fixed_point_is_reported() -> None:
-    """Kruppa in pixel coordinates on this trial: the scales keep drifting (the route stops at
-    its iteration cap, "not converged"), so there is no fixed point and no derivative."""
-    x = _scene_points(0.5)
-    K_N = normalizing_intrinsics(OTHER_RIG.width, OTHER_RIG.height)
-    with pytest.raises(ValueError, match="no fixed point"):
-        cv.parameters_jacobian(x, "kruppa", K_N, normalized=False, pairs=image_pairs(5, "all"))
-
-
 def _covariance(**kw: object) -> np.ndarray:
     x = _scene_points(0.0)
     K_N = kw.pop("K_N", normalizing_intrinsics(OTHER_RIG.width, OTHER_RIG.height))
@@ -259,15 +295,25 @@ def test_covariance_is_invariant_to_rescaling_the_reconstruction() -> None:
     assert _rel(scaled, base) < GAUGE_REL_TOL
 
 
-def test_covariance_of_the_linear_steps_depends_on_frame_and_normalisation() -> None:
-    """The linear steps are not intrinsic estimators: moving the reconstruction to another
-    projective frame (the same geometry) or changing the image normalisation changes the
-    first-order covariance of K by tens of percent, while K itself is unchanged at zero noise.
-    Control: rescaling the cameras (test above) leaves it unchanged to rounding."""
+def test_the_quadric_route_does_not_depend_on_the_reconstructions_frame() -> None:
+    """The scale-free equations do not depend on the projective frame, and the linear step
+    runs in the frame its own solution defines (the plane at infinity at (0, 0, 0, 1), the
+    fourth coordinate balanced): moving the reconstruction to another frame (the same
+    geometry) leaves K's covariance unchanged to rounding."""
     base = _covariance()
-    H = np.eye(4)
-    H[3] = [0.3, -0.2, 0.5, 2.0]
-    assert _rel(_covariance(frame=H), base) > FRAME_EFFECT
-    kruppa = _covariance(method="kruppa")
-    other_KN = _covariance(method="kruppa", K_N=normalizing_intrinsics(1280, 960))
-    assert _rel(other_KN, kruppa) > FRAME_EFFECT
+    for row in ([0.3, -0.2, 0.5, 2.0], [3.0, -2.0, 5.0, 0.1]):
+        H = np.eye(4)
+        H[3] = row
+        assert _rel(_covariance(frame=H), base) < GAUGE_REL_TOL
+
+
+def test_the_image_normalisation_changes_the_linear_steps_covariance() -> None:
+    """The linear steps are not intrinsic estimators: Pollefeys' normalisation of the image
+    weights the equations (row normalisation, the Frobenius angle of the residual), so another
+    image size changes the first-order covariance of K by tens of percent (measured 9 % for
+    Kruppa, 67 % for the quadric), while K itself is unchanged at zero noise. Control: the
+    projective frame and the camera scales (tests above) leave it unchanged to rounding."""
+    for method in ("kruppa", "quadric"):
+        base = _covariance(method=method)
+        other = _covariance(method=method, K_N=normalizing_intrinsics(1280, 960))
+        assert _rel(other, base) > FRAME_EFFECT

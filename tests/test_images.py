@@ -48,7 +48,8 @@ def test_covariance_is_sigma_squared_j_j_transpose_and_batches() -> None:
 
 
 def test_k_is_the_beyond_routes_k() -> None:
-    """The entry point runs the study's linear step unchanged (normalised coordinates)."""
+    """The entry point runs the study's linear step unchanged (normalised coordinates),
+    judged against the same inconsistency of the data."""
     from selfcal.images._linear import quadric_linear
     from selfcal.images._reconstruct import normalizing_intrinsics, projective_reconstruction
     from selfcal.images._twoview import fundamental_from_points
@@ -56,8 +57,10 @@ def test_k_is_the_beyond_routes_k() -> None:
     x = _points(0.5)
     K_N = normalizing_intrinsics(*SIZE)
     P_N, _, _ = projective_reconstruction(fundamental_from_points(x[:, 0], x[:, 1]), x, K_N)
-    expected = K_N @ quadric_linear(P_N, np.eye(3)).K
-    assert np.array_equal(selfcal.calibrate_images(x, "quadric", image_size=SIZE).K, expected)
+    res = selfcal.calibrate_images(x, "quadric", image_size=SIZE)
+    assert np.all(res.valid)
+    expected = K_N @ quadric_linear(P_N, np.eye(3), inconsistency=res.inconsistency).K
+    assert np.array_equal(res.K, expected)
 
 
 def test_refinement_is_offered_without_covariance() -> None:
@@ -99,15 +102,25 @@ def test_rank3_quadric_gives_the_true_intrinsics_on_general_images() -> None:
     assert np.max(np.abs(res.K - K)) < EXACT_REL_TOL * K[0, 0]
 
 
+#: In the linear step's frame (the solution's plane at infinity at (0, 0, 0, 1)) the null vector
+#: of B(s') is a rank-3 Omega* up to the noise: its smallest eigenvalue is of the order of the
+#: relative noise of the equations (~1e-2 here) times C's, so the plain route's rank-3
+#: projection changes the estimator, and its covariance, only at that order (measured: 3e-6
+#: relative for the skew's standard deviation on this capture).
+RANK3_PROJECTION_EFFECT = 1e-2
+
+
 def test_rank3_quadric_has_its_own_covariance_and_refuses_a_refinement() -> None:
-    """Without the rank-3 projection of the plain route the estimator differs, and so does its
-    covariance (the skew's standard deviation by a factor of about three on this capture)."""
+    """Without the rank-3 projection of the plain route the estimator is the final B(s')'s
+    null vector itself; in the linear step's own frame the projection is a correction of the
+    order of the noise, so the two covariances nearly agree."""
     x = _points(0.5)[0]
     rank3 = selfcal.calibrate_images(x, "quadric_rank3", sigma=0.5, image_size=SIZE)
     plain = selfcal.calibrate_images(x, "quadric", sigma=0.5, image_size=SIZE)
     assert rank3.std is not None and plain.std is not None
     assert np.all(np.isfinite(rank3.std)) and np.all(rank3.std > 0)
-    assert abs(rank3.std[2] - plain.std[2]) > 0.5 * plain.std[2]
+    assert not np.array_equal(rank3.std, plain.std)
+    assert np.max(np.abs(rank3.std - plain.std) / plain.std) < RANK3_PROJECTION_EFFECT
     with pytest.raises(ValueError, match="refine"):
         selfcal.calibrate_images(_points(0.5)[0], "quadric_rank3", refine=True, image_size=SIZE)
 
@@ -133,16 +146,18 @@ def _fixating_images(seed: int = 3, n_images: int = 5) -> np.ndarray:
     return np.array(images)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="from images, the scale alternation wanders inside the two-dimensional null space of a"
-    " fixating capture, so the final B(s') is no longer rank-deficient by two and the rank-3"
-    " constraint cannot pick the solution",
-)
 def test_rank3_quadric_resolves_a_fixating_capture_from_images() -> None:
-    res = selfcal.calibrate_images(_fixating_images(), "quadric_rank3", image_size=SIZE)
+    """The scale-free dual-quadric equations of a fixating capture have a one-dimensional
+    family of solutions sharing the true scales, so B(s') at the estimated scales keeps its
+    two-dimensional null space and det Omega* = 0 picks the solution; the plain routes refuse
+    the capture as critical, naming the family."""
+    x = _fixating_images()
+    res = selfcal.calibrate_images(x, "quadric_rank3", image_size=SIZE)
     K = np.asarray(OTHER_RIG.K)
     assert np.max(np.abs(res.K - K)) < EXACT_REL_TOL * K[0, 0]
+    for method in ("kruppa", "quadric"):
+        with pytest.raises(ValueError, match="critical.*family of dimension 1"):
+            selfcal.calibrate_images(x, method, image_size=SIZE)
 
 
 def test_the_fixating_control_is_really_a_fixating_capture() -> None:
@@ -157,11 +172,12 @@ def test_the_fixating_control_is_really_a_fixating_capture() -> None:
     assert np.max(np.abs(K - sim.K)) < EXACT_REL_TOL * sim.K[0, 0]
 
 
-@pytest.mark.parametrize(("method", "message"), [("kruppa", "pure translation"), ("quadric", "degenerate")])
-def test_a_critical_motion_is_reported(method: str, message: str) -> None:
-    """Pure translation (every camera with the same orientation) is critical for both routes
-    (Sturm's classification): every C satisfies the Kruppa equations of such a pair, and the
-    dual-quadric system has a null space of dimension > 1 (no definite conic)."""
+@pytest.mark.parametrize("method", ["kruppa", "quadric", "quadric_rank3"])
+def test_a_critical_motion_is_reported(method: str) -> None:
+    """Pure translation (every camera with the same orientation) is critical for every route
+    (Sturm's classification): every C satisfies the Kruppa equations of such a pair, and every
+    C the dual quadric's with the plane at infinity fixed; the message names the family's
+    dimension (the five of C) and the nearest family of the motion."""
     rng = np.random.default_rng(0)
     X = rng.normal(size=(50, 3)) + [0.0, 0.0, 6.0]
     K = np.asarray(OTHER_RIG.K)
@@ -169,5 +185,5 @@ def test_a_critical_motion_is_reported(method: str, message: str) -> None:
     for t in ([0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0.5], [-1, 0.5, 0.2]):
         p = (X + np.asarray(t, dtype=float)) @ K.T
         images.append(p[:, :2] / p[:, 2:])
-    with pytest.raises(ValueError, match=message):
+    with pytest.raises(ValueError, match="critical.*dimension 5.*nearest motion family pure translation"):
         selfcal.calibrate_images(np.array(images), method, sigma=0.5, image_size=SIZE)

@@ -19,6 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from selfcal._calibrate import intrinsics_from_conic
+from selfcal._geometry import homogeneous
 from selfcal._motions import nearest_motion
 from selfcal._simulate import image_pairs
 from selfcal._vech import unvech
@@ -33,7 +34,11 @@ from selfcal.images._linear import (
     quadric_linear,
 )
 from selfcal.images._metric import metric_reconstruction
-from selfcal.images._reconstruct import normalizing_intrinsics, projective_reconstruction
+from selfcal.images._reconstruct import (
+    normalizing_intrinsics,
+    projective_reconstruction,
+    resection_inconsistency,
+)
 from selfcal.images._refine import refine_kruppa, refine_quadric
 from selfcal.images._twoview import (
     epipolar_inconsistency,
@@ -88,7 +93,8 @@ class ImageCalibration:
     status : ndarray (...) of str
         ``"ok"`` or why there is no K: ``"critical"`` (the scale-free equations' solutions form
         a family), ``"near-critical"`` (the data's noise reaches the gap that separates the
-        solution from such a family), ``"not converged"``, ``"inconsistent"`` (no conic fits the
+        solution from such a family), ``"ambiguous"`` (two distinct conics fit equally well
+        within the noise), ``"not converged"``, ``"inconsistent"`` (no conic fits the
         equations within the data's noise), ``"not definite"`` (the linear step's conic is not
         positive definite), ``"not differentiable"`` (the covariance chain), ``"bundle"`` (the
         bundle adjustment did not converge or does not determine K).
@@ -179,6 +185,12 @@ def _nearest_family(x: NDArray[np.float64], K: NDArray[np.float64]) -> str:
     return f"nearest motion family {nearest['motion'].replace('_', ' ')} (departure {nearest['departure']:.2g} rad)"
 
 
+def _focal(solution: NDArray[np.float64], K_N: NDArray[np.float64], normalized: bool) -> float:
+    """fx (px) of a solution's conic (its first six entries), NaN where it is not definite."""
+    K, ok = intrinsics_from_conic(unvech(solution[:6]))
+    return float((K_N @ K if normalized else K)[0, 0]) if bool(ok) else float("nan")
+
+
 def _refusal(
     method: str, lin: LinearResult, inconsistency: float, x: NDArray[np.float64],
     K_N: NDArray[np.float64], normalized: bool,
@@ -202,6 +214,15 @@ def _refusal(
             f" {NEAR_CRITICAL_MARGIN:g}x the data's inconsistency {inconsistency:.1e}, so the"
             f" noise can make it critical; {family}"
         )
+    if status == "ambiguous":
+        kept = _focal(lin.solution[0], K_N, normalized)
+        rival = _focal(lin.rival[0], K_N, normalized)
+        other = f" (fx {kept:.4g} px and {rival:.4g} px)" if np.isfinite(kept + rival) else ""
+        return (
+            f"x: two {what}s fit the {method} equations within the data's noise: residuals"
+            f" {lin.residual[0]:.3e} and {lin.rival_residual[0]:.3e}{other}; the images cannot"
+            " tell them apart"
+        )
     if status == "not converged":
         return (
             f"x: the scale-free {method} equations did not converge from any start (residual"
@@ -218,6 +239,12 @@ def _refusal(
         f"x: the linear {method} step gave no positive definite conic at the estimated scales"
         f" (residual {lin.residual[0]:.1e}): noise too large for this capture"
     )
+
+
+def _rms(ratios: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Root mean square over the last axis: the data's inconsistency from the per-pair (or
+    per-camera) relative perturbations, the size they give a stack of unit-scaled equations."""
+    return np.asarray(np.sqrt(np.mean(ratios**2, axis=-1)), dtype=np.float64)
 
 
 def _propagated(
@@ -374,8 +401,8 @@ def calibrate_images(
     pairs = image_pairs(n, "all")
     i = [p[0] - 1 for p in pairs]
     j = [p[1] - 1 for p in pairs]
-    inconsistency = np.max(epipolar_inconsistency(flat[:, i], flat[:, j]), axis=-1)
     if method == "kruppa":
+        inconsistency = _rms(epipolar_inconsistency(flat[:, i], flat[:, j]))
         F = fundamental_from_points(flat[:, i], flat[:, j])
         e = epipole_from_fundamental(F)
         if normalized:
@@ -384,8 +411,11 @@ def calibrate_images(
         lin = kruppa_linear(F, e, frame, inconsistency=inconsistency)
     else:
         F12 = fundamental_from_points(flat[:, 0], flat[:, 1])
-        P_N, P_pix, _ = projective_reconstruction(F12, flat, K_N)
+        P_N, P_pix, X = projective_reconstruction(F12, flat, K_N)
         P = P_N if normalized else P_pix
+        x_N = (homogeneous(flat[:, 1:]) @ np.linalg.inv(K_N).T)[..., :2]
+        X_views = np.broadcast_to(X[:, None], x_N.shape[:2] + X.shape[1:])
+        inconsistency = _rms(resection_inconsistency(X_views, x_N))
         lin = quadric_linear(
             P, frame, inconsistency=inconsistency, rank3=method == "quadric_rank3"
         )

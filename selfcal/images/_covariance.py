@@ -55,7 +55,9 @@ from selfcal._validation import EPS
 from selfcal._vech import unvech
 from selfcal.images._linear import (
     cameras_in_frame,
+    conic_congruence,
     kruppa_linear,
+    quadric_congruence,
     quadric_linear,
     rank3_dual_quadric,
 )
@@ -85,9 +87,11 @@ __all__ = [
 NULLITY_TOL = float(np.sqrt(EPS))
 
 #: The bordered Hessian of the scale-free residual (c + 1 square) is singular when its
-#: condition number exceeds 1 / ``HESSIAN_RTOL``: the solutions form a family to rounding (a
-#: critical capture, which the route refuses before), and no derivative exists.
-HESSIAN_RTOL = float(np.sqrt(EPS))
+#: condition number exceeds 1 / ``HESSIAN_RTOL``: the derivative then keeps fewer than three
+#: digits. A family of solutions (a critical capture) is refused by the route before; this
+#: guards the chain itself. In pixel coordinates the residual weights the equations by their
+#: units and the Hessian's condition number reaches ~1e8 on ordinary captures (measured).
+HESSIAN_RTOL = 1024 * EPS
 
 
 # ----------------------------------------------------------------------------- scale-free solution
@@ -122,6 +126,7 @@ def _angle_derivatives(
 def stationary_tangent(
     v: NDArray[np.float64], L: NDArray[np.float64], R: NDArray[np.float64],
     dL: NDArray[np.float64] | None, dR: NDArray[np.float64],
+    congruence: NDArray[np.float64] | None = None,
 ) -> NDArray[np.float64]:
     """Tangent (c, D) of a stationary point v (c,) of the scale-free residual
     ``Phi(v) = sum_k sin^2 angle(W L_k v, W R_k v)``, from the blocks' tangents.
@@ -133,12 +138,24 @@ def stationary_tangent(
     dL : ndarray (m, 6, c, D) or None
         None: L does not depend on the data (the quadric side's ``[I_6 | 0]``).
     dR : ndarray (m, 6, c, D)
+    congruence : ndarray (c, c), optional
+        Solve in the unknowns ``u`` with ``v = T u`` (:func:`selfcal.images._linear.
+        conic_congruence` of ``K_N`` in pixels): the same derivative, from a Hessian whose
+        entries are of one size.
 
     Returns
     -------
     ndarray (c, D)
-        ``dv`` with ``v^T dv = 0``, from ``H dv = -d(grad Phi)`` with the exact Hessian H.
+        ``dv``, from ``H du = -d(grad Phi)`` with the exact Hessian H in u and the gauge
+        ``u^T du = 0``.
     """
+    if congruence is not None:
+        T = congruence
+        u = np.linalg.solve(T, v)
+        dL_u = None if dL is None else np.einsum("kicD,ca->kiaD", dL, T)
+        size = np.linalg.norm(u)
+        du = stationary_tangent(u / size, L @ T, R @ T, dL_u, np.einsum("kicD,ca->kiaD", dR, T))
+        return np.asarray(size * (T @ du), dtype=np.float64)
     A = L * ISO[:, None]
     B = R * ISO[:, None]
     dB = dR * ISO[:, None, None]
@@ -304,7 +321,7 @@ def _frame_tangent(
     db: NDArray[np.float64],
 ) -> NDArray[np.float64]:
     """Tangent (4, 4, D) of :func:`selfcal.images._linear.affine_frame` ``H = [[I, 0], [-b^T,
-    d]]`` from the cameras' tangent and the plane's, ``d^2 = (sum |Q_k|_F^2 / 3) / sum |m_k|^2``
+    d]]`` from the cameras' tangent and the plane's: ``d^2 = mean_k |Q_k|_F^2 / (3 |m_k|^2)``
     with ``Q_k = M_k - m_k b^T``."""
     b = -H[3, :3]
     d = H[3, 3]
@@ -312,12 +329,14 @@ def _frame_tangent(
     dM, dm = dP[1:, :, :3], dP[1:, :, 3]
     Q = M - m[..., None] * b
     dQ = dM - dm[:, :, None, :] * b[None, None, :, None] - m[:, :, None, None] * db[None, None]
-    SQ, Sm = np.sum(Q * Q) / 3, np.sum(m * m)
-    dSQ = 2 * np.einsum("kij,kijD->D", Q, dQ) / 3
-    dSm = 2 * np.einsum("ki,kiD->D", m, dm)
+    SQ, Sm = np.sum(Q * Q, axis=(-2, -1)), np.sum(m * m, axis=-1)
+    ratio = SQ / (3 * Sm)
+    dratio = ratio[:, None] * (
+        2 * np.einsum("kij,kijD->kD", Q, dQ) / SQ[:, None] - 2 * np.einsum("ki,kiD->kD", m, dm) / Sm[:, None]
+    )
     dH = np.zeros((4, 4, dP.shape[-1]))
     dH[3, :3] = -db
-    dH[3, 3] = 0.5 * d * (dSQ / SQ - dSm / Sm)
+    dH[3, 3] = np.mean(dratio, axis=0) / (2 * d)
     return dH
 
 
@@ -364,7 +383,7 @@ def _kruppa_chain(
         solution = kruppa_linear(F[None], e[None], np.eye(3) if normalized else K_N).solution[0]
     v = solution / np.linalg.norm(solution)
     L, R, dL, dR = _kruppa_blocks_tangent(F, dF, e, de)
-    dv = stationary_tangent(v, L, R, dL, dR)
+    dv = stationary_tangent(v, L, R, dL, dR, None if normalized else conic_congruence(K_N))
     w, dw = _linear_step_tangent(v, dv, L, R, dL, dR, "Kruppa")
     return unvech(w), _unvech_tangent(dw)
 
@@ -409,13 +428,14 @@ def _quadric_chain(
     # the original plane's tangent over d (planes map by H^T)
     dP_held = _cameras_in_frame_tangent(P, dP, H, np.zeros((4, 4, D)))
     L, R, dR_held = _quadric_blocks_tangent(P_affine[1:], dP_held[1:])
-    dv_held = stationary_tangent(v, L, R, None, dR_held)
+    T10 = None if normalized else quadric_congruence(K_N)
+    dv_held = stationary_tangent(v, L, R, None, dR_held, T10)
     Omega, dOmega = unvech(v), _unvech_tangent(dv_held)
     db = -H[3, 3] * np.linalg.solve(Omega[:3, :3], dOmega[:3, 3])
     dH = _frame_tangent(P, dP, H, db)
     dP_affine = _cameras_in_frame_tangent(P, dP, H, dH)
     _, _, dR = _quadric_blocks_tangent(P_affine[1:], dP_affine[1:])
-    dv = stationary_tangent(v, L, R, None, dR)
+    dv = stationary_tangent(v, L, R, None, dR, T10)
     w, dw = _linear_step_tangent(v, dv, L, R, None, dR, "dual-quadric")
     if method == "quadric":
         O3, dO3 = _rank3_tangent(unvech(w), _unvech_tangent(dw))

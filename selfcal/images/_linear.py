@@ -31,15 +31,14 @@ the result back, ``C = K_N C_N K_N^T``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from selfcal._calibrate import calibrate_quadric, intrinsics_from_conic
-from selfcal._linalg import row_normalize
-from selfcal._matrices import kruppa_blocks, kruppa_matrix, quadric_blocks, quadric_matrix
+from selfcal._matrices import kruppa_blocks, quadric_blocks
 from selfcal._simulate import image_pairs
 from selfcal._validation import EPS, as_array
 from selfcal._vech import unvech, vech
@@ -74,7 +73,10 @@ __all__ = [
 ]
 
 #: Why a linear step gave no K (``LinearResult.status``), in the order they are judged.
-STATUSES = ("ok", "critical", "near-critical", "not converged", "inconsistent", "not definite")
+STATUSES = (
+    "ok", "critical", "near-critical", "ambiguous", "not converged", "inconsistent",
+    "not definite",
+)
 
 #: Focal lengths of the starts, relative to the prior's (Pollefeys' ``w + h``): a factor 2
 #: apart, they put every focal length from ~0.18 to ~2.8 (w + h) (a 14 mm to a 170 mm lens on a
@@ -101,12 +103,15 @@ POLLEFEYS_WEIGHTS: dict[str, float] = {
 RESIDUAL_FLOOR = float(np.sqrt(EPS))
 
 #: With noise, the solution fits the data when its residual is at most this many times the
-#: data's inconsistency (the largest ``sigma_9 / sigma_8`` of the pairs' Hartley-normalised
-#: eight-point systems, Wedin's relative perturbation of their null vectors, :func:`selfcal.
-#: images.epipolar_inconsistency`). Measured on drawn general captures at 0.1 to 2 px: the
-#: minimum's residual is 0.02 to 1.09 times the inconsistency (99th percentile 1.04), so a
-#: factor 4 leaves margin; a residual far above it is no solution of the equations.
-RESIDUAL_NOISE_FACTOR = 4.0
+#: data's inconsistency: the root mean square of Wedin's relative perturbation of the null
+#: vectors the equations come from, ``sigma_min / sigma_(c-1)`` of the Hartley-normalised
+#: eight-point systems of the pairs (Kruppa, :func:`selfcal.images.epipolar_inconsistency`)
+#: or of the resection systems of cameras 2..n (dual quadric, :func:`selfcal.images.
+#: resection_inconsistency`). Measured on 450 drawn general captures at 0.1 to 2 px: the
+#: minimum's residual is a median 0.53 (Kruppa) and 0.94 (dual quadric) times the
+#: inconsistency, at most 1.48 and 3.15, so a factor 5 leaves margin; a residual far above
+#: it is no solution of the equations.
+RESIDUAL_NOISE_FACTOR = 5.0
 
 #: The scale-free equations' solutions form a family (a critical capture) when singular values
 #: of their Jacobian at the solution fall below this fraction of the largest (columns scaled to
@@ -118,10 +123,20 @@ FAMILY_GAP = float(np.sqrt(EPS))
 #: A capture is near-critical for the scale-free equations when the gap that separates their
 #: solution from a family (the smallest singular value over the largest) is at most this many
 #: times the data's inconsistency: the noise then can close it (Wedin: the solution moves by
-#: ~ inconsistency / gap). Measured on drawn near-critical captures at 0.1 to 2 px: with
-#: inconsistency / gap in [1, 3) the median error of K is 15-34 %, above 3 it is 65-91 %; the
-#: factor 2 is the margin of :data:`selfcal._diagnose.NEAR_CRITICAL_GAP`.
-NEAR_CRITICAL_MARGIN = 2.0
+#: ~ inconsistency / gap). Measured on 1,920 drawn captures per route near the fixating,
+#: orbital and planar families and general ones at 0.1 to 2 px: with inconsistency / gap in
+#: [0.5, 1) the median error of K is 33 % (Kruppa) and 40 % (dual quadric), in [1, 2) 57 % and
+#: 90 %, above 5 96 % and 100 %, against 0.5 % and 0.4 % below 0.03: from a gap as small as
+#: the noise on, K is of the size of its own error.
+NEAR_CRITICAL_MARGIN = 1.0
+
+#: The data cannot choose between two minima of the scale-free residual when the second's
+#: residual is within this fraction of the first's (plus :data:`RESIDUAL_FLOOR`): with noise
+#: the residual of the true solution itself varies by tens of percent from draw to draw (it
+#: is a root mean square over a dozen or so equations). Measured on a converging capture
+#: (every camera looking at the scene, 0.5 px): a near-degenerate conic of focal length 75 px
+#: fits with residual 0.01493, the true one (852 px against 820) with 0.01517.
+AMBIGUITY_RATIO = 0.25
 
 #: Largest |eigenvalue| of a rank-3-enforced Omega* of the wrong sign, relative to the largest,
 #: still accepted as rounding: the eigenvalues of a symmetric 4x4 are accurate to ~4 eps ||.||.
@@ -142,7 +157,9 @@ class LinearResult:
         ``"ok"`` or the first reason of :data:`STATUSES` that there is no K: ``"critical"`` (the
         scale-free equations' solutions form a family: ``family`` > 0, or > 1 for the rank-3
         route), ``"near-critical"`` (their gap is within :data:`NEAR_CRITICAL_MARGIN` of the
-        data's inconsistency), ``"not converged"``, ``"inconsistent"`` (not ``consistent``),
+        data's inconsistency), ``"ambiguous"`` (another minimum of the residual, ``rival``,
+        fits within :data:`AMBIGUITY_RATIO` of it), ``"not converged"``, ``"inconsistent"``
+        (not ``consistent``),
         ``"not definite"`` (C, or on the quadric side the rank-3 Omega*, is not definite).
     family : ndarray (T,) of int
         Dimension of the scale-free equations' family of solutions through the kept one (the
@@ -156,6 +173,10 @@ class LinearResult:
         Iterations of the kept start.
     residual : ndarray (T,)
         The scale-free residual (root mean square sine over the equations) of the kept solution.
+    rival : ndarray (T, c)
+        The best other minimum the starts reached (the route's frame; NaN where there is none).
+    rival_residual : ndarray (T,)
+        Its residual (inf where there is none).
     singular_values : ndarray (T, c - 1)
         Singular values of the scale-free residual's Jacobian there (in normalised
         coordinates), largest first: those at the rounding level count the dimensions of a
@@ -189,6 +210,8 @@ class LinearResult:
     residual: NDArray[np.float64]
     singular_values: NDArray[np.float64]
     solution: NDArray[np.float64]
+    rival: NDArray[np.float64]
+    rival_residual: NDArray[np.float64]
     start: tuple[str, ...]
     matrix: NDArray[np.float64]
     scales: NDArray[np.float64]
@@ -215,6 +238,15 @@ def quadric_congruence(K0: NDArray[np.float64]) -> NDArray[np.float64]:
     G[:3, :3] = K0
     basis = unvech(np.eye(10))
     return np.stack([vech(G @ b @ G.T) for b in basis], axis=-1)
+
+
+def _rows_normalised(blocks: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The stacked blocks (T, m, 6, c) as the matrix (T, 6m, c), every row of unit norm (the
+    paper's row normalisation, :func:`selfcal.row_normalize`); a row that vanishes (a pure
+    translation's Kruppa pair, where the capture is critical and the trial refused) stays 0."""
+    M = blocks.reshape(blocks.shape[0], -1, blocks.shape[-1])
+    norms = np.linalg.norm(M, axis=-1, keepdims=True)
+    return M / np.where(norms > 0, norms, 1.0)
 
 
 def _null_vector(M: NDArray[np.float64], previous: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -248,13 +280,20 @@ def _status(
     top = sv[:, :1]
     family = np.asarray(np.sum(sv <= FAMILY_GAP * top, axis=-1), dtype=np.int64)
     with np.errstate(invalid="ignore", divide="ignore"):
-        gap = np.where(top[:, 0] > 0, sv[:, -1 - allowed] / top[:, 0], 0.0)
+        # the separating singular value: past the allowed family's own directions
+        separating = np.take_along_axis(sv, (sv.shape[-1] - 1 - np.minimum(family, allowed))[:, None], axis=-1)[:, 0]
+        gap = np.where(top[:, 0] > 0, separating / top[:, 0], 0.0)
     noise = np.zeros_like(gap) if inconsistency is None else inconsistency
     status = np.full(sv.shape[0], "ok", dtype=object)
+    # the starts reach different members of an allowed family: that is one solution set
+    ambiguous = (family == 0) & (
+        fit.rival_residual <= (1 + AMBIGUITY_RATIO) * fit.residual + RESIDUAL_FLOOR
+    )
     checks = (
         ("not definite", ~definite),
         ("inconsistent", ~consistent),
         ("not converged", ~fit.converged),
+        ("ambiguous", ambiguous),
         ("near-critical", gap <= NEAR_CRITICAL_MARGIN * noise),
         ("critical", family > allowed),
     )
@@ -306,7 +345,7 @@ def kruppa_linear(F: Any, e: Any, K0: Any, *, inconsistency: Any = None) -> Line
     sv = scale_free_singular_values(fit.v, *kruppa_blocks(F_N, e_N))
     x_fit = fit.v @ T6.T
     s = block_scales(x_fit, L, R)
-    A = row_normalize(kruppa_matrix(F, e, s))
+    A = _rows_normalised(L - s[..., None, None] * R)
     x = _null_vector(A, x_fit)
     K, definite = intrinsics_from_conic(unvech(x))
     noise = _inconsistency(inconsistency, F.shape[0])
@@ -318,7 +357,8 @@ def kruppa_linear(F: Any, e: Any, K0: Any, *, inconsistency: Any = None) -> Line
         K=K, valid=ok, status=status, family=family, converged=fit.converged,
         consistent=consistent,
         iterations=fit.iterations, residual=fit.residual, singular_values=sv,
-        solution=x_fit, start=tuple(f"f={FOCAL_PRIORS[i]:g}" for i in fit.start), matrix=A,
+        solution=x_fit, rival=fit.rival @ T6.T, rival_residual=fit.rival_residual,
+        start=tuple(f"f={FOCAL_PRIORS[i]:g}" for i in fit.start), matrix=A,
         scales=s,
     )
 
@@ -426,8 +466,9 @@ def affine_frame(Omega: NDArray[np.float64], P: NDArray[np.float64]) -> NDArray[
     ``P_k H = [Q_k | d m_k]`` with ``Q_k = M_k - m_k b^T``: the frame where Omega's plane at
     infinity ``(b, 1)`` is ``(0, 0, 0, 1)`` (so ``H^-1 Omega H^-T`` has a vanishing last column
     when Omega has rank 3), its fourth coordinate scaled so that the cameras' last columns have
-    the root-mean-square norm of their other columns (``d^2 sum |m_k|^2 = sum |Q_k|_F^2 / 3``).
-    Both are fixed by Omega, not by the frame the reconstruction came in. Camera 1 stays
+    the root-mean-square norm of their other columns on average (``d^2 = mean_k |Q_k|_F^2 /
+    (3 |m_k|^2)``, which no rescaling of a camera changes). Both are fixed by Omega and the
+    cameras' geometry, not by the frame the reconstruction came in. Camera 1 stays
     ``[I | 0]``. Where C is singular, b = 0.
     """
     C = Omega[..., :3, :3]
@@ -437,9 +478,8 @@ def affine_frame(Omega: NDArray[np.float64], P: NDArray[np.float64]) -> NDArray[
     H = np.broadcast_to(np.eye(4), Omega.shape).copy()
     H[..., 3, :3] = -b
     moved = P[:, 1:] @ H[:, None]
-    columns = np.sum(moved[..., :3] ** 2, axis=(-3, -2, -1)) / 3
-    last = np.sum(moved[..., 3] ** 2, axis=(-2, -1))
-    H[..., 3, 3] = np.sqrt(columns / last)
+    ratio = np.sum(moved[..., :3] ** 2, axis=(-2, -1)) / (3 * np.sum(moved[..., 3] ** 2, axis=-1))
+    H[..., 3, 3] = np.sqrt(np.mean(ratio, axis=-1))
     return H
 
 
@@ -519,14 +559,18 @@ def quadric_linear(
     start = vech(Hinv @ unvech(first.v @ T10.T) @ np.swapaxes(Hinv, -1, -2)) @ np.linalg.inv(T10).T
     Pk = P_affine[:, 1:]
     L, R = quadric_blocks(Pk)
-    fit = fit_scale_free(L @ T10, R @ T10, start[:, None])
+    # one start: the other minima are those the first solve's starts reached
+    fit = replace(
+        fit_scale_free(L @ T10, R @ T10, start[:, None]),
+        rival=first.rival, rival_residual=first.rival_residual,
+    )
     # judged in normalised coordinates (the cameras K0^-1 P_k G of the same frame)
     P_N = np.linalg.inv(K0) @ Pk @ G
     P_N = P_N / np.linalg.norm(P_N, axis=(-2, -1), keepdims=True)
     sv = scale_free_singular_values(fit.v, *quadric_blocks(P_N))
     y_fit = fit.v @ T10.T
     s = block_scales(y_fit, L, R)
-    B = row_normalize(quadric_matrix(Pk, s))
+    B = _rows_normalised(L - s[..., None, None] * R)
     y = _null_vector(B, y_fit)
     O3, psd = rank3_dual_quadric(unvech(y))
     noise = _inconsistency(inconsistency, P.shape[0])
@@ -544,7 +588,8 @@ def quadric_linear(
         K=K, valid=ok, status=status, family=family, converged=fit.converged,
         consistent=consistent,
         iterations=first.iterations + fit.iterations, residual=fit.residual,
-        singular_values=sv, solution=y_fit,
+        singular_values=sv, solution=y_fit, rival=fit.rival @ T10.T,
+        rival_residual=fit.rival_residual,
         start=tuple(names[i] for i in first.start), matrix=B, scales=s,
         omega=H @ O3 @ np.swapaxes(H, -1, -2), frame=H,
     )

@@ -36,6 +36,7 @@ __all__ = [
     "canonical_cameras_from_fundamental",
     "triangulate",
     "resect",
+    "resection_inconsistency",
     "canonicalize",
     "projective_reconstruction",
     "fundamental_from_cameras",
@@ -97,17 +98,17 @@ def triangulate(P: Any, x: Any) -> NDArray[np.float64]:
     return Vt[..., -1, :]
 
 
-def resect(X: Any, x: Any) -> NDArray[np.float64]:
-    """Linear (DLT) camera resection: P (..., 3, 4) of unit Frobenius norm from X (..., N, 4)
-    and x (..., N, 2), N >= 6 (H&Z algorithm 7.1, rows normalised)."""
-    X = as_array(X, "X", (None, 4), allow_object=False)
-    x = as_array(x, "x", (None, 2), allow_object=False)
+def _resection_system(
+    X: NDArray[np.float64], x: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The row-normalised DLT system (..., 2N, 12) of the resection and the projective
+    normalisation N3 (..., 4, 4) of the points it is written in."""
     if X.shape[-2] < 6:
         raise ValueError(f"X: expected at least 6 points for resection but got {X.shape[-2]}")
     # projective normalisation of the points: X = U S W^T, X' = X W S^-1 has orthonormal
     # columns (a point set near the plane X4 = 0 of the frame is otherwise badly scaled)
     _, S, Wt = np.linalg.svd(X, full_matrices=False)
-    if np.any(S[..., -1] <= S[..., :1] * RESECTION_RANK_TOL):
+    if np.any(S[..., -1] <= S[..., 0] * RESECTION_RANK_TOL):
         raise ValueError("X: expected points spanning projective 3-space but they are coplanar")
     N3 = np.swapaxes(Wt, -1, -2) / S[..., None, :]  # (..., 4, 4): X' = X N3
     Xn = X @ N3
@@ -115,10 +116,30 @@ def resect(X: Any, x: Any) -> NDArray[np.float64]:
     r1 = np.concatenate([Xn, zero, -x[..., 0:1] * Xn], axis=-1)
     r2 = np.concatenate([zero, Xn, -x[..., 1:2] * Xn], axis=-1)
     M = np.concatenate([r1, r2], axis=-2)
-    M = M / np.linalg.norm(M, axis=-1, keepdims=True)
+    return M / np.linalg.norm(M, axis=-1, keepdims=True), N3
+
+
+def resect(X: Any, x: Any) -> NDArray[np.float64]:
+    """Linear (DLT) camera resection: P (..., 3, 4) of unit Frobenius norm from X (..., N, 4)
+    and x (..., N, 2), N >= 6 (H&Z algorithm 7.1, rows normalised)."""
+    X = as_array(X, "X", (None, 4), allow_object=False)
+    x = as_array(x, "x", (None, 2), allow_object=False)
+    M, N3 = _resection_system(X, x)
     _, _, Vt = np.linalg.svd(M, full_matrices=False)
     P = Vt[..., -1, :].reshape(X.shape[:-2] + (3, 4)) @ np.swapaxes(N3, -1, -2)
     return P / np.linalg.norm(P, axis=(-2, -1), keepdims=True)
+
+
+def resection_inconsistency(X: Any, x: Any) -> NDArray[np.float64]:
+    """How far a view's points are from any camera of the points X, relative: ``sigma_12 /
+    sigma_11`` (...) of the resection's DLT system (Wedin's relative perturbation of its null
+    vector, the camera; :func:`selfcal.images.epipolar_inconsistency` is the same for F)."""
+    X = as_array(X, "X", (None, 4), allow_object=False)
+    x = as_array(x, "x", (None, 2), allow_object=False)
+    M, _ = _resection_system(X, x)
+    sv = np.linalg.svd(M, compute_uv=False)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.asarray(sv[..., -1] / sv[..., -2], dtype=np.float64)
 
 
 def canonicalize(P: Any, *, normalize: bool = True) -> NDArray[np.float64]:

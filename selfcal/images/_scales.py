@@ -99,6 +99,19 @@ TRUNCATION = 1024 * EPS
 #: iteration met its stop rule.
 RESIDUAL_TIE = float(np.sqrt(EPS))
 
+#: Two starts' solutions farther apart than this (unit conics, Euclidean, up to sign) are two
+#: minima: each iteration stops at its minimum's rounding floor (~1e-13 here), so the same
+#: minimum reached twice agrees far below it.
+DISTINCT_MINIMA = 1e-6
+
+#: A column of the residual's Jacobian whose norm is below this times sqrt(m) (m equations, each
+#: contributing a change of order 1 to its unit-vector residual when v turns by a unit angle)
+#: is a direction in which the residual does not move at all: it is left at its size, not
+#: scaled to unit norm with the others, and counts towards the family of solutions. Measured:
+#: ~1e-13 for the conic's directions on a pure translation (every conic solves it), at least
+#: 0.8 on drawn general captures.
+DEAD_COLUMN = float(np.sqrt(EPS))
+
 #: A step is accepted when it lowers the cost, or raises it by no more than the cost's own
 #: rounding (each residual is a difference of unit vectors, computed to ~eps): at the rounding
 #: floor the cost cannot tell steps apart.
@@ -123,6 +136,11 @@ class ScaleFit:
         Its iterations.
     start : ndarray (T,) of int
         Index of the kept start.
+    rival : ndarray (T, c)
+        The best solution of the other minima the starts reached (NaN when every start reached
+        the kept one, :data:`DISTINCT_MINIMA`).
+    rival_residual : ndarray (T,)
+        Its residual (inf when there is none).
     """
 
     v: NDArray[np.float64]
@@ -130,6 +148,8 @@ class ScaleFit:
     converged: NDArray[np.bool_]
     iterations: NDArray[np.int64]
     start: NDArray[np.int64]
+    rival: NDArray[np.float64]
+    rival_residual: NDArray[np.float64]
 
 
 def _sides(
@@ -300,12 +320,15 @@ def scale_free_singular_values(
 ) -> NDArray[np.float64]:
     """Singular values (T, c - 1), largest first, of the scale-free residual's Jacobian at v
     (T, c) on the tangent space of ``|vech C| = 1``, its columns scaled to unit norm (so that
-    the units of the unknowns do not count): as many at the rounding level as the solutions'
+    the units of the unknowns do not count) but for those in which the residual does not move
+    (:data:`DEAD_COLUMN`), which stay 0: as many at the rounding level as the solutions'
     family has dimensions at a solution (none on a capture that determines it)."""
     _, J = _flat(*scale_free_residuals(v, L, R))
     Jt = np.where(np.isfinite(J), J, 0.0) @ _tangent_basis(v)
     D = np.linalg.norm(Jt, axis=-2, keepdims=True)
-    return np.asarray(np.linalg.svd(Jt / np.where(D > 0, D, 1.0), compute_uv=False), dtype=np.float64)
+    alive = D > DEAD_COLUMN * np.sqrt(L.shape[-3])
+    scaled = np.where(alive, Jt / np.where(alive, D, 1.0), 0.0)
+    return np.asarray(np.linalg.svd(scaled, compute_uv=False), dtype=np.float64)
 
 
 def fit_scale_free(
@@ -340,10 +363,21 @@ def fit_scale_free(
     rows = np.arange(T)
     finite = np.isfinite(cost[rows, best])
     pick = rows * S + best
+    kept = v.reshape(T, S, c)[rows, best]
+    u = v.reshape(T, S, c)
+    apart = np.minimum(
+        np.linalg.norm(u - kept[:, None], axis=-1), np.linalg.norm(u + kept[:, None], axis=-1)
+    )
+    other = np.where(apart > DISTINCT_MINIMA, residual, np.inf)
+    second = np.argmin(other, axis=1)
+    rival_residual = other[rows, second]
+    rival = np.where(np.isfinite(rival_residual)[:, None], u[rows, second], np.nan)
     return ScaleFit(
         v=v[pick],
         residual=np.where(finite, residual[rows, best], np.nan),
         converged=converged[rows, best] & finite,
         iterations=iterations[pick],
         start=best.astype(np.int64),
+        rival=rival,
+        rival_residual=rival_residual,
     )
