@@ -40,6 +40,15 @@ REAL_ROOT_FACTOR = 1024
 PENCIL_SAMPLES = 7
 #: Two unit rank-3 candidates closer than this (Frobenius, up to sign) are one root found twice.
 SAME_ROOT_TOL = float(np.sqrt(EPS))
+#: A candidate is a rank-3 dual quadric only if its third-largest |eigenvalue| exceeds this many
+#: eps times the largest times the condition number of the null space it came from
+#: (sigma_1 / sigma_(c-2) of B): the null vectors, and so the pencil's members, are known only
+#: to ~eps times that. A fixating capture's pencil always holds the rank-1 quadric ``X X^T`` of
+#: the fixation point (every camera sees it at the same pixel), a triple root of the quartic
+#: that rounding can split into real roots with a "definite" C block of focal length ~0
+#: (measured on a 3-image fixating draw: its eigenvalues 1e-11 and 5e-9 of the largest, the true
+#: quadric's third 1.5e-5, with a null-space condition number of 5e6).
+RANK3_EIGENVALUE_FACTOR = 64
 
 
 def intrinsics_from_conic(C: Any) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
@@ -232,12 +241,17 @@ def _definite(C: NDArray[np.float64]) -> NDArray[np.bool_]:
     return np.asarray((w.min(axis=-1) > tol) | (w.max(axis=-1) < -tol), dtype=bool)
 
 
-def rank3_candidates(N1: NDArray[np.float64], N2: NDArray[np.float64]) -> NDArray[np.float64]:
+def rank3_candidates(
+    N1: NDArray[np.float64], N2: NDArray[np.float64], null_space_condition: float = 1.0
+) -> NDArray[np.float64]:
     """The rank-3 members ``N1 + lambda N2`` (or ``N2``, lambda = infinity) of a pencil of
     symmetric 4x4 matrices whose C block is definite, as unit 10-vectors ``vech`` (k, 10).
 
     The roots of ``det(N1 + lambda N2)`` are the generalised eigenvalues of ``(N1, -N2)``;
-    a root is real when its imaginary part is at rounding level of its modulus.
+    a root is real when its imaginary part is at rounding level of its modulus. A member is
+    of rank 3 when its third-largest |eigenvalue| exceeds :data:`RANK3_EIGENVALUE_FACTOR` eps
+    times the largest times ``null_space_condition`` (the condition number of the null space
+    N1, N2 were computed as; 1 for exact members).
     """
     import scipy.linalg
 
@@ -262,7 +276,9 @@ def rank3_candidates(N1: NDArray[np.float64], N2: NDArray[np.float64]) -> NDArra
     for a, b in zip(alpha[real].real, beta[real].real, strict=True):
         Omega = b * N1 + a * N2  # det(N1 + (a/b) N2) = 0, homogeneous: lambda = inf when b = 0
         Omega = Omega / np.linalg.norm(Omega)
-        if _definite(Omega[:3, :3]) and not any(
+        magnitudes = np.sort(np.abs(np.linalg.eigvalsh(Omega)))
+        rank3 = magnitudes[1] > RANK3_EIGENVALUE_FACTOR * EPS * null_space_condition * magnitudes[3]
+        if rank3 and _definite(Omega[:3, :3]) and not any(
             min(np.linalg.norm(Omega - o), np.linalg.norm(Omega + o)) <= SAME_ROOT_TOL for o in out
         ):
             out.append(Omega)
@@ -280,7 +296,7 @@ def _rank3_null_vectors(B: NDArray[np.float64]) -> NDArray[np.float64]:
     for index in np.argwhere(dims == 2).tolist():
         where = tuple(index)
         N1, N2 = unvech(Vt[where + (-1,)]), unvech(Vt[where + (-2,)])
-        found = rank3_candidates(N1, N2)
+        found = rank3_candidates(N1, N2, float(padded[where + (0,)] / padded[where + (cols - 3,)]))
         if found.shape[0] != 1:
             raise ValueError(
                 "B: expected one rank-3 dual quadric with a definite C in the two-dimensional"

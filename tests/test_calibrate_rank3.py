@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 import selfcal
@@ -31,6 +31,9 @@ def _relative_error(K, K_true):
 
 @settings(deadline=None)
 @given(st.integers(3, 6), seeds)
+# a 3-image draw whose pencil also holds the rank-1 quadric of the fixation point, split by
+# rounding into real roots with a "definite" C of focal length ~0.05 px (not of rank 3)
+@example(3, 5281)
 def test_enforce_rank3_recovers_K_for_a_fixating_capture(n, seed):
     sim = selfcal.simulate(n, 3, seed, motion="fixating")
     with pytest.raises(ValueError, match="null space of dimension 2"):
