@@ -226,12 +226,15 @@ def test_a_family_of_solutions_has_no_derivative() -> None:
     from selfcal._simulate import simulate
 
     sim = simulate(3, 1, 2, motion="fixating", pairs="all")
-    F = sim.F[0] / np.linalg.norm(sim.F[0], axis=(-2, -1), keepdims=True)
-    e = sim.e[0] / np.linalg.norm(sim.e[0], axis=-1, keepdims=True)
+    # in the coordinates of K (C = I there), as the route solves them
+    F = sim.K.T @ sim.F[0] @ sim.K
+    e = sim.e[0] @ np.linalg.inv(sim.K).T
+    F = F / np.linalg.norm(F, axis=(-2, -1), keepdims=True)
+    e = e / np.linalg.norm(e, axis=-1, keepdims=True)
     L, R = kruppa_blocks(F, e)
     from selfcal._vech import vech
 
-    v = vech(sim.K @ sim.K.T)
+    v = vech(np.eye(3))
     v = v / np.linalg.norm(v)
     _, _, dL, dR = cv._kruppa_blocks_tangent(F, np.ones(F.shape + (1,)), e, np.ones(e.shape + (1,)))
     with pytest.raises(ValueError, match="family of solutions"):

@@ -6,9 +6,11 @@ from functools import cache
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
 
 import selfcal
 from selfcal.beyond._scene import OTHER_RIG, pixels_with_noise, scene_from_config
+from selfcal.testing import strategies
 
 #: Zero-noise images give K to the rounding of the chain: ~kappa eps relative with kappa of
 #: the eight-point systems and the reconstruction ~1e5 here; 1e-8 relative of f.
@@ -187,3 +189,34 @@ def test_a_critical_motion_is_reported(method: str) -> None:
         images.append(p[:, :2] / p[:, 2:])
     with pytest.raises(ValueError, match="critical.*dimension 5.*nearest motion family pure translation"):
         selfcal.calibrate_images(np.array(images), method, sigma=0.5, image_size=SIZE)
+
+
+#: Zero-noise images give K to the rounding of the chain. Normalised coordinates: measured up
+#: to 2e-12 relative of fx on drawn captures (the eight-point systems and the reconstruction
+#: have condition numbers up to ~1e5, the scale-free equations' Jacobian gaps down to ~1e-3);
+#: 1e-9 leaves three orders. In pixel coordinates the equations' entries span the square of the
+#: image size (~1e6 to 1e7 here), which the residual and the linear step carry as rounding:
+#: measured up to 5e-10 relative of fx; the bound is 1e-9 times that span over 1e6.
+EXACT_TOL_NORMALISED = 1e-9
+
+
+def _exact_tol(normalized: bool, image_size: tuple[float, float]) -> float:
+    span = (image_size[0] + image_size[1]) ** 2
+    return EXACT_TOL_NORMALISED if normalized else EXACT_TOL_NORMALISED * max(1.0, span / 1e6)
+
+
+@pytest.mark.parametrize("normalized", [True, False])
+@pytest.mark.parametrize(("method", "refine"), [("kruppa", False), ("kruppa", True), ("quadric", False), ("quadric", True), ("quadric_rank3", False)])
+@settings(deadline=None, max_examples=15, suppress_health_check=[HealthCheck.too_slow])
+@given(capture=strategies.image_captures())
+def test_every_route_is_exact_at_zero_noise_on_drawn_captures(
+    method: str, refine: bool, normalized: bool, capture: strategies.ImageCapture
+) -> None:
+    """Cameras of one K aimed at distinct points of one cloud (3 to 8 images, random K, every
+    point in front of every camera): no refusal, and the true K to the rounding of the chain."""
+    res = selfcal.calibrate_images(
+        capture.x, method, refine=refine, normalized=normalized, image_size=capture.image_size
+    )
+    assert res.status == "ok"
+    error = np.max(np.abs(res.K - capture.K)) / capture.K[0, 0]
+    assert error <= _exact_tol(normalized, capture.image_size)

@@ -60,6 +60,7 @@ from selfcal.images._linear import (
     quadric_congruence,
     quadric_linear,
     rank3_dual_quadric,
+    vanishing_rows,
 )
 from selfcal.images._scales import ISO
 from selfcal.images._tangents import (
@@ -126,7 +127,6 @@ def _angle_derivatives(
 def stationary_tangent(
     v: NDArray[np.float64], L: NDArray[np.float64], R: NDArray[np.float64],
     dL: NDArray[np.float64] | None, dR: NDArray[np.float64],
-    congruence: NDArray[np.float64] | None = None,
 ) -> NDArray[np.float64]:
     """Tangent (c, D) of a stationary point v (c,) of the scale-free residual
     ``Phi(v) = sum_k sin^2 angle(W L_k v, W R_k v)``, from the blocks' tangents.
@@ -138,24 +138,13 @@ def stationary_tangent(
     dL : ndarray (m, 6, c, D) or None
         None: L does not depend on the data (the quadric side's ``[I_6 | 0]``).
     dR : ndarray (m, 6, c, D)
-    congruence : ndarray (c, c), optional
-        Solve in the unknowns ``u`` with ``v = T u`` (:func:`selfcal.images._linear.
-        conic_congruence` of ``K_N`` in pixels): the same derivative, from a Hessian whose
-        entries are of one size.
 
     Returns
     -------
     ndarray (c, D)
-        ``dv``, from ``H du = -d(grad Phi)`` with the exact Hessian H in u and the gauge
-        ``u^T du = 0``.
+        ``dv``, from ``H dv = -d(grad Phi)`` with the exact Hessian H and the gauge
+        ``v^T dv = 0``.
     """
-    if congruence is not None:
-        T = congruence
-        u = np.linalg.solve(T, v)
-        dL_u = None if dL is None else np.einsum("kicD,ca->kiaD", dL, T)
-        size = np.linalg.norm(u)
-        du = stationary_tangent(u / size, L @ T, R @ T, dL_u, np.einsum("kicD,ca->kiaD", dR, T))
-        return np.asarray(size * (T @ du), dtype=np.float64)
     A = L * ISO[:, None]
     B = R * ISO[:, None]
     dB = dR * ISO[:, None, None]
@@ -172,10 +161,15 @@ def stationary_tangent(
         da = np.einsum("kicD,c->kiD", dA, v)
         G = G + np.einsum("kicD,ki->cD", dA, fa)
         G = G + np.einsum("kic,kij,kjD->cD", A, faa, da) + np.einsum("kic,kij,kjD->cD", B, fba, da)
+    # Jacobi scaling (D^-1 H D^-1, D = sqrt |diag H|): the unknowns' units (the quadric's
+    # fourth coordinate, pixels) do not then count in the condition number
     c = v.size
+    D = np.sqrt(np.abs(np.diag(H)))
+    D = np.where(D > 0, D, 1.0)
     bordered = np.zeros((c + 1, c + 1))
-    bordered[:c, :c] = H
-    bordered[:c, c] = bordered[c, :c] = v / np.linalg.norm(v)
+    bordered[:c, :c] = H / np.outer(D, D)
+    border = v / D
+    bordered[:c, c] = bordered[c, :c] = border / np.linalg.norm(border)
     sv = np.linalg.svd(bordered, compute_uv=False)
     if sv[-1] <= HESSIAN_RTOL * sv[0]:
         raise ValueError(
@@ -183,8 +177,8 @@ def stationary_tangent(
             f" the residual's Hessian is singular there (condition number {sv[0] / sv[-1]:.1e}):"
             " a family of solutions (critical configuration), nothing to differentiate"
         )
-    rhs = np.concatenate([-G, np.zeros((1, G.shape[-1]))], axis=0)
-    return np.asarray(np.linalg.solve(bordered, rhs)[:c], dtype=np.float64)
+    rhs = np.concatenate([-G / D[:, None], np.zeros((1, G.shape[-1]))], axis=0)
+    return np.asarray(np.linalg.solve(bordered, rhs)[:c] / D[:, None], dtype=np.float64)
 
 
 def _check_nullity(sv: NDArray[np.float64], side: str) -> None:
@@ -231,7 +225,12 @@ def _linear_step_tangent(
     dblocks = -s[:, None, None, None] * dR - ds[:, None, None, :] * R[..., None]
     if dL is not None:
         dblocks = dblocks + dL
+    # a vanishing row carries no equation (selfcal.images._linear.vanishing_rows)
+    gone = vanishing_rows(L[None], R[None], s[None])[0]
+    blocks = np.where(gone[..., None], 0.0, blocks)
+    dblocks = np.where(gone[..., None, None], 0.0, dblocks)
     M, dM = _rows_unit_tangent(blocks.reshape(6 * m, c), dblocks.reshape(6 * m, c, D))
+    M, dM = np.where(np.isfinite(M), M, 0.0), np.where(np.isfinite(dM), dM, 0.0)
     w, dw, sv = null_vector_tangent(M, dM)
     _check_nullity(sv, side)
     sign = 1.0 if w @ v >= 0 else -1.0
@@ -342,12 +341,16 @@ def _frame_tangent(
 
 def _cameras_in_frame_tangent(
     P: NDArray[np.float64], dP: NDArray[np.float64], H: NDArray[np.float64], dH: NDArray[np.float64]
-) -> NDArray[np.float64]:
-    """Tangent of :func:`selfcal.images._linear.cameras_in_frame` for one trial (n, 3, 4, D)."""
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """:func:`selfcal.images._linear.cameras_in_frame` for one trial (n, 3, 4) and its
+    tangent (n, 3, 4, D)."""
     moved = P @ H
     dmoved = np.einsum("kabD,bc->kacD", dP, H) + np.einsum("kab,bcD->kacD", P, dH)
-    _, dout = _unit_tangent(moved[1:], dmoved[1:], (-2, -1))
-    return np.concatenate([np.zeros((1,) + dout.shape[1:]), dout], axis=0)
+    out, dout = _unit_tangent(moved[1:], dmoved[1:], (-2, -1))
+    return (
+        np.concatenate([np.eye(3, 4)[None], out], axis=0),
+        np.concatenate([np.zeros((1,) + dout.shape[1:]), dout], axis=0),
+    )
 
 
 def _kruppa_chain(
@@ -379,12 +382,21 @@ def _kruppa_chain(
         de = np.einsum("ab,kbD->kaD", Kinv, de)
     F, dF = _unit_tangent(F, dF, (-2, -1))
     e, de = _unit_tangent(e, de, (-1,))
+    # F, e in the route's frame: normalised coordinates, or pixels
+    # stage 1 in normalised coordinates whatever the route's frame (selfcal.images._linear)
+    K0 = np.eye(3) if normalized else K_N
+    Kinv = np.linalg.inv(K0)
+    F_N, dF_N = _unit_tangent(K0.T @ F @ K0, np.einsum("ba,kbcD,cd->kadD", K0, dF, K0), (-2, -1))
+    e_N, de_N = _unit_tangent(e @ Kinv.T, np.einsum("ab,kbD->kaD", Kinv, de), (-1,))
+    T6 = conic_congruence(K0)
     if solution is None:
-        solution = kruppa_linear(F[None], e[None], np.eye(3) if normalized else K_N).solution[0]
-    v = solution / np.linalg.norm(solution)
+        solution = kruppa_linear(F[None], e[None], K0).solution[0]
+    v_N = np.linalg.solve(T6, solution)
+    v_N = v_N / np.linalg.norm(v_N)
+    L_N, R_N, dL_N, dR_N = _kruppa_blocks_tangent(F_N, dF_N, e_N, de_N)
+    dv_N = stationary_tangent(v_N, L_N, R_N, dL_N, dR_N)
     L, R, dL, dR = _kruppa_blocks_tangent(F, dF, e, de)
-    dv = stationary_tangent(v, L, R, dL, dR, None if normalized else conic_congruence(K_N))
-    w, dw = _linear_step_tangent(v, dv, L, R, dL, dR, "Kruppa")
+    w, dw = _linear_step_tangent(T6 @ v_N, T6 @ dv_N, L, R, dL, dR, "Kruppa")
     return unvech(w), _unvech_tangent(dw)
 
 
@@ -419,24 +431,39 @@ def _quadric_chain(
         dP[1:] = dP[1:] * scales[:, None, None, None]
     # the route's solution and frame on this reconstruction (the sign of a resected camera 1
     # picks one of two frames related by diag(1, 1, 1, -1); K does not depend on it)
-    lin = quadric_linear(P[None], np.eye(3) if normalized else K_N)
+    K0 = np.eye(3) if normalized else K_N
+    G = np.eye(4)
+    G[:3, :3] = K0
+    Ginv = np.linalg.inv(G)
+    lin = quadric_linear(P[None], K0)
     assert lin.frame is not None
     H = lin.frame[0]
-    P_affine = cameras_in_frame(P[None], H[None])[0]
-    v = lin.solution[0] / np.linalg.norm(lin.solution[0])
+    H_int = Ginv @ H @ G
+    # stage 1 in normalised coordinates: the cameras K0^-1 P G, scaled to unit norm
+    P_int, dP_int = _cameras_in_frame_tangent(
+        np.linalg.inv(K0) @ P @ G, np.einsum("ab,kbcD,cd->kadD", np.linalg.inv(K0), dP, G),
+        np.eye(4), np.zeros((4, 4, D)),
+    )
+    P_affine = cameras_in_frame(P_int[None], H_int[None])[0]
+    v = np.linalg.solve(quadric_congruence(K0), lin.solution[0])
+    v = v / np.linalg.norm(v)
     # the solution's plane at infinity in the affine frame is 0; with H held, its tangent is
     # the original plane's tangent over d (planes map by H^T)
-    dP_held = _cameras_in_frame_tangent(P, dP, H, np.zeros((4, 4, D)))
+    _, dP_held = _cameras_in_frame_tangent(P_int, dP_int, H_int, np.zeros((4, 4, D)))
     L, R, dR_held = _quadric_blocks_tangent(P_affine[1:], dP_held[1:])
-    T10 = None if normalized else quadric_congruence(K_N)
-    dv_held = stationary_tangent(v, L, R, None, dR_held, T10)
+    dv_held = stationary_tangent(v, L, R, None, dR_held)
     Omega, dOmega = unvech(v), _unvech_tangent(dv_held)
-    db = -H[3, 3] * np.linalg.solve(Omega[:3, :3], dOmega[:3, 3])
-    dH = _frame_tangent(P, dP, H, db)
-    dP_affine = _cameras_in_frame_tangent(P, dP, H, dH)
+    db = -H_int[3, 3] * np.linalg.solve(Omega[:3, :3], dOmega[:3, 3])
+    dH_int = _frame_tangent(P_int, dP_int, H_int, db)
+    _, dP_affine = _cameras_in_frame_tangent(P_int, dP_int, H_int, dH_int)
     _, _, dR = _quadric_blocks_tangent(P_affine[1:], dP_affine[1:])
-    dv = stationary_tangent(v, L, R, None, dR, T10)
-    w, dw = _linear_step_tangent(v, dv, L, R, None, dR, "dual-quadric")
+    dv = stationary_tangent(v, L, R, None, dR)
+    # the linear step in the route's frame G H G^-1 (selfcal.images._linear.quadric_linear)
+    dH = np.einsum("ab,bcD,cd->adD", G, dH_int, Ginv)
+    P_route, dP_route = _cameras_in_frame_tangent(P, dP, H, dH)
+    L, R, dR = _quadric_blocks_tangent(P_route[1:], dP_route[1:])
+    T10 = quadric_congruence(K0)
+    w, dw = _linear_step_tangent(T10 @ v, T10 @ dv, L, R, None, dR, "dual-quadric")
     if method == "quadric":
         O3, dO3 = _rank3_tangent(unvech(w), _unvech_tangent(dw))
     else:

@@ -38,7 +38,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from selfcal._calibrate import calibrate_quadric, intrinsics_from_conic
-from selfcal._matrices import kruppa_blocks, quadric_blocks
+from selfcal._matrices import PURE_TRANSLATION_TOL, kruppa_blocks, quadric_blocks
 from selfcal._simulate import image_pairs
 from selfcal._validation import EPS, as_array
 from selfcal._vech import unvech, vech
@@ -60,6 +60,7 @@ __all__ = [
     "intrinsics_error",
     "plane_from_dual_quadric",
     "conic_congruence",
+    "vanishing_rows",
     "affine_frame",
     "cameras_in_frame",
     "quadric_congruence",
@@ -240,10 +241,29 @@ def quadric_congruence(K0: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.stack([vech(G @ b @ G.T) for b in basis], axis=-1)
 
 
-def _rows_normalised(blocks: NDArray[np.float64]) -> NDArray[np.float64]:
-    """The stacked blocks (T, m, 6, c) as the matrix (T, 6m, c), every row of unit norm (the
-    paper's row normalisation, :func:`selfcal.row_normalize`); a row that vanishes (a pure
-    translation's Kruppa pair, where the capture is critical and the trial refused) stays 0."""
+def vanishing_rows(
+    L: NDArray[np.float64], R: NDArray[np.float64], s: NDArray[np.float64]
+) -> NDArray[np.bool_]:
+    """Whether each row of every block ``L_k - s_k R_k`` (T, m, 6) vanishes to rounding: its
+    norm at most :data:`selfcal._matrices.PURE_TRANSLATION_TOL` of the size of the block's
+    two terms (``max |L_k| + |s_k| max |R_k|``; a row's own terms may be rounding too). Such a row holds for every C and carries no equation: a pure
+    translation's Kruppa pair (``F = [e']_x``) vanishes whole, an epipole along a coordinate
+    axis empties three rows of its block. Its entries are rounding, which row normalisation
+    would blow up to a unit row of noise."""
+    size = np.abs(L).max(axis=(-2, -1)) + np.abs(s) * np.abs(R).max(axis=(-2, -1))
+    rows = np.linalg.norm(L - s[..., None, None] * R, axis=-1)
+    size = size[..., None]
+    return np.asarray(rows <= PURE_TRANSLATION_TOL * size, dtype=bool)
+
+
+def _rows_normalised(
+    L: NDArray[np.float64], R: NDArray[np.float64], s: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """The stacked blocks ``L_k - s_k R_k`` (T, m, 6, c) as the matrix (T, 6m, c), every row
+    of unit norm (the paper's row normalisation, :func:`selfcal.row_normalize`); a vanishing
+    row (:func:`vanishing_rows`) is 0."""
+    blocks = L - s[..., None, None] * R
+    blocks = np.where(vanishing_rows(L, R, s)[..., None], 0.0, blocks)
     M = blocks.reshape(blocks.shape[0], -1, blocks.shape[-1])
     norms = np.linalg.norm(M, axis=-1, keepdims=True)
     return M / np.where(norms > 0, norms, 1.0)
@@ -302,16 +322,15 @@ def _status(
     return status.astype(str), family
 
 
-def _kruppa_fit(
-    F: NDArray[np.float64], e: NDArray[np.float64], K0: NDArray[np.float64]
-) -> tuple[ScaleFit, NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-    """Stage 1 for unit F (T, m, 3, 3), e (T, m, 3): the fit in the coordinates of ``K0``
-    (conic ``K0 C K0^T`` in the route's frame), the congruence and the blocks L, R."""
-    L, R = kruppa_blocks(F, e)
-    T6 = conic_congruence(K0)
+def _kruppa_fit(F_N: NDArray[np.float64], e_N: NDArray[np.float64]) -> ScaleFit:
+    """Stage 1 for unit F (T, m, 3, 3), e (T, m, 3) in normalised coordinates."""
     starts = np.stack([vech(np.diag([f * f, f * f, 1.0])) for f in FOCAL_PRIORS])
-    starts = np.broadcast_to(starts, (F.shape[0],) + starts.shape)
-    return fit_scale_free(L @ T6, R @ T6, starts), T6, L, R
+    starts = np.broadcast_to(starts, (F_N.shape[0],) + starts.shape)
+    return fit_scale_free(*kruppa_blocks(F_N, e_N), starts)
+
+
+def _unit(a: NDArray[np.float64], axes: tuple[int, ...]) -> NDArray[np.float64]:
+    return a / np.linalg.norm(a, axis=axes, keepdims=True)
 
 
 def kruppa_linear(F: Any, e: Any, K0: Any, *, inconsistency: Any = None) -> LinearResult:
@@ -334,18 +353,19 @@ def kruppa_linear(F: Any, e: Any, K0: Any, *, inconsistency: Any = None) -> Line
     F = as_array(F, "F", (None, None, 3, 3), allow_object=False)
     e = as_array(e, "e", (None, None, 3), allow_object=False)
     K0 = as_array(K0, "K0", (3, 3), allow_object=False)
-    F = F / np.linalg.norm(F, axis=(-2, -1), keepdims=True)
-    e = e / np.linalg.norm(e, axis=-1, keepdims=True)
-    fit, T6, L, R = _kruppa_fit(F, e, K0)
-    # judged in normalised coordinates, where the rows are of one size (as selfcal.diagnose)
-    K0inv = np.linalg.inv(K0)
-    F_N, e_N = K0.T @ F @ K0, e @ K0inv.T
-    F_N = F_N / np.linalg.norm(F_N, axis=(-2, -1), keepdims=True)
-    e_N = e_N / np.linalg.norm(e_N, axis=-1, keepdims=True)
+    F = _unit(F, (-2, -1))
+    e = _unit(e, (-1,))
+    # stage 1 in normalised coordinates, whatever the route's frame (their residual weighs the
+    # equations alike), judged there too (as selfcal.diagnose)
+    F_N = _unit(K0.T @ F @ K0, (-2, -1))
+    e_N = _unit(e @ np.linalg.inv(K0).T, (-1,))
+    fit = _kruppa_fit(F_N, e_N)
     sv = scale_free_singular_values(fit.v, *kruppa_blocks(F_N, e_N))
+    T6 = conic_congruence(K0)
+    L, R = kruppa_blocks(F, e)
     x_fit = fit.v @ T6.T
     s = block_scales(x_fit, L, R)
-    A = _rows_normalised(L - s[..., None, None] * R)
+    A = _rows_normalised(L, R, s)
     x = _null_vector(A, x_fit)
     K, definite = intrinsics_from_conic(unvech(x))
     noise = _inconsistency(inconsistency, F.shape[0])
@@ -453,7 +473,7 @@ def _quadric_starts(P_int: NDArray[np.float64]) -> tuple[NDArray[np.float64], tu
     i = [p[0] - 1 for p in pairs]
     j = [p[1] - 1 for p in pairs]
     F, e = fundamental_from_cameras(P_int[:, i], P_int[:, j])
-    kruppa, _, _, _ = _kruppa_fit(F, e, np.eye(3))
+    kruppa = _kruppa_fit(F, e)
     starts.append(dual_quadric_from_conic(P_int, unvech(kruppa.v)))
     names = tuple(f"f={f:g}" for f in FOCAL_PRIORS) + ("kruppa",)
     return np.stack(starts, axis=1), names
@@ -547,30 +567,32 @@ def quadric_linear(
     if not np.array_equal(P[:, 0], np.broadcast_to(np.eye(3, 4), P[:, 0].shape)):
         raise ValueError("P: expected camera 1 = [I | 0] (the frame of eq. (3)) but it is not")
     K0 = as_array(K0, "K0", (3, 3), allow_object=False)
-    T10 = quadric_congruence(K0)
+    # stage 1 in normalised coordinates (the cameras K0^-1 P_k G of the same frame, G =
+    # diag(K0, 1)), whatever the route's frame, judged there too
     G = np.eye(4)
     G[:3, :3] = K0
-    starts, names = _quadric_starts(np.linalg.inv(K0) @ P @ G)
-    L, R = quadric_blocks(P[:, 1:])
-    first = fit_scale_free(L @ T10, R @ T10, starts)
-    H = affine_frame(unvech(first.v @ T10.T), P)
-    P_affine = cameras_in_frame(P, H)
-    Hinv = np.linalg.inv(H)
-    start = vech(Hinv @ unvech(first.v @ T10.T) @ np.swapaxes(Hinv, -1, -2)) @ np.linalg.inv(T10).T
-    Pk = P_affine[:, 1:]
-    L, R = quadric_blocks(Pk)
+    P_int = cameras_in_frame(np.linalg.inv(K0) @ P @ G, np.broadcast_to(np.eye(4), (P.shape[0], 4, 4)))
+    starts, names = _quadric_starts(P_int)
+    first = fit_scale_free(*quadric_blocks(P_int[:, 1:]), starts)
+    H_int = affine_frame(unvech(first.v), P_int)
+    P_int = cameras_in_frame(P_int, H_int)
+    Hinv = np.linalg.inv(H_int)
+    start = vech(Hinv @ unvech(first.v) @ np.swapaxes(Hinv, -1, -2))
+    L_N, R_N = quadric_blocks(P_int[:, 1:])
     # one start: the other minima are those the first solve's starts reached
     fit = replace(
-        fit_scale_free(L @ T10, R @ T10, start[:, None]),
+        fit_scale_free(L_N, R_N, start[:, None]),
         rival=first.rival, rival_residual=first.rival_residual,
     )
-    # judged in normalised coordinates (the cameras K0^-1 P_k G of the same frame)
-    P_N = np.linalg.inv(K0) @ Pk @ G
-    P_N = P_N / np.linalg.norm(P_N, axis=(-2, -1), keepdims=True)
-    sv = scale_free_singular_values(fit.v, *quadric_blocks(P_N))
+    sv = scale_free_singular_values(fit.v, L_N, R_N)
+    # the linear step in the route's frame: the same affine frame there, G H G^-1
+    H = G @ H_int @ np.linalg.inv(G)
+    Pk = cameras_in_frame(P, H)[:, 1:]
+    L, R = quadric_blocks(Pk)
+    T10 = quadric_congruence(K0)
     y_fit = fit.v @ T10.T
     s = block_scales(y_fit, L, R)
-    B = _rows_normalised(L - s[..., None, None] * R)
+    B = _rows_normalised(L, R, s)
     y = _null_vector(B, y_fit)
     O3, psd = rank3_dual_quadric(unvech(y))
     noise = _inconsistency(inconsistency, P.shape[0])
@@ -588,7 +610,7 @@ def quadric_linear(
         K=K, valid=ok, status=status, family=family, converged=fit.converged,
         consistent=consistent,
         iterations=first.iterations + fit.iterations, residual=fit.residual,
-        singular_values=sv, solution=y_fit, rival=fit.rival @ T10.T,
+        singular_values=sv, solution=y_fit, rival=first.rival @ T10.T,
         rival_residual=fit.rival_residual,
         start=tuple(names[i] for i in first.start), matrix=B, scales=s,
         omega=H @ O3 @ np.swapaxes(H, -1, -2), frame=H,

@@ -222,7 +222,9 @@ def projective_reconstruction(
     P = K_N @ P_N @ T
     norms = np.linalg.norm(P, axis=(-2, -1), keepdims=True)
     norms[..., 0, :, :] = 1.0
-    return P_N, P / norms, X
+    P = P / norms
+    P[..., 0, :, :] = np.eye(3, 4)  # K_N [I | 0] diag(K_N^-1, 1), exactly
+    return P_N, P, X
 
 
 def fundamental_from_cameras(P_i: Any, P_j: Any) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

@@ -37,6 +37,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from selfcal._validation import EPS
+from selfcal._vech import unvech
 
 __all__ = [
     "ScaleFit",
@@ -112,6 +113,15 @@ DISTINCT_MINIMA = 1e-6
 #: 0.8 on drawn general captures.
 DEAD_COLUMN = float(np.sqrt(EPS))
 
+#: A solution whose conic C has eigenvalues of one sign but more than this factor apart (in
+#: normalised coordinates) is no camera's: the conic of a camera of focal length f (in units
+#: of the image size) has eigenvalues ~f^2, f^2 and 1, so this is f < 1e-3, a field of view
+#: above 179.8 degrees. It is the rank-1 conic ``p p^T`` of a point, which solves the
+#: equations when every optical axis passes through one point (all cameras see it at their
+#: principal point): measured residual 6e-17 on such a draw, below the true conic's. Such a
+#: minimum is neither kept nor counted as a rival.
+DEGENERATE_CONIC = 1e-6
+
 #: A step is accepted when it lowers the cost, or raises it by no more than the cost's own
 #: rounding (each residual is a difference of unit vectors, computed to ~eps): at the rounding
 #: floor the cost cannot tell steps apart.
@@ -137,8 +147,8 @@ class ScaleFit:
     start : ndarray (T,) of int
         Index of the kept start.
     rival : ndarray (T, c)
-        The best solution of the other minima the starts reached (NaN when every start reached
-        the kept one, :data:`DISTINCT_MINIMA`).
+        The best of the other minima the starts' iterations stopped at (NaN when every start
+        that met its stop rule reached the kept one, :data:`DISTINCT_MINIMA`).
     rival_residual : ndarray (T,)
         Its residual (inf when there is none).
     """
@@ -331,6 +341,15 @@ def scale_free_singular_values(
     return np.asarray(np.linalg.svd(scaled, compute_uv=False), dtype=np.float64)
 
 
+def _degenerate(v: NDArray[np.float64]) -> NDArray[np.bool_]:
+    """Whether the conic ``v[CONIC]`` of every solution (P, c) is degenerate
+    (:data:`DEGENERATE_CONIC`)."""
+    w = np.linalg.eigvalsh(unvech(v[..., CONIC]))
+    magnitude = np.abs(w)
+    one_sign = (w.min(axis=-1) > 0) | (w.max(axis=-1) < 0)
+    return np.asarray(one_sign & (magnitude.min(axis=-1) < DEGENERATE_CONIC * magnitude.max(axis=-1)), dtype=bool)
+
+
 def fit_scale_free(
     L: NDArray[np.float64], R: NDArray[np.float64], starts: NDArray[np.float64]
 ) -> ScaleFit:
@@ -347,7 +366,8 @@ def fit_scale_free(
     -------
     ScaleFit
         The start of least residual after its iteration (of those within
-        :data:`RESIDUAL_TIE` of it, the first whose iteration met its stop rule).
+        :data:`RESIDUAL_TIE` of it, the first whose iteration met its stop rule), a degenerate
+        conic (:data:`DEGENERATE_CONIC`) never.
     """
     T, S, c = starts.shape
     m = L.shape[-3]
@@ -356,19 +376,21 @@ def fit_scale_free(
     v, cost, converged, iterations = _levenberg_marquardt(Lp, Rp, starts.reshape(T * S, c))
     cost = cost.reshape(T, S)
     residual = np.sqrt(cost / m)
+    residual = np.where(_degenerate(v).reshape(T, S), np.inf, residual)
     converged = converged.reshape(T, S)
     # the first converged start among those within RESIDUAL_TIE of the lowest, else the lowest
     good = converged & (residual <= np.min(residual, axis=1, keepdims=True) + RESIDUAL_TIE)
     best = np.where(np.any(good, axis=1), np.argmax(good, axis=1), np.argmin(residual, axis=1))
     rows = np.arange(T)
-    finite = np.isfinite(cost[rows, best])
+    finite = np.isfinite(residual[rows, best])
     pick = rows * S + best
     kept = v.reshape(T, S, c)[rows, best]
     u = v.reshape(T, S, c)
     apart = np.minimum(
         np.linalg.norm(u - kept[:, None], axis=-1), np.linalg.norm(u + kept[:, None], axis=-1)
     )
-    other = np.where(apart > DISTINCT_MINIMA, residual, np.inf)
+    # a rival is another minimum: a start whose iteration stopped at a stationary point
+    other = np.where((apart > DISTINCT_MINIMA) & converged, residual, np.inf)
     second = np.argmin(other, axis=1)
     rival_residual = other[rows, second]
     rival = np.where(np.isfinite(rival_residual)[:, None], u[rows, second], np.nan)

@@ -16,7 +16,8 @@ the Cayley transform of a rational vector (exactly orthogonal, det +1; axis ``w 
 ``2 atan |w|``). :func:`to_mpf` and :func:`to_fmpq` convert an object array of Rationals to mpmath
 / python-flint numbers. They live in :mod:`selfcal.testing._rational` and the objects both kinds
 draw (:class:`Motion`, :class:`Scene`, :class:`FundamentalPair`, :class:`ProjectiveCamera`) in
-:mod:`selfcal.testing._drawn`; this module exposes them all.
+:mod:`selfcal.testing._drawn`; image captures (the pixels of one point cloud in cameras of one
+K, :func:`image_captures`) in :mod:`selfcal.testing._captures`; this module exposes them all.
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ from hypothesis import strategies as st
 from numpy.typing import NDArray
 
 from selfcal._simulate import PAPER_A, PAPER_D, simulation_from_motion
+from selfcal.testing._captures import ImageCapture, image_captures
 from selfcal.testing._drawn import FundamentalPair, Motion, ProjectiveCamera, Scene
 from selfcal.testing._rational import RATIONAL_IMAGE_COUNTS as RATIONAL_IMAGE_COUNTS
 from selfcal.testing._rational import (
@@ -58,6 +60,8 @@ from selfcal.testing._rational import (
 )
 
 __all__ = [
+    "ImageCapture",
+    "image_captures",
     "MOTION_FAMILIES",
     "family_simulations",
     "FundamentalPair",
