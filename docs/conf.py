@@ -20,6 +20,7 @@ release = version = selfcal.__version__
 NAMESPACES = (
     "selfcal",
     "selfcal.geometry",
+    "selfcal.images",
     "selfcal.exact",
     "selfcal.precise",
     "selfcal.audit",

@@ -61,10 +61,10 @@ def test_ratio_interval_is_chi_square() -> None:
     assert hi - lo == pytest.approx(2 * 1.96 / np.sqrt(2 * ac.VALIDATION_DRAWS), rel=0.05)
 
 
-def test_zero_noise_misses_are_told_apart_by_size() -> None:
+def test_a_zero_noise_fx_is_exact_or_wrong() -> None:
     assert ac.zero_noise_class(1200.0 * (1 + 1e-9), 1200.0) == "exact"
-    assert ac.zero_noise_class(1200.0 * 1.005, 1200.0) == "short"
-    assert ac.zero_noise_class(1582.6, 1200.0) == "far"
+    assert ac.zero_noise_class(1200.0 * (1 + 2 * ac.ZERO_NOISE_TOL), 1200.0) == "wrong"
+    assert ac.zero_noise_class(1582.6, 1200.0) == "wrong"
     assert ac.zero_noise_class(float("nan"), 1200.0) is None
 
 

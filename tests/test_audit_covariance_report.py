@@ -60,7 +60,7 @@ def test_every_share_carries_its_interval_and_the_report_reads_the_data() -> Non
             assert row["low"] <= row["within"] / row["judged"] <= row["high"]
     for row in summary["zero_noise"].values():
         if row["judged"]:
-            assert row["far_low"] <= row["far"] / row["judged"] <= row["far_high"]
+            assert row["wrong_low"] <= row["wrong"] / row["judged"] <= row["wrong_high"]
     text = cr.covariance_markdown(summary, data, "rho 0.47")
     assert f"{a['agree']} of {a['trials']} geometries" in text
     assert "B1's condition-number rho: rho 0.47" in text
@@ -92,14 +92,14 @@ def test_a_share_whose_interval_holds_one_half_is_a_tie_and_a_clear_one_is_not()
 
 def test_a_miss_at_zero_noise_is_counted_and_named() -> None:
     rows = [_geometry((1.0, 1.0), (2.0, 2.0), g) for g in range(3)]
-    rows[1]["zero_noise_error_kruppa"], rows[1]["zero_noise_kruppa"] = 383.0, "far"
-    rows[2]["zero_noise_error_kruppa"], rows[2]["zero_noise_kruppa"] = 0.5, "short"
+    rows[1]["zero_noise_error_kruppa"], rows[1]["zero_noise_kruppa"] = 383.0, "wrong"
+    rows[2]["zero_noise_error_kruppa"], rows[2]["zero_noise_kruppa"] = None, None
     summary = cr.covariance_findings(_data(rows))
     z = summary["zero_noise"]["other_kruppa"]
-    assert (z["exact"], z["short"], z["far"], z["judged"], z["largest_far_miss"]) == (1, 1, 1, 3, 383.0)
-    assert z["far_low"] <= 1 / 3 <= z["far_high"]
+    assert (z["exact"], z["wrong"], z["refused"], z["judged"], z["largest_wrong_miss"]) == (1, 1, 1, 2, 383.0)
+    assert z["wrong_low"] <= 1 / 2 <= z["wrong_high"]
     text = cr._breakdown(_data(rows), summary["spread"], summary["zero_noise"])
-    assert "other, kruppa: 1 exact, 1 short, 1 on another fixed point (largest miss 383.0 px)" in text
+    assert "other, kruppa: 1 of 3 exact, 1 wrong, 1 without a K (largest miss 383.0 px)" in text
 
 
 def test_rho_meets_its_target_only_when_the_ranking_holds() -> None:

@@ -307,7 +307,7 @@ def test_end_to_end_is_reproducible() -> None:
     b = run_end_to_end(PAPER_RIG, 2, 21, levels=(0.5,), methods=("kruppa_n",))
     for key, value in a.items():
         if isinstance(value, np.ndarray):
-            assert np.array_equal(value, b[key], equal_nan=True), key
+            assert np.array_equal(value, b[key], equal_nan=value.dtype.kind == "f"), key
 
 
 # The stage of the determinism regression below: the zero-noise quadric refinement of the

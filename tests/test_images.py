@@ -207,7 +207,11 @@ def _exact_tol(normalized: bool, image_size: tuple[float, float]) -> float:
 
 @pytest.mark.parametrize("normalized", [True, False])
 @pytest.mark.parametrize(("method", "refine"), [("kruppa", False), ("kruppa", True), ("quadric", False), ("quadric", True), ("quadric_rank3", False)])
-@settings(deadline=None, max_examples=15, suppress_health_check=[HealthCheck.too_slow])
+@settings(
+    deadline=None,
+    max_examples=max(15, settings.default.max_examples // 4),
+    suppress_health_check=[HealthCheck.too_slow],
+)
 @given(capture=strategies.image_captures())
 def test_every_route_is_exact_at_zero_noise_on_drawn_captures(
     method: str, refine: bool, normalized: bool, capture: strategies.ImageCapture

@@ -60,7 +60,9 @@ FLOORS: tuple[tuple[str, tuple[str, ...]], ...] = (
 IMAGE_PIPELINE: tuple[str, ...] = (
     "selfcal.images._twoview",
     "selfcal.images._reconstruct",
+    "selfcal.images._scales",
     "selfcal.images._linear",
+    "selfcal.images._refine",
     "selfcal.images._metric",
     "selfcal.images._bundle",
     "selfcal.images._tangents",

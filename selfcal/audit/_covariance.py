@@ -162,33 +162,23 @@ MAD_TO_SIGMA = 1.482602218505602
 _Z = 1.959963984540054
 
 #: The linear step is exact at zero noise when its fx is within this relative distance of the
-#: truth: exact routes give rounding times conditioning (measured at the default seed: below
-#: 1e-7 relative).
+#: truth: the routes give rounding times conditioning (tests/test_images.py bounds it by 1e-9
+#: on drawn captures in normalised coordinates; the pixel routes carry the image size's square).
 ZERO_NOISE_TOL = 1e-6
-
-#: A zero-noise miss above this relative size is another fixed point of the scale / null-vector
-#: alternation, not its stopping rule's residue (which grows with the conditioning). Measured
-#: at the default seed over the 40 ranking geometries: residues up to 0.5 % (the alternations
-#: that stop by tolerance or at their round cap), misses of 25-77 % (alternations converged
-#: elsewhere), nothing between; 5 % sits in that gap.
-FIXED_POINT_MISS = 0.05
 
 
 def zero_noise_class(fx0: float, fx_true: float) -> str | None:
-    """``"exact"``, ``"short"`` (the alternation stopped short of the true fixed point) or
-    ``"far"`` (it settled on another fixed point) for the linear step's fx at zero noise."""
+    """``"exact"`` or ``"wrong"`` (a K farther than :data:`ZERO_NOISE_TOL` from the truth) for
+    the linear step's fx at zero noise; None where the route gave no K."""
     if not np.isfinite(fx0):
         return None
-    miss = abs(fx0 - fx_true) / abs(fx_true)
-    if miss <= ZERO_NOISE_TOL:
-        return "exact"
-    return "short" if miss <= FIXED_POINT_MISS else "far"
+    return "exact" if abs(fx0 - fx_true) / abs(fx_true) <= ZERO_NOISE_TOL else "wrong"
 
 
 def _predicted(x: NDArray[np.float64], config: RigConfig) -> dict[str, NDArray[np.float64]]:
     """Per (method, coordinates), for every geometry: the predicted std of fx per unit sigma
-    (NaN where the chain has no derivative: no fixed point, no definite conic, a critical
-    motion) and, under ``"{method}_{coords}_fx"``, the linear step's fx at zero noise."""
+    (NaN where the route gives no K or the chain has no derivative: a critical capture, no
+    definite conic) and, under ``"{method}_{coords}_fx"``, the linear step's fx at zero noise."""
     out = {}
     for method in METHODS:
         for coords, normalized in COORDINATES.items():

@@ -20,7 +20,6 @@ from numpy.typing import NDArray
 
 from selfcal.audit._covariance import (
     COORDINATES,
-    FIXED_POINT_MISS,
     MAD_TO_SIGMA,
     METHODS,
     RATIO_BAND,
@@ -118,19 +117,20 @@ def _spread(data: dict[str, Any]) -> dict[str, Any]:
 
 
 def _zero_noise(data: dict[str, Any]) -> dict[str, Any]:
-    """Per (rig, method), over the ranking geometries: how the linear step ends at zero noise
-    (exact, stopped short, another fixed point; :func:`selfcal.audit._covariance.zero_noise_class`)
-    and the largest miss of fx (px) of those on another fixed point."""
+    """Per (rig, method), over the ranking geometries: whether the linear step is exact at zero
+    noise (:func:`selfcal.audit._covariance.zero_noise_class`), the geometries without a K,
+    and the largest miss of fx (px) of a wrong K."""
     out: dict[str, Any] = {}
     for rig in data["size"]["rigs"]:
         rows = [r for r in data["geometries"] if r["rig"] == rig]
         for method in METHODS:
             judged = [r for r in rows if r[f"zero_noise_{method}"] is not None]
-            far = [abs(r[f"zero_noise_error_{method}"]) for r in judged if r[f"zero_noise_{method}"] == "far"]
-            count = {c: sum(r[f"zero_noise_{method}"] == c for r in judged) for c in ("exact", "short", "far")}
-            low, high = clopper_pearson(count["far"], len(judged))
-            out[f"{rig}_{method}"] = {**count, "judged": len(judged), "far_low": low, "far_high": high,
-                                      "largest_far_miss": max(far) if far else None}
+            wrong = [abs(r[f"zero_noise_error_{method}"]) for r in judged if r[f"zero_noise_{method}"] == "wrong"]
+            count = {c: sum(r[f"zero_noise_{method}"] == c for r in judged) for c in ("exact", "wrong")}
+            low, high = clopper_pearson(count["wrong"], len(judged))
+            out[f"{rig}_{method}"] = {**count, "judged": len(judged), "refused": len(rows) - len(judged),
+                                      "wrong_low": low, "wrong_high": high,
+                                      "largest_wrong_miss": max(wrong) if wrong else None}
     return out
 
 
@@ -203,7 +203,7 @@ def _c14(data: dict[str, Any]) -> dict[str, Any]:
                     undefined += 1
                     continue
                 n += 1
-                # a route without a derivative (no fixed point, no definite conic) is the worse
+                # a route without a K or a derivative (critical, no definite conic) is the worse
                 k += (b is None) or (a is not None and a < b)
             low, high = clopper_pearson(k, n)
             out[f"{rig}_{coords}"] = {"kruppa_lower": k, "trials": n, "share": k / n if n else None,
@@ -319,18 +319,18 @@ def _breakdown(data: dict[str, Any], spread: dict[str, Any], zero_noise: dict[st
             f" {_fmt(s['median_spread_outside'])} outside)"
         )
     zero = [
-        f"{key.replace('_', ', ')}: {z['exact']} exact, {z['short']} short, {z['far']} on another"
-        " fixed point" + (f" (largest miss {_fmt(z['largest_far_miss'], 1)} px)" if z["far"] else "")
+        f"{key.replace('_', ', ')}: {z['exact']} of {z['exact'] + z['wrong'] + z['refused']} exact,"
+        f" {z['wrong']} wrong, {z['refused']} without a K"
+        + (f" (largest miss {_fmt(z['largest_wrong_miss'], 1)} px)" if z["wrong"] else "")
         for key, z in zero_noise.items()
     ]
     return (
         first + f" Across geometries at {data['ranking_sigma']} px: " + "; ".join(rows)
         + ". A small aim spread is close to a fixating capture, critical for Kruppa (B6)."
-        f" At zero noise the linear step is exact (fx within a relative {ZERO_NOISE_TOL:g}),"
-        f" stops short of the true fixed point (a miss up to {FIXED_POINT_MISS:.0%}: the"
-        " alternation's stopping rule) or converges on another fixed point of its scale"
-        " alternation: " + "; ".join(zero) + ". On another fixed point the first-order spread"
-        " is taken around that point, and the miss is a bias no noise level removes."
+        f" At zero noise the linear step gives fx within a relative {ZERO_NOISE_TOL:g} of the"
+        " truth (exact), a wrong K, or no K (a capture it reports critical or near-critical): "
+        + "; ".join(zero) + ". Whatever the first-order error misses here is a bias that grows"
+        " with the noise, not an error of the zero-noise solution."
     )
 
 
@@ -494,12 +494,12 @@ def plot_covariance(data: dict[str, Any], path: Path) -> None:
             s, q, lo, hi = (np.array(c) for c in zip(*pts, strict=True))
             ax.errorbar(s, q, yerr=[q - lo, hi - q], fmt=marker, markersize=4, capsize=2,
                         label={"kruppa": "Kruppa", "quadric": "dual quadric"}[method])
-            far = [(r["aim_spread"], r[f"ratio_{method}"]) for r in rows
-                   if r[f"ratio_{method}"] is not None and r[f"zero_noise_{method}"] == "far"]
-            if far:
-                ax.scatter(*zip(*far, strict=True), marker="o", s=90, facecolors="none",
+            wrong = [(r["aim_spread"], r[f"ratio_{method}"]) for r in rows
+                     if r[f"ratio_{method}"] is not None and r[f"zero_noise_{method}"] == "wrong"]
+            if wrong:
+                ax.scatter(*zip(*wrong, strict=True), marker="o", s=90, facecolors="none",
                            edgecolors="k", zorder=3,
-                           label="on another fixed point at zero noise" if method == METHODS[0] else None)
+                           label="a wrong K at zero noise" if method == METHODS[0] else None)
         ax.axhspan(*RATIO_BAND, color="0.85", zorder=0, label=f"band {RATIO_BAND}")
         ax.set_yscale("log")
         ax.set_xlabel("aim spread (rad)")

@@ -90,8 +90,8 @@ def image_curves(seed: int, n_images: int, trials: int, departures: np.ndarray) 
             x = _pixels(sim, seed, experiment)
             F = fundamental_from_points(x[:, i], x[:, j])
             e = epipole_from_fundamental(F)
-            P_N, P, _ = projective_reconstruction(F[:, 0], x, K_N)
-            linear = linear_steps_from_two_view(F, e, P, P_N, K_N)
+            P_N, P, X = projective_reconstruction(F[:, 0], x, K_N)
+            linear = linear_steps_from_two_view(F, e, P, P_N, K_N, x, X)
             for method in ("kruppa_n", "quadric_n"):
                 result = linear[method]
                 err = intrinsics_error(K_N @ result.K, np.broadcast_to(K, result.K.shape))[

@@ -14,6 +14,7 @@ from selfcal._linalg import CONDITION_KINDS, condition_number, row_normalize
 from selfcal._matrices import kruppa_matrix, quadric_matrix
 from selfcal._simulate import image_pairs, simulation_from_motion
 from selfcal.beyond._scene import RigConfig, Scene, pixels_with_noise, scene_from_config
+from selfcal.images._calibrate import epipolar_rms, resection_rms
 from selfcal.images._linear import (
     LinearResult,
     intrinsics_error,
@@ -62,19 +63,24 @@ def paper_conditions(scene: Scene) -> dict[str, NDArray[np.float64]]:
 
 def linear_steps_from_two_view(
     F: NDArray[np.float64], e: NDArray[np.float64], P: NDArray[np.float64],
-    P_N: NDArray[np.float64], K_N: NDArray[np.float64],
+    P_N: NDArray[np.float64], K_N: NDArray[np.float64], x: NDArray[np.float64],
+    X: NDArray[np.float64],
 ) -> dict[str, LinearResult]:
     """The four linear steps of the study on the same trials: Kruppa from F (T, m, 3, 3) and e'
     (T, m, 3), the dual quadric from the cameras P (T, n, 3, 4), each in pixels and in the
-    normalised coordinates of K_N (``"kruppa"``, ``"kruppa_n"``, ``"quadric"``, ``"quadric_n"``)."""
+    normalised coordinates of K_N (``"kruppa"``, ``"kruppa_n"``, ``"quadric"``, ``"quadric_n"``),
+    each judged against its data's inconsistency (from the pixels x (T, n, N, 2) and the
+    reconstruction's points X (T, N, 4), as :func:`selfcal.calibrate_images` does)."""
     F_N = K_N.T @ F @ K_N
     e_N = np.linalg.solve(K_N, e[..., None])[..., 0]
     eye = np.eye(3)
+    pairs_noise = epipolar_rms(x)
+    camera_noise = resection_rms(x, X, K_N)
     return {
-        "kruppa": kruppa_linear(F, e, K_N @ K_N.T),
-        "kruppa_n": kruppa_linear(F_N, e_N, eye),
-        "quadric": quadric_linear(P, K_N),
-        "quadric_n": quadric_linear(P_N, eye),
+        "kruppa": kruppa_linear(F, e, K_N, inconsistency=pairs_noise),
+        "kruppa_n": kruppa_linear(F_N, e_N, eye, inconsistency=pairs_noise),
+        "quadric": quadric_linear(P, K_N, inconsistency=camera_noise),
+        "quadric_n": quadric_linear(P_N, eye, inconsistency=camera_noise),
     }
 
 
@@ -110,7 +116,9 @@ def run_end_to_end(
     -------
     dict of arrays
         Per (level, trial): ``err_<stage>_<method>_<param>`` (stage linear/refined),
-        ``valid_<stage>_<method>``, ``converged_linear_<method>``, ``iterations_<method>``,
+        ``valid_<stage>_<method>``, ``status_linear_<method>`` (why there is no K, :data:`selfcal.
+        images._linear.STATUSES`), ``residual_linear_<method>`` (the scale-free residual of the
+        scales), ``converged_linear_<method>``, ``iterations_<method>``,
         ``nfev_<method>``, ``cond_est_<method>_<kind>`` (the row-normalised matrix whose null
         vector was taken), ``cond_paper_<side>_<kind>`` (:func:`paper_conditions`),
         ``F_opencv_vs_ours``, ``F_opencv_vs_ours_float32`` (pairs' max distance),
@@ -137,7 +145,7 @@ def run_end_to_end(
     total = 1 + (L * trials if refine else 0)
     # per level: F (OpenCV and ours), epipoles, reconstruction; stacked (level-major) so that
     # the linear steps run as one batch
-    Fs, es, Ps, PNs, cross, cross32, ferr = [], [], [], [], [], [], []
+    Fs, es, Ps, PNs, xs, Xs, cross, cross32, ferr = [], [], [], [], [], [], [], [], []
     for sigma in levels:
         x = pixels_with_noise(scene, sigma, seed)
         F_cv = fundamental_from_points_opencv(x[:, i], x[:, j])
@@ -148,12 +156,15 @@ def run_end_to_end(
         cross.append(fundamental_distance(F_cv, F_ours).max(axis=-1))
         cross32.append(fundamental_distance(F_cv, F_ours32).max(axis=-1))
         ferr.append(fundamental_distance(F, exact.F).max(axis=-1))
-        P_N, P, _ = projective_reconstruction(F[:, 0], x, K_N)
+        P_N, P, X = projective_reconstruction(F[:, 0], x, K_N)
+        # the inconsistency of the pixels the eight-point algorithm saw: OpenCV takes float32
+        xs.append(x32 if estimator == "opencv" else x)
+        Xs.append(X)
         Fs.append(F)
         es.append(epipole_from_fundamental(F))
         Ps.append(P)
         PNs.append(P_N)
-    F, e, P, P_N = (np.concatenate(v) for v in (Fs, es, Ps, PNs))
+    F, e, P, P_N, x_all, X_all = (np.concatenate(v) for v in (Fs, es, Ps, PNs, xs, Xs))
     K_true = np.broadcast_to(scene.K, (L * trials, 3, 3))
     put("level", np.repeat(np.asarray(levels, dtype=float), trials))
     put("trial", np.tile(np.arange(trials), L))
@@ -163,7 +174,7 @@ def run_end_to_end(
     put("F_error", np.concatenate(ferr))
     for name, value in paper.items():
         put(f"cond_paper_{name}", np.tile(value, L))
-    linear = linear_steps_from_two_view(F, e, P, P_N, K_N)
+    linear = linear_steps_from_two_view(F, e, P, P_N, K_N, x_all, X_all)
     for m in methods:
         lin = linear[m]
         back = K_N if m.endswith("_n") else np.eye(3)
@@ -171,6 +182,8 @@ def run_end_to_end(
         for p in PARAMETERS:
             put(f"err_linear_{m}_{p}", np.where(lin.valid, err[p], np.nan))
         put(f"valid_linear_{m}", lin.valid)
+        put(f"status_linear_{m}", lin.status)
+        put(f"residual_linear_{m}", lin.residual)
         put(f"converged_linear_{m}", lin.converged)
         put(f"iterations_{m}", lin.iterations)
         for kind in CONDITION_KINDS:

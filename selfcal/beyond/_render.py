@@ -80,6 +80,7 @@ def figure_condition_vs_error(path: Path, runs: dict[str, Any], corr: dict[str, 
     for r, source in enumerate(("paper", "estimated")):
         for c, m in enumerate(methods):
             ax = axes[r, c]
+            shown = 0
             for k, (cname, data) in enumerate(runs.items()):
                 sel = data["level"] == level
                 side = "kruppa" if m.startswith("kruppa") else "quadric"
@@ -87,12 +88,16 @@ def figure_condition_vs_error(path: Path, runs: dict[str, Any], corr: dict[str, 
                        else f"cond_est_{m}_effective")
                 x = data[col][sel]
                 y = data[f"err_linear_{m}_relative"][sel]
-                ok = np.isfinite(y) & np.isfinite(x) & (y > 0)
+                ok = np.isfinite(y) & np.isfinite(x) & (y > 0) & (x > 0)
+                shown += int(np.sum(ok))
                 res = corr.get(f"{cname}/{m}/linear/{source}/effective", {})
                 ax.scatter(x[ok], y[ok], s=12, marker=markers[k % 3], alpha=0.6,
                            label=f"{cname}: rho = {fmt(res.get('rho'), 2)} [{fmt(res.get('low'), 2)}, {fmt(res.get('high'), 2)}]")
-            ax.set_xscale("log")
-            ax.set_yscale("log")
+            if shown:
+                ax.set_xscale("log")
+                ax.set_yscale("log")
+            else:
+                ax.text(0.5, 0.5, "no trial with a K", ha="center", va="center", transform=ax.transAxes)
             ax.set_xlabel(f"effective condition number ({source} matrix)")
             ax.set_ylabel("linear-step relative error")
             ax.set_title(f"{_LABEL[m]}, sigma = {level:g} px", fontsize=10)

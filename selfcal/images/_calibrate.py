@@ -46,7 +46,7 @@ from selfcal.images._twoview import (
     fundamental_from_points,
 )
 
-__all__ = ["IMAGE_METHODS", "ImageCalibration", "calibrate_images"]
+__all__ = ["IMAGE_METHODS", "ImageCalibration", "calibrate_images", "epipolar_rms", "resection_rms"]
 
 
 #: The routes :func:`calibrate_images` accepts. ``"quadric_rank3"`` is the dual quadric whose
@@ -247,6 +247,27 @@ def _rms(ratios: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.asarray(np.sqrt(np.mean(ratios**2, axis=-1)), dtype=np.float64)
 
 
+def epipolar_rms(x: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The Kruppa route's data inconsistency (T,) for pixels x (T, n, N, 2): the root mean
+    square over every pair of :func:`selfcal.images.epipolar_inconsistency`."""
+    pairs = image_pairs(x.shape[-3], "all")
+    i = [p[0] - 1 for p in pairs]
+    j = [p[1] - 1 for p in pairs]
+    return _rms(epipolar_inconsistency(x[:, i], x[:, j]))
+
+
+def resection_rms(
+    x: NDArray[np.float64], X: NDArray[np.float64], K_N: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """The dual-quadric route's data inconsistency (T,) for pixels x (T, n, N, 2) and the
+    reconstruction's points X (T, N, 4) (normalised coordinates of K_N, as
+    :func:`selfcal.images.projective_reconstruction` returns them): the root mean square over
+    cameras 2..n of :func:`selfcal.images.resection_inconsistency`."""
+    x_N = (homogeneous(x[:, 1:]) @ np.linalg.inv(K_N).T)[..., :2]
+    X_views = np.broadcast_to(X[:, None], x_N.shape[:2] + X.shape[1:])
+    return _rms(resection_inconsistency(X_views, x_N))
+
+
 def _propagated(
     jac: NDArray[np.float64], noise: float, batch: tuple[int, ...]
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
@@ -402,7 +423,7 @@ def calibrate_images(
     i = [p[0] - 1 for p in pairs]
     j = [p[1] - 1 for p in pairs]
     if method == "kruppa":
-        inconsistency = _rms(epipolar_inconsistency(flat[:, i], flat[:, j]))
+        inconsistency = epipolar_rms(flat)
         F = fundamental_from_points(flat[:, i], flat[:, j])
         e = epipole_from_fundamental(F)
         if normalized:
@@ -413,9 +434,7 @@ def calibrate_images(
         F12 = fundamental_from_points(flat[:, 0], flat[:, 1])
         P_N, P_pix, X = projective_reconstruction(F12, flat, K_N)
         P = P_N if normalized else P_pix
-        x_N = (homogeneous(flat[:, 1:]) @ np.linalg.inv(K_N).T)[..., :2]
-        X_views = np.broadcast_to(X[:, None], x_N.shape[:2] + X.shape[1:])
-        inconsistency = _rms(resection_inconsistency(X_views, x_N))
+        inconsistency = resection_rms(flat, X, K_N)
         lin = quadric_linear(
             P, frame, inconsistency=inconsistency, rank3=method == "quadric_rank3"
         )

@@ -229,7 +229,8 @@ def _linear_step_tangent(
     gone = vanishing_rows(L[None], R[None], s[None])[0]
     blocks = np.where(gone[..., None], 0.0, blocks)
     dblocks = np.where(gone[..., None, None], 0.0, dblocks)
-    M, dM = _rows_unit_tangent(blocks.reshape(6 * m, c), dblocks.reshape(6 * m, c, D))
+    with np.errstate(invalid="ignore", divide="ignore"):  # the zero rows stay 0
+        M, dM = _rows_unit_tangent(blocks.reshape(6 * m, c), dblocks.reshape(6 * m, c, D))
     M, dM = np.where(np.isfinite(M), M, 0.0), np.where(np.isfinite(dM), dM, 0.0)
     w, dw, sv = null_vector_tangent(M, dM)
     _check_nullity(sv, side)

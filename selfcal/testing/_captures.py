@@ -21,6 +21,13 @@ from numpy.typing import NDArray
 
 from selfcal._geometry import rotation_from_axis_angle
 from selfcal._motions import nearest_motion
+from selfcal.testing._primitives import (
+    ASPECT_RANGE,
+    FOCAL_RANGE,
+    SKEW_RANGE,
+    log_uniform,
+    unit_vectors,
+)
 
 __all__ = [
     "CAMERA_DISTANCE_RANGE",
@@ -48,6 +55,8 @@ AIM_RADIUS = 0.5
 DEPTH_MARGIN = 0.3
 #: Points of a capture.
 CAPTURE_POINTS = 60
+#: Images of a capture by default.
+IMAGE_COUNTS = st.integers(3, 8)
 #: Every two camera centres are at least this far apart, relative to their distance from the
 #: cloud: two views from one centre have no epipolar geometry (a homography relates them), so
 #: their F, which every route needs, is not determined.
@@ -124,8 +133,6 @@ def camera_intrinsics(draw: st.DrawFn) -> tuple[NDArray[np.float64], tuple[float
     """A K with skew and unequal focal lengths and the size of its image: the width from a
     field of view, the principal point near the image centre (unlike :func:`selfcal.testing.
     strategies.intrinsics`, whose principal point is anywhere)."""
-    from selfcal.testing.strategies import ASPECT_RANGE, FOCAL_RANGE, SKEW_RANGE, log_uniform
-
     fx = draw(log_uniform(*FOCAL_RANGE))
     fy = fx * draw(log_uniform(*ASPECT_RANGE))
     width = 2 * fx * math.tan(draw(st.floats(*FIELD_OF_VIEW_RANGE)) / 2)
@@ -139,7 +146,7 @@ def camera_intrinsics(draw: st.DrawFn) -> tuple[NDArray[np.float64], tuple[float
 @st.composite
 def image_captures(
     draw: st.DrawFn,
-    n_images: int | st.SearchStrategy[int] = st.integers(3, 8),
+    n_images: int | st.SearchStrategy[int] = IMAGE_COUNTS,
     *,
     K: NDArray[np.float64] | None = None,
     n_points: int = CAPTURE_POINTS,
@@ -147,8 +154,6 @@ def image_captures(
     """A capture of ``n_images`` cameras of one K (drawn by :func:`camera_intrinsics` unless
     given, with an image of twice its principal point) in general position (module
     docstring)."""
-    from selfcal.testing.strategies import log_uniform, unit_vectors
-
     n = draw(n_images) if isinstance(n_images, st.SearchStrategy) else n_images
     if K is None:
         K, size = draw(camera_intrinsics())

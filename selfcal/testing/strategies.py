@@ -33,6 +33,14 @@ from numpy.typing import NDArray
 from selfcal._simulate import PAPER_A, PAPER_D, simulation_from_motion
 from selfcal.testing._captures import ImageCapture, image_captures
 from selfcal.testing._drawn import FundamentalPair, Motion, ProjectiveCamera, Scene
+from selfcal.testing._primitives import (
+    ASPECT_RANGE,
+    FOCAL_RANGE,
+    SKEW_RANGE,
+    _floats,
+    log_uniform,
+    unit_vectors,
+)
 from selfcal.testing._rational import RATIONAL_IMAGE_COUNTS as RATIONAL_IMAGE_COUNTS
 from selfcal.testing._rational import (
     CayleyScene,
@@ -136,12 +144,10 @@ TRANSLATION_AXIS_MARGIN = 0.25
 #: e' along an axis three rows of the Kruppa block vanish identically (the block keeps rank 3),
 #: and near it row normalisation magnifies those rows' rounding.
 EPIPOLE_AXIS_MARGIN = 0.15
-#: Focal length fx in pixels (log-uniform); the paper's is 1200.
-FOCAL_RANGE = (200.0, 4000.0)
-#: fy / fx: unequal focal lengths.
-ASPECT_RANGE = (0.5, 2.0)
-#: skew / fx; the paper's K has skew 0.2 / 1200 ~ 1.7e-4.
-SKEW_RANGE = (-0.05, 0.05)
+#: No coordinate of an epipole is below this fraction of its norm (see ``_epipoles_clear``):
+#: in pixels the third coordinate is ~1/f of the others, ~1e-4 at the largest focal length;
+#: below 1e-6 it is a structural zero for the equations' rounding.
+EPIPOLE_COMPONENT_FLOOR = 1e-6
 #: principal point (u / fx, v / fy); the paper's is (512 / 1200, 384 / 1200).
 PRINCIPAL_RANGE = (-0.6, 0.6)
 #: Translation length (log-uniform), in the unit of the world frame.
@@ -156,33 +162,6 @@ PLANE_D_RANGE = (0.01, 10.0)
 IMAGE_COUNTS = st.integers(3, 6)
 
 
-#: Parameters below this fraction of their range's size are drawn as exactly 0: a skew of
-#: 1e-303 sends products such as skew / (fx fy) below the normal range, where the relative
-#: error bounds of the tests do not hold (underflow is absolute, not relative). Physical
-#: parameters are 0 or far above this.
-TINY_FRACTION = 1e-9
-
-
-def _floats(lo: float, hi: float) -> st.SearchStrategy[float]:
-    """Floats in [lo, hi]; magnitudes below TINY_FRACTION * max(|lo|, |hi|) become 0."""
-    tiny = TINY_FRACTION * max(abs(lo), abs(hi))
-    return st.floats(lo, hi, allow_nan=False, allow_infinity=False, allow_subnormal=False).map(
-        lambda v: 0.0 if abs(v) < tiny else v
-    )
-
-
-def log_uniform(lo: float, hi: float) -> st.SearchStrategy[float]:
-    """Floats in [lo, hi] whose logarithm is uniform (0 < lo < hi)."""
-    return _floats(math.log(lo), math.log(hi)).map(lambda z: min(max(math.exp(z), lo), hi))
-
-
-@st.composite
-def unit_vectors(draw: st.DrawFn) -> NDArray[np.float64]:
-    """A unit 3-vector, uniform on the sphere: z uniform in [-1, 1], azimuth in [0, 2 pi)."""
-    z = draw(_floats(-1.0, 1.0))
-    phi = draw(_floats(0.0, 2 * math.pi))
-    r = math.sqrt(max(0.0, 1.0 - z * z))
-    return np.array([r * math.cos(phi), r * math.sin(phi), z])
 
 
 def rotation_angles(
@@ -266,9 +245,15 @@ def translations_about(
 
 
 def _epipoles_clear(K: NDArray[np.float64], t: NDArray[np.float64], margin: float) -> bool:
+    """Every epipole ``e' = K t`` at least ``margin`` (rad, as lines) from every coordinate
+    axis, and no coordinate of it below :data:`EPIPOLE_COMPONENT_FLOOR` of its norm: along an
+    axis three rows of the Kruppa block vanish identically; with a zero coordinate (a shrunk
+    draw: a translation parallel to the image plane, the principal point at the origin) some
+    rows hold only rounding, which the rows' equilibration magnifies into the null vector (such
+    a draw missed K by 1.7e-10 relative, beyond its conditioning's bound)."""
     e = t @ K.T
     cosines = np.abs(e) / np.linalg.norm(e, axis=-1, keepdims=True)
-    return bool(np.all(cosines <= math.cos(margin)))
+    return bool(np.all(cosines <= math.cos(margin)) and np.all(cosines >= EPIPOLE_COMPONENT_FLOOR))
 
 
 @st.composite
