@@ -26,6 +26,7 @@ NAMESPACES = (
     "selfcal.beyond",
     "selfcal.kernels",
     "selfcal.testing",
+    "selfcal.datasets",
 )
 
 extensions = ["sphinx.ext.autodoc", "sphinx.ext.mathjax", "numpydoc"]

@@ -19,7 +19,9 @@ first-order covariance of K: :func:`calibrate_images`), and run it batched (:fun
 * :mod:`selfcal.kernels`: the coefficient kernels on any array-API library (NumPy, CuPy, PyTorch,
   JAX); the same derivation is also printed as a C99 header (``selfcal export``);
 * :mod:`selfcal.testing`: a conformance suite and Hypothesis strategies for other projects'
-  Kruppa and dual-quadric code.
+  Kruppa and dual-quadric code;
+* :mod:`selfcal.datasets`: four public real captures with ground truth (Strecha's fountain,
+  the Middlebury temple and dino rings, VGG's model house), their tracks and their cameras.
 
 Conventions (used everywhere):
 
@@ -87,7 +89,9 @@ __all__ = [
 ]
 
 #: The public subpackages, imported on first attribute access (``selfcal.exact.rank_exact``).
-_SUBPACKAGES = ("audit", "beyond", "exact", "geometry", "kernels", "precise", "testing")
+_SUBPACKAGES = (
+    "audit", "beyond", "datasets", "exact", "geometry", "kernels", "precise", "testing",
+)
 
 #: Names that moved from the top level to a subpackage: still importable from ``selfcal`` for
 #: this release, with a DeprecationWarning naming the new home.

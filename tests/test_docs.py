@@ -24,7 +24,7 @@ def test_api_reference_builds_without_warnings(tmp_path: Path) -> None:
 def test_every_public_namespace_has_a_page() -> None:
     pages = {p.stem for p in (DOCS / "api").glob("*.rst")}
     expected = {"selfcal", "selfcal.geometry", "selfcal.exact", "selfcal.precise", "selfcal.audit",
-                "selfcal.beyond"}
+                "selfcal.beyond", "selfcal.datasets"}
     assert expected <= pages
     for name in pages:
         assert f".. automodule:: {name}\n" in (DOCS / "api" / f"{name}.rst").read_text(encoding="utf-8")

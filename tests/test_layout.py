@@ -34,6 +34,7 @@ FLOORS: tuple[tuple[str, tuple[str, ...]], ...] = (
             "selfcal._figure_ticks",
         ),
     ),
+    ("datasets", ("selfcal.datasets.*",)),
     (
         "pipeline",
         (
@@ -63,6 +64,9 @@ FLOORS: tuple[tuple[str, tuple[str, ...]], ...] = (
 )
 #: What the ground floor may import besides itself (the brief list of the layout).
 GROUND_MAY_IMPORT = ("generated", "ground")
+#: What the shipped captures may import besides themselves: the ground floor, or nothing of
+#: selfcal (they are data and their readers, below every computation that may use them).
+DATASETS_MAY_IMPORT = ("ground", "datasets")
 
 
 def _module_name(path: Path) -> str:
@@ -129,6 +133,16 @@ def test_the_ground_floor_imports_only_the_ground_floor_and_generated_code():
             continue
         wrong = sorted(name for name in imported if _floor_of(name) not in allowed)
         assert not wrong, f"{module} (ground floor) imports {wrong}"
+
+
+def test_the_datasets_import_only_the_ground_floor_or_nothing_of_selfcal():
+    allowed = {level for level, (name, _) in enumerate(FLOORS) if name in DATASETS_MAY_IMPORT}
+    datasets = next(level for level, (name, _) in enumerate(FLOORS) if name == "datasets")
+    modules = [module for module in GRAPH if _floor_of(module) == datasets]
+    assert "selfcal.datasets._load" in modules
+    for module in modules:
+        wrong = sorted(name for name in GRAPH[module] if _floor_of(name) not in allowed)
+        assert not wrong, f"{module} (datasets) imports {wrong}"
 
 
 @pytest.mark.parametrize("module", sorted(MODULES))

@@ -44,6 +44,11 @@ PUBLIC_NAMES: dict[str, set[str]] = {
         "run_claims", "write_report",
     },
     "selfcal.beyond": {"SIZES", "run_beyond"},
+    "selfcal.datasets": {
+        "NAMES", "Dataset", "Tracks", "fundamental_from_cameras", "krt_from_cameras", "load",
+        "load_images", "names", "reprojection_errors", "sampson_errors", "tracks_from_images",
+        "tracks_from_matches", "triangulate_tracks",
+    },
     "selfcal.kernels": {
         "kruppa_L", "kruppa_R", "kruppa_block", "quadric_L", "quadric_R", "quadric_block",
     },
