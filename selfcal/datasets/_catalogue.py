@@ -20,10 +20,18 @@ _TERMS = (
 _MIDDLEBURY_ORIGIN = (
     "pixels, x to the right and y down; (0, 0) is the centre of the top-left pixel: the tracks "
     "are OpenCV's SIFT keypoints, in OpenCV's convention. Middlebury's README says only that "
-    "the image origin is top-left; the tracks agree best with the published cameras when not "
-    "shifted horizontally (a half-pixel shift raises their epipolar errors), so the published K "
-    "uses the same convention across the image; the ring's epipolar geometry leaves the "
-    "vertical half pixel undetermined."
+    "the image origin is top-left. "
+)
+_TEMPLE_ORIGIN = _MIDDLEBURY_ORIGIN + (
+    "The tracks agree best with the published cameras when not shifted horizontally (a "
+    "half-pixel shift raises their epipolar errors), so the published K uses the same "
+    "convention across the image; the ring's epipolar geometry leaves the vertical half pixel "
+    "undetermined."
+)
+_DINO_ORIGIN = _MIDDLEBURY_ORIGIN + (
+    "This ring turns about one axis in equal steps and its epipolar geometry determines "
+    "neither half pixel: the convention is taken from the temple (the same gantry and "
+    "calibration), not measured on the dino."
 )
 
 
@@ -73,7 +81,7 @@ CATALOGUE: dict[str, Entry] = {
         folder="temple-sparse-ring",
         views=tuple(f"templeSR{k:04d}.png" for k in range(1, 17)),
         image_size=(640, 480),
-        pixel_origin=_MIDDLEBURY_ORIGIN,
+        pixel_origin=_TEMPLE_ORIGIN,
         citation=_MIDDLEBURY_CITATION,
         source=(
             "Middlebury multi-view stereo, templeSparseRing: 16 images (640x480) and "
@@ -89,13 +97,14 @@ CATALOGUE: dict[str, Entry] = {
         folder="dino-sparse-ring",
         views=tuple(f"dinoSR{k:04d}.png" for k in range(1, 17)),
         image_size=(640, 480),
-        pixel_origin=_MIDDLEBURY_ORIGIN,
+        pixel_origin=_DINO_ORIGIN,
         citation=_MIDDLEBURY_CITATION,
         source=(
             "Middlebury multi-view stereo, dinoSparseRing (an untextured object): 16 images "
             "(640x480) and dinoSR_par.txt (K, R, t per image, P = K [R t]); mirror: "
             "github.com/maximm8/VisualHull. The tracks are selfcal's, found in the images by "
-            "selfcal.datasets.tracks_from_images."
+            "selfcal.datasets.tracks_from_images; view dinoSR0006 joins no pair there (too "
+            "few of its matches agree with an F), so it sees no track."
         ),
         terms=_TERMS,
         has_images=True,

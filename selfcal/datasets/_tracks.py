@@ -1,8 +1,9 @@
 """Feature tracks: the features of several views joined into n-view tracks.
 
-Pairwise matches are edges of a graph whose nodes are the features of every view; each
+Pairwise matches are edges of a graph whose nodes are the image points of every view (the
+distinct feature positions: SIFT repeats a keypoint once per dominant orientation); each
 connected component (union-find, here :func:`scipy.sparse.csgraph.connected_components`) is
-one track. A component that holds two different features of one view is inconsistent (one
+one track. A component that holds two different image points of one view is inconsistent (one
 scene point cannot be seen twice in one image): it is dropped, and counted. From images, the
 matches are OpenCV's SIFT features (Lowe, IJCV 2004) matched by nearest neighbour with Lowe's
 ratio test and kept where they agree with a fundamental matrix fitted robustly to the pair
@@ -36,8 +37,9 @@ __all__ = [
 #: Fewest views of a track: two, the fewest that say anything about the geometry.
 MIN_VIEWS = 2
 #: SIFT's contrast threshold (OpenCV's scaling; its default is Lowe's 0.04). A quarter of it
-#: keeps the weaker features of the untextured Middlebury dino, which at 0.04 gives a third as
-#: many tracks, and the tracks of both rings agree no worse with the published cameras.
+#: keeps the weaker features of the untextured Middlebury dino: at 0.04 the dino gives less
+#: than half as many tracks and four of its views see none (at 0.01 one), and the tracks of
+#: both rings agree no worse with the published cameras at 0.01 (lower Sampson errors).
 CONTRAST_THRESHOLD = 0.01
 #: Lowe's ratio test: a match is kept when its nearest descriptor is closer than this share of
 #: the second nearest (Lowe, IJCV 2004, sec. 7.1, which rejects 90% of false matches at 0.8).
@@ -65,7 +67,7 @@ class Tracks:
     feature_index : ndarray (n_images, n_tracks) of int64
         Index of the track's feature in each view's feature list, -1 where unseen.
     dropped : int
-        Inconsistent tracks dropped: components that held two different features of one view.
+        Inconsistent tracks dropped: components that held two different positions in one view.
     pairs : tuple of (int, int, int)
         ``(i, j, m)`` for each pair of views whose ``m`` matches were joined into the tracks
         (from images: the pairs with at least ``min_inliers`` matches that agree with F).
@@ -120,6 +122,18 @@ def _match_array(pair: tuple[int, int], m: Any, counts: list[int]) -> NDArray[np
     return arr
 
 
+def _sites(points: NDArray[np.float64]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """The distinct positions of one view's features: for each feature the index of its site,
+    and for each site its first feature (sites in the order of their first feature)."""
+    if len(points) == 0:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    _, first, inverse = np.unique(points, axis=0, return_index=True, return_inverse=True)
+    order = np.argsort(first, kind="stable")
+    rank = np.empty_like(order)
+    rank[order] = np.arange(len(order))
+    return rank[inverse.ravel()].astype(np.int64), first[order].astype(np.int64)
+
+
 def tracks_from_matches(
     features: Sequence[Any],
     matches: Mapping[tuple[int, int], Any],
@@ -127,6 +141,10 @@ def tracks_from_matches(
     min_views: int = MIN_VIEWS,
 ) -> Tracks:
     """Join pairwise feature matches into n-view tracks (union-find).
+
+    Features of one view at the same position are one image point (SIFT repeats a keypoint
+    once for each dominant orientation): the graph's nodes are the distinct positions of each
+    view, and a track is inconsistent when it holds two different positions of one view.
 
     Parameters
     ----------
@@ -141,22 +159,25 @@ def tracks_from_matches(
     -------
     Tracks
         One track per connected component of the match graph seen in at least ``min_views``
-        views; a component with two features of one view is dropped and counted in
-        ``dropped``. ``pairs`` lists every pair of ``matches`` with its number of matches.
+        views; a component with two positions in one view is dropped and counted in
+        ``dropped``. ``feature_index`` names the first feature at each position; ``pairs``
+        lists every pair of ``matches`` with its number of matches.
     """
     points = _features(features)
     if isinstance(min_views, bool) or not isinstance(min_views, int | np.integer) or min_views < 1:
         raise ValueError(f"min_views: expected an integer >= 1 but got {min_views!r}")
     counts = [len(p) for p in points]
+    site_of, first_feature = zip(*(_sites(p) for p in points), strict=True) if points else ((), ())
+    n_sites = [len(f) for f in first_feature]
     n_images = len(points)
-    offsets = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+    offsets = np.concatenate([[0], np.cumsum(n_sites)]).astype(np.int64)
     n_nodes = int(offsets[-1])
     rows, cols, pairs = [], [], []
     for pair in sorted(matches):
         arr = _match_array(pair, matches[pair], counts)
         i, j = pair
-        rows.append(offsets[i] + arr[:, 0])
-        cols.append(offsets[j] + arr[:, 1])
+        rows.append(offsets[i] + site_of[i][arr[:, 0]])
+        cols.append(offsets[j] + site_of[j][arr[:, 1]])
         pairs.append((int(i), int(j), len(arr)))
     edges_from = np.concatenate(rows) if rows else np.zeros(0, np.int64)
     edges_to = np.concatenate(cols) if cols else np.zeros(0, np.int64)
@@ -164,7 +185,7 @@ def tracks_from_matches(
         (np.ones(len(edges_from)), (edges_from, edges_to)), shape=(n_nodes, n_nodes)
     )
     n_components, label = connected_components(graph, directed=False)
-    view = np.repeat(np.arange(n_images), counts)
+    view = np.repeat(np.arange(n_images), n_sites)
     local = np.arange(n_nodes) - offsets[view]
     per_view = np.bincount(
         label * n_images + view, minlength=n_components * n_images
@@ -181,6 +202,7 @@ def tracks_from_matches(
     feature_index[view[kept], track_of[label[kept]]] = local[kept]
     for k in range(n_images):
         seen = feature_index[k] >= 0
+        feature_index[k, seen] = first_feature[k][feature_index[k, seen]]
         x[k, seen] = points[k][feature_index[k, seen]]
     return Tracks(
         x=x, feature_index=feature_index, dropped=int(np.count_nonzero(inconsistent)),
