@@ -25,6 +25,10 @@ __all__ = [
 #: Smallest ratio of the smallest to the largest singular value of a camera's left 3x3 block
 #: accepted as a finite camera: below a few thousand eps its factors K and R are rounding noise.
 CAMERA_RCOND = 1e3 * EPS
+#: Smallest relative size |P_j C_i| / (|P_j| |C_i|) of the epipole for two cameras to have an
+#: epipolar geometry: where camera i's centre is camera j's to rounding (a few eps), F is
+#: rounding noise.
+EPIPOLE_RTOL = 1e3 * EPS
 
 
 def _cameras(P: Any) -> NDArray[np.float64]:
@@ -93,6 +97,7 @@ def fundamental_from_cameras(P_i: Any, P_j: Any) -> NDArray[np.float64]:
     """The fundamental matrix of two finite cameras, ``x_j^T F x_i = 0`` (H&Z, eq. (9.1)).
 
     ``F = [e_j]_x P_j P_i^+`` with ``e_j = P_j C_i`` the image of camera i's centre in view j.
+    Two cameras with one centre have no epipolar geometry: a ``ValueError``.
 
     Parameters
     ----------
@@ -104,9 +109,20 @@ def fundamental_from_cameras(P_i: Any, P_j: Any) -> NDArray[np.float64]:
     F : ndarray (3, 3)
         Scaled to unit Frobenius norm.
     """
-    cameras = _cameras(np.stack([np.asarray(P_i, float), np.asarray(P_j, float)]))
+    pair = [np.asarray(P_i, dtype=np.float64), np.asarray(P_j, dtype=np.float64)]
+    if any(P.shape != (3, 4) for P in pair):
+        raise ValueError(
+            f"P_i, P_j: expected two cameras (3, 4) but got shapes {pair[0].shape}, {pair[1].shape}"
+        )
+    cameras = _cameras(np.stack(pair))
     centre = np.linalg.svd(cameras[0])[2][-1]
-    F = cross_matrix(cameras[1] @ centre) @ cameras[1] @ np.linalg.pinv(cameras[0])
+    epipole = cameras[1] @ centre
+    if not np.linalg.norm(epipole) > EPIPOLE_RTOL * np.linalg.norm(cameras[1], 2):
+        raise ValueError(
+            "P_i, P_j: expected cameras with distinct centres but camera i's centre is camera "
+            f"j's (|P_j C_i| / |P_j| = {np.linalg.norm(epipole) / np.linalg.norm(cameras[1], 2):.3g})"
+        )
+    F = cross_matrix(epipole) @ cameras[1] @ np.linalg.pinv(cameras[0])
     return F / np.linalg.norm(F)
 
 
@@ -129,6 +145,11 @@ def sampson_errors(x: Any, P: Any) -> NDArray[np.float64]:
     ndarray (m,)
         One error per (pair, track) seen in both views, pairs in the order (0, 1), (0, 2), ...,
         tracks in index order within a pair.
+
+    Raises
+    ------
+    ValueError
+        Where two views that see a common track have one camera centre.
     """
     cameras = _cameras(P)
     tracks = _tracks(x, len(cameras))
