@@ -284,13 +284,21 @@ def test_the_house_tracks_reproject_under_vggs_cameras_to_the_stated_error():
     assert abs(per_view.max() - hi) <= PRINTED_HALF_UNIT
 
 
+#: Pairs of views with one camera centre: the temple's views 1 and 11 (one pose taken twice).
+SHARED_CENTRES = {"temple-sparse-ring": [(0, 10)]}
+#: Median distance (px) between the positions of a track in two views of one pose: the same
+#: feature found twice, to SIFT's localisation error (a few tenths of a pixel).
+SAME_POSE_MEDIAN_PX = 0.5
+
+
 @pytest.mark.parametrize("name", WITH_CAMERAS)
 def test_tracks_agree_with_the_published_cameras(name):
     data = ds.load(name)
-    errors = ds.sampson_errors(data.x, data.P)
+    errors = ds.sampson_errors(data.x, data.P, skip_shared_centres=True)
+    shared = SHARED_CENTRES.get(name, [])
     pairs_seen = sum(
         int(np.count_nonzero(data.seen[i] & data.seen[j]))
-        for i in range(data.n_images) for j in range(i + 1, data.n_images)
+        for i in range(data.n_images) for j in range(i + 1, data.n_images) if (i, j) not in shared
     )
     assert len(errors) == pairs_seen > 0
     assert np.median(errors) < SAMPSON_MEDIAN_BOUND_PX
@@ -301,12 +309,22 @@ def test_tracks_agree_with_the_published_cameras(name):
 def test_control_cameras_in_the_wrong_order_disagree_with_the_tracks(name):
     data = ds.load(name)
     assert data.P is not None
-    errors = ds.sampson_errors(data.x, data.P[::-1])
+    errors = ds.sampson_errors(data.x, data.P[::-1], skip_shared_centres=True)
     assert np.median(errors) > 10 * SAMPSON_MEDIAN_BOUND_PX
 
 
+def test_the_temple_pair_of_one_pose_has_no_epipolar_geometry_and_the_same_positions():
+    temple = ds.load("temple-sparse-ring")
+    with pytest.raises(ValueError, match="views 0 and 10 see common tracks but their cameras"):
+        ds.sampson_errors(temple.x, temple.P)
+    both = temple.seen[0] & temple.seen[10]
+    assert np.count_nonzero(both) > 0
+    distance = np.linalg.norm(temple.x[0, both] - temple.x[10, both], axis=1)
+    assert np.median(distance) < SAME_POSE_MEDIAN_PX
+
+
 def _rms_sampson(x, P, inliers, shift):
-    errors = ds.sampson_errors(x + np.asarray(shift), P)
+    errors = ds.sampson_errors(x + np.asarray(shift), P, skip_shared_centres=True)
     return float(np.sqrt(np.mean(errors[inliers] ** 2)))
 
 
@@ -314,7 +332,7 @@ def test_the_temple_cameras_use_the_tracks_horizontal_pixel_origin():
     """(0, 0) at the centre of the top-left pixel (OpenCV's) fits the published cameras
     better than a half-pixel shift: the horizontal shift of least RMS error lies near 0."""
     temple = ds.load("temple-sparse-ring")
-    inliers = ds.sampson_errors(temple.x, temple.P) < ORIGIN_INLIER_PX
+    inliers = ds.sampson_errors(temple.x, temple.P, skip_shared_centres=True) < ORIGIN_INLIER_PX
     shifts = np.arange(-0.5, 0.5 + ORIGIN_STEP_PX / 2, ORIGIN_STEP_PX)
     rms = [_rms_sampson(temple.x, temple.P, inliers, (s, 0.0)) for s in shifts]
     best = shifts[int(np.argmin(rms))]

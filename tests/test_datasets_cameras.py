@@ -162,8 +162,9 @@ def test_cameras_with_one_centre_have_no_fundamental_matrix():
     P1 = np.c_[rotation_from_axis_angle([0.0, 1.0, 0.0], 0.3), np.zeros(3)]
     with pytest.raises(ValueError, match="distinct centres"):
         fundamental_from_cameras(P0, P1)
-    with pytest.raises(ValueError, match="distinct centres"):
+    with pytest.raises(ValueError, match="views 0 and 1 see common tracks but their cameras"):
         sampson_errors(np.zeros((2, 1, 2)), np.stack([P0, P1]))
+    assert sampson_errors(np.zeros((2, 1, 2)), np.stack([P0, P1]), skip_shared_centres=True).size == 0
 
 
 def test_a_camera_at_infinity_is_a_value_error():

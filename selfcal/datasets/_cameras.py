@@ -117,7 +117,7 @@ def fundamental_from_cameras(P_i: Any, P_j: Any) -> NDArray[np.float64]:
     cameras = _cameras(np.stack(pair))
     centre = np.linalg.svd(cameras[0])[2][-1]
     epipole = cameras[1] @ centre
-    if not np.linalg.norm(epipole) > EPIPOLE_RTOL * np.linalg.norm(cameras[1], 2):
+    if _shares_centre(cameras[0], cameras[1]):
         raise ValueError(
             "P_i, P_j: expected cameras with distinct centres but camera i's centre is camera "
             f"j's (|P_j C_i| / |P_j| = {np.linalg.norm(epipole) / np.linalg.norm(cameras[1], 2):.3g})"
@@ -126,7 +126,12 @@ def fundamental_from_cameras(P_i: Any, P_j: Any) -> NDArray[np.float64]:
     return F / np.linalg.norm(F)
 
 
-def sampson_errors(x: Any, P: Any) -> NDArray[np.float64]:
+def _shares_centre(P_i: NDArray[np.float64], P_j: NDArray[np.float64]) -> bool:
+    centre = np.linalg.svd(P_i)[2][-1]
+    return not np.linalg.norm(P_j @ centre) > EPIPOLE_RTOL * np.linalg.norm(P_j, 2)
+
+
+def sampson_errors(x: Any, P: Any, *, skip_shared_centres: bool = False) -> NDArray[np.float64]:
     """Sampson epipolar errors (px) of tracks under known cameras (H&Z, eq. (11.9)).
 
     For every pair of views i < j and every track seen in both, the first-order geometric
@@ -139,6 +144,10 @@ def sampson_errors(x: Any, P: Any) -> NDArray[np.float64]:
         Tracks (px), NaN where unseen.
     P : array_like (n_images, 3, 4)
         Cameras in the same pixel frame.
+    skip_shared_centres : bool
+        Leave out the pairs of views whose cameras have one centre (no epipolar geometry;
+        e.g. the Middlebury temple's views 1 and 11, one pose taken twice); by default such a
+        pair seen by a common track is a ``ValueError`` naming it.
 
     Returns
     -------
@@ -149,7 +158,7 @@ def sampson_errors(x: Any, P: Any) -> NDArray[np.float64]:
     Raises
     ------
     ValueError
-        Where two views that see a common track have one camera centre.
+        Where two views that see a common track have one camera centre (unless skipped).
     """
     cameras = _cameras(P)
     tracks = _tracks(x, len(cameras))
@@ -160,6 +169,13 @@ def sampson_errors(x: Any, P: Any) -> NDArray[np.float64]:
             both = seen[i] & seen[j]
             if not np.any(both):
                 continue
+            if _shares_centre(cameras[i], cameras[j]):
+                if skip_shared_centres:
+                    continue
+                raise ValueError(
+                    f"P: views {i} and {j} see common tracks but their cameras have one centre "
+                    "(no epipolar geometry); pass skip_shared_centres=True to leave such pairs out"
+                )
             F = fundamental_from_cameras(cameras[i], cameras[j])
             xi = homogeneous(tracks[i, both])
             xj = homogeneous(tracks[j, both])
