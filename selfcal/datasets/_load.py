@@ -55,7 +55,8 @@ class Dataset:
     feature_index : ndarray (n_images, n_points) of int64
         Index of the point's feature in the source's feature list of each view (fountain:
         the lines of ``keypoints/000N.png.txt``; model house: of ``house.00N.corners``; the
-        rings: the SIFT keypoints of :func:`tracks_from_images`), -1 where not seen.
+        rings: the SIFT keypoints of :func:`tracks_from_images`), -1 where not seen. Where a
+        list repeats a position (SIFT's keypoints of several orientations), the first.
     K : ndarray (3, 3) or None
         The ground-truth intrinsics shared by all views (``K[2, 2] = 1``): fountain ``K.txt``,
         the rings' published K. None for the model house, whose cameras' K factors differ

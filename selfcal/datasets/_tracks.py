@@ -65,7 +65,8 @@ class Tracks:
         Position (px) of each track in each view, NaN where the track is not seen there.
         Tracks are ordered by their first feature (view, then feature index).
     feature_index : ndarray (n_images, n_tracks) of int64
-        Index of the track's feature in each view's feature list, -1 where unseen.
+        Index of the track's feature in each view's feature list (the first feature at its
+        position), -1 where unseen.
     dropped : int
         Inconsistent tracks dropped: components that held two different positions in one view.
     pairs : tuple of (int, int, int)
@@ -280,7 +281,8 @@ def tracks_from_images(
     Tracks
         Positions in OpenCV's keypoint convention: pixels, x to the right and y down, (0, 0) the
         centre of the top-left pixel. ``feature_index`` indexes each view's SIFT keypoints in
-        OpenCV's order; ``pairs`` lists the pairs used with their agreeing matches.
+        OpenCV's order (the first keypoint at the track's position); ``pairs`` lists the pairs
+        used with their agreeing matches.
     """
     import cv2
 
