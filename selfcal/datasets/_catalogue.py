@@ -50,6 +50,26 @@ class Entry:
     has_images: bool
 
 
+def _middlebury_ring(name: str, prefix: str, release: str, origin: str, note: str) -> Entry:
+    """A Middlebury sparse ring: 16 views ``<prefix>0001.png`` .. ``<prefix>0016.png``."""
+    return Entry(
+        name=name,
+        folder=name,
+        views=tuple(f"{prefix}{k:04d}.png" for k in range(1, 17)),
+        image_size=(640, 480),
+        pixel_origin=origin,
+        citation=_MIDDLEBURY_CITATION,
+        source=(
+            f"Middlebury multi-view stereo, {release}: 16 images (640x480) and {prefix}_par.txt "
+            "(K, R, t per image, P = K [R t]), vision.middlebury.edu/mview/ (mirror: "
+            "github.com/maximm8/VisualHull). The tracks are selfcal's, found in the images by "
+            f"selfcal.datasets.tracks_from_images{note}."
+        ),
+        terms=_TERMS,
+        has_images=True,
+    )
+
+
 CATALOGUE: dict[str, Entry] = {
     "fountain-p11": Entry(
         name="fountain-p11",
@@ -76,38 +96,13 @@ CATALOGUE: dict[str, Entry] = {
         terms=_TERMS,
         has_images=False,
     ),
-    "temple-sparse-ring": Entry(
-        name="temple-sparse-ring",
-        folder="temple-sparse-ring",
-        views=tuple(f"templeSR{k:04d}.png" for k in range(1, 17)),
-        image_size=(640, 480),
-        pixel_origin=_TEMPLE_ORIGIN,
-        citation=_MIDDLEBURY_CITATION,
-        source=(
-            "Middlebury multi-view stereo, templeSparseRing: 16 images (640x480) and "
-            "templeSR_par.txt (K, R, t per image, P = K [R t]); mirror: "
-            "github.com/maximm8/VisualHull. The tracks are selfcal's, found in the images by "
-            "selfcal.datasets.tracks_from_images."
-        ),
-        terms=_TERMS,
-        has_images=True,
+    "temple-sparse-ring": _middlebury_ring(
+        "temple-sparse-ring", "templeSR", "templeSparseRing", _TEMPLE_ORIGIN, ""
     ),
-    "dino-sparse-ring": Entry(
-        name="dino-sparse-ring",
-        folder="dino-sparse-ring",
-        views=tuple(f"dinoSR{k:04d}.png" for k in range(1, 17)),
-        image_size=(640, 480),
-        pixel_origin=_DINO_ORIGIN,
-        citation=_MIDDLEBURY_CITATION,
-        source=(
-            "Middlebury multi-view stereo, dinoSparseRing (an untextured object): 16 images "
-            "(640x480) and dinoSR_par.txt (K, R, t per image, P = K [R t]); mirror: "
-            "github.com/maximm8/VisualHull. The tracks are selfcal's, found in the images by "
-            "selfcal.datasets.tracks_from_images; view dinoSR0006 joins no pair there (too "
-            "few of its matches agree with an F), so it sees no track."
-        ),
-        terms=_TERMS,
-        has_images=True,
+    "dino-sparse-ring": _middlebury_ring(
+        "dino-sparse-ring", "dinoSR", "dinoSparseRing (an untextured object)", _DINO_ORIGIN,
+        "; view dinoSR0006 joins no pair there (too few of its matches agree with an F), so it "
+        "sees no track",
     ),
     "model-house": Entry(
         name="model-house",
