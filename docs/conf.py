@@ -27,6 +27,7 @@ NAMESPACES = (
     "selfcal.beyond",
     "selfcal.kernels",
     "selfcal.testing",
+    "selfcal.datasets",
 )
 
 extensions = ["sphinx.ext.autodoc", "sphinx.ext.mathjax", "numpydoc"]
