@@ -63,6 +63,7 @@ IMAGE_PIPELINE: tuple[str, ...] = (
     "selfcal.images._linear",
     "selfcal.images._metric",
     "selfcal.images._bundle",
+    "selfcal.images._bundle_reference",
     "selfcal.images._tangents",
     "selfcal.images._covariance",
     "selfcal.images._calibrate",
