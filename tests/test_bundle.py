@@ -1,7 +1,9 @@
 """The metric bundle adjustment (selfcal/images/_bundle.py) and ``calibrate_images(..., bundle=True)``:
 the analytic Jacobian and its gauge, the true K from noise-free images, the invariance of the
 maximum-likelihood covariance (against the linear steps' covariance, which is not invariant),
-the first-order derivative of the estimate, the covariance against Monte Carlo, and bad input."""
+the first-order derivative of the estimate, the covariance against Monte Carlo, the same minima,
+covariance and derivative as the dense reference (selfcal/images/_bundle_reference.py), points not
+seen in every image (NaN) and points seen once (dropped), the batch of draws, and bad input."""
 
 from __future__ import annotations
 
@@ -9,7 +11,7 @@ from functools import cache
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 import selfcal
@@ -23,7 +25,10 @@ from selfcal.beyond._scene import (
     scene_from_config,
 )
 from selfcal.images import _bundle as ba
+from selfcal.images import _bundle_reference as ref
+from selfcal.images import _schur as sc
 from selfcal.images._metric import MetricReconstruction
+from selfcal.testing._captures import ArcCapture, arc_capture
 
 #: Central differences of the residuals with a step moving every pixel by ~h = 1e-4 px (the
 #: direction scaled by the Jacobian's column norms): truncation ~h^2 times the relative
@@ -44,8 +49,9 @@ EXACT_REL_TOL = 1e-11
 
 #: The ML covariance from different starts, image normalisations and start routes: the same
 #: minimum (to the stop floor, ~1e-12 relative) and an estimable block, so only rounding of
-#: the SVD of the scaled Jacobian (~kappa eps, kappa ~1e3) differs; 1e-9 relative (Frobenius).
-#: Measured <= 2.4e-13.
+#: the SVD of the scaled square-root factor of the reduced camera system (~kappa eps, kappa
+#: ~1e3) differs; 1e-9 relative (Frobenius). Measured <= 2.1e-13 (2.4e-13 with the dense SVD
+#: of the whole Jacobian that it replaced).
 INVARIANCE_REL_TOL = 1e-9
 assert INVARIANCE_REL_TOL > 1e4 * EPS
 
@@ -53,15 +59,19 @@ assert INVARIANCE_REL_TOL > 1e4 * EPS
 #: (measured in tests/test_covariance.py: 21-33 % at zero noise).
 LINEAR_FRAME_EFFECT = 0.05
 
-#: Two gauge fixings of the same estimable block: the fixed gauge's column-scaled SVD (rounding
-#: ~kappa_scaled eps) against the Moore-Penrose pseudo-inverse of the unscaled full J^T J
-#: (rounding ~kappa_unscaled eps, kappa_unscaled ~1e6 with columns from ~0.3 px (fx) to ~1e3 px
-#: (rotations)); 1e-8 relative. Measured 2.2e-12 (OTHER_RIG), 1.1e-11 (PAPER_RIG).
+#: Two gauge fixings of the same estimable block: the fixed gauge's column-scaled reduced
+#: system (rounding ~kappa_scaled eps) against the Moore-Penrose pseudo-inverse of the unscaled
+#: free one, the K block of that of the full J^T J (rounding ~kappa_unscaled eps, kappa_unscaled
+#: ~1e6 with columns from ~0.3 px (fx) to ~1e3 px (rotations)); 1e-8 relative. Measured
+#: 1.8e-12 (OTHER_RIG), 1.0e-12 (PAPER_RIG); against the dense reference's pseudo-inverse
+#: <= 1.4e-10 (24 drawn captures of each rig).
 GAUGE_REL_TOL = 1e-8
 
-#: ``sigma^2 jac jac^T`` against ``sigma^2 [(J^T J)^+]_KK``: the same SVD factors multiplied in
-#: two orders, ~P eps relative with P ~ 180 parameters; 1e-12.
-PRODUCT_REL_TOL = 1e-12
+#: ``sigma^2 jac jac^T`` against ``sigma^2 [(J^T J)^+]_KK``: both from the SVD of the reduced
+#: system's factor R_c, jac through the point-eliminated rows whose Gram matrix R_c^T R_c
+#: is to rounding, so they differ by ~eps kappa (kappa of the scaled J) relative: this factor
+#: times eps kappa. Measured <= 0.21 eps kappa (1.0e-14 here; the dense SVD gave ~P eps).
+PRODUCT_FACTOR = 16
 
 #: ``d params / d x`` of the ML estimate at zero noise against central differences of the whole
 #: bundle adjustment with h = 1e-2 px: truncation ~h^2 times the relative curvature (~1e-4),
@@ -103,6 +113,17 @@ def _fit(rig: RigConfig, sigma: float, trial: int) -> ba.BundleAdjustment:
     return fit
 
 
+def _fixed_update(
+    params: np.ndarray, rec: MetricReconstruction, step: np.ndarray
+) -> tuple[np.ndarray, MetricReconstruction]:
+    """A step of the ``gauge="fixed"`` columns (cameras, then points)."""
+    N = rec.X.shape[0]
+    cams = step.size - 3 * N
+    theta, R, t, X = ba._updated(params[None], rec.R[None], rec.t[None], rec.X[None], step[None, :cams],
+                                 step[None, cams:].reshape(1, N, 3))
+    return theta[0], MetricReconstruction(R=R[0], t=t[0], X=X[0])
+
+
 def _free_update(
     params: np.ndarray, rec: MetricReconstruction, step: np.ndarray
 ) -> tuple[np.ndarray, MetricReconstruction]:
@@ -118,13 +139,18 @@ def _free_update(
 
 
 @settings(max_examples=5, deadline=None)
-@given(st.integers(0, 2**32 - 1), st.sampled_from(["fixed", "free"]), st.sampled_from([0, 2]))
-def test_residual_jacobian_matches_central_differences(seed: int, gauge: str, trial: int) -> None:
+@given(st.integers(0, 2**32 - 1), st.sampled_from(["fixed", "free"]), st.sampled_from([0, 2]),
+       st.sampled_from([0.0, 0.3]))
+def test_residual_jacobian_matches_central_differences(seed: int, gauge: str, trial: int, unseen: float) -> None:
+    """Also with a share ``unseen`` of the observations NaN: their residuals and rows are zero."""
     fit = _fit(OTHER_RIG, SIGMA, trial)
-    x = _images(OTHER_RIG, SIGMA)[trial]
-    J = ba.reprojection_jacobian(fit.params, fit.reconstruction, gauge=gauge)
-    direction = np.random.default_rng(seed).normal(size=J.shape[1]) / np.linalg.norm(J, axis=0)
-    update = ba._updated if gauge == "fixed" else _free_update
+    rng = np.random.default_rng(seed)
+    seen = rng.random(_images(OTHER_RIG, SIGMA)[trial].shape[:2]) >= unseen
+    x = np.where(seen[..., None], _images(OTHER_RIG, SIGMA)[trial], np.nan)
+    J = ba.reprojection_jacobian(fit.params, fit.reconstruction, gauge=gauge, seen=seen)
+    norms = np.linalg.norm(J, axis=0)
+    direction = rng.normal(size=J.shape[1]) / np.where(norms > 0, norms, 1.0)
+    update = _fixed_update if gauge == "fixed" else _free_update
 
     def residuals(h: float) -> np.ndarray:
         params, rec = update(fit.params, fit.reconstruction, h * direction)
@@ -132,6 +158,8 @@ def test_residual_jacobian_matches_central_differences(seed: int, gauge: str, tr
 
     fd = (residuals(RESIDUAL_H) - residuals(-RESIDUAL_H)) / (2 * RESIDUAL_H)
     assert _rel(J @ direction, fd) < RESIDUAL_FD_REL_TOL
+    unseen_rows = ~np.repeat(seen.reshape(-1), 2)
+    assert np.all(J[unseen_rows] == 0) and np.all(residuals(0.0)[unseen_rows] == 0)
 
 
 def test_the_gauge_is_the_similarity() -> None:
@@ -222,7 +250,7 @@ def test_the_ml_covariance_is_the_same_in_every_gauge(rig: RigConfig) -> None:
     pinv = ba.ml_covariance(fit, SIGMA, gauge="pseudo-inverse")
     assert _rel(pinv, fixed) < GAUGE_REL_TOL
     jac = ba.ml_jacobian(fit)
-    assert _rel(SIGMA**2 * jac @ jac.T, fixed) < PRODUCT_REL_TOL
+    assert _rel(SIGMA**2 * jac @ jac.T, fixed) < PRODUCT_FACTOR * EPS * fit.kappa
     res = selfcal.calibrate_images(_images(rig, SIGMA)[0], "kruppa", sigma=SIGMA,
                                    image_size=_size(rig), bundle=True)
     assert res.jacobian is not None and res.covariance is not None and res.std is not None
@@ -249,16 +277,14 @@ def test_ml_jacobian_is_the_derivative_of_the_estimate() -> None:
 
 def _monte_carlo_ratio(draws: int) -> tuple[float, float, float, int]:
     """Predicted (ML, at the noise-free images) over observed RMS error of fx over ``draws``
-    noisy images of one geometry of OTHER_RIG. Every draw is bundle-adjusted from the true K:
-    the check is of the estimator (the minimum), not of a start that may miss its basin."""
+    noisy images of one geometry of OTHER_RIG. Every draw is bundle-adjusted from the true K (the
+    draws in one batch): the check is of the estimator (the minimum), not of a start that may
+    miss its basin."""
     scene = scene_from_config(OTHER_RIG, 1, SEED)
     K = np.asarray(OTHER_RIG.K)
     predicted = ba.ml_covariance(ba.bundle_adjust(scene.x[0], K), SIGMA)
-    errors = []
-    for r in range(draws):
-        fit = ba.bundle_adjust(pixels_with_noise(scene, SIGMA, SEED, experiment=f"bundle/{r}")[0], K)
-        if fit.valid:
-            errors.append(fit.params[0] - K[0, 0])
+    x = np.stack([pixels_with_noise(scene, SIGMA, SEED, experiment=f"bundle/{r}")[0] for r in range(draws)])
+    errors = [fit.params[0] - K[0, 0] for fit in ba.bundle_adjust_batch(x, K) if fit.valid]
     ratio = float(np.sqrt(predicted[0, 0]) / np.sqrt(np.mean(np.square(errors))))
     low, high = ratio_interval(ratio, len(errors))
     return ratio, low, high, len(errors)
@@ -321,3 +347,202 @@ def test_a_start_outside_the_gauge_is_refused() -> None:
     with pytest.raises(ValueError, match="start.X"):
         ba.bundle_adjust(x, fit.K, start=MetricReconstruction(R=fit.reconstruction.R,
                                                                  t=fit.reconstruction.t, X=fit.reconstruction.X[:-1]))
+
+
+def _floor_bound(fit: ba.BundleAdjustment, x: np.ndarray) -> np.ndarray:
+    """How far (per parameter, px) an estimate may lie from its minimum by the stop rule: the
+    last step is at most the floor ``STEP_FLOOR_FACTOR eps kappa max|x|`` in every scaled
+    coordinate (the step times the column norm d), and the minimum lies within it
+    (selfcal.images._bundle.STEP_FLOOR_FACTOR): floor / d for the K columns."""
+    J = ba.reprojection_jacobian(fit.params, fit.reconstruction, seen=fit.observations())
+    d = np.linalg.norm(J[:, :5], axis=0)
+    scale = float(np.nanmax(np.abs(x)))
+    return np.asarray(ba.STEP_FLOOR_FACTOR * EPS * fit.kappa * scale / d)
+
+
+#: The dense reference and the reduced camera system compute the same quantities in different
+#: orders: the condition numbers agree to the rounding of two backward-stable SVDs (of J and
+#: of its block factor), ~eps kappa relative (measured <= 0.33 eps kappa); the covariance and
+#: d params / d x at one estimate to ~eps kappa each (measured <= 0.45 and 1.34 eps kappa):
+#: these factors times eps kappa (24 drawn captures of each rig, at 0 and 0.5 px; the minima
+#: within 5.2e-4 of their stop floors of each other, the iterations the same).
+AGREE_KAPPA_FACTOR = 16
+AGREE_INVERSE_FACTOR = 16
+
+
+@settings(max_examples=4, deadline=None)
+@given(st.integers(0, 2**16), st.sampled_from([0.0, SIGMA]))
+@example(seed=SEED, sigma=SIGMA)
+@pytest.mark.parametrize("rig", [OTHER_RIG, PAPER_RIG], ids=["other", "paper"])
+def test_the_schur_route_reaches_the_minimum_of_the_dense_reference(rig: RigConfig, seed: int, sigma: float) -> None:
+    """On drawn captures: the same validity and the same minimum (each within its stop floor of
+    it), the same condition number, and at one estimate the same covariance (both gauges) and
+    d params / d x as the dense reference, the implementation the reduced system replaced."""
+    scene = scene_from_config(rig, 1, seed)
+    x = pixels_with_noise(scene, sigma, seed)[0]
+    K = np.asarray(rig.K)
+    new, old = ba.bundle_adjust(x, K), ref.dense_bundle_adjust(x, K)
+    assert new.valid == old.valid, (new.reason, old.reason)
+    if not old.valid:
+        return
+    bound = _floor_bound(new, x) + _floor_bound(old, x)
+    assert np.all(np.abs(new.params - old.params) <= bound), (new.params - old.params, bound)
+    assert abs(new.kappa - old.kappa) <= AGREE_KAPPA_FACTOR * EPS * old.kappa**2
+    tol = AGREE_INVERSE_FACTOR * EPS * old.kappa
+    assert _rel(ba.ml_covariance(old, SIGMA), ref.dense_ml_covariance(old, SIGMA)) < tol
+    assert _rel(ba.ml_jacobian(old), ref.dense_ml_jacobian(old)) < tol
+    pinv = ref.dense_ml_covariance(old, SIGMA, gauge="pseudo-inverse")
+    assert _rel(ba.ml_covariance(old, SIGMA, gauge="pseudo-inverse"), pinv) < GAUGE_REL_TOL
+
+
+def _partial_capture(seed: int, sigma: float, n_views: int = 6, n_points: int = 60,
+                     visibility: float = 0.7) -> tuple[np.ndarray, np.ndarray, MetricReconstruction, ArcCapture]:
+    capture = arc_capture(n_views, n_points, sigma=sigma, visibility=visibility, seed=seed)
+    return capture.x, capture.K_start, capture.start, capture
+
+
+@settings(max_examples=4, deadline=None)
+@given(st.integers(0, 2**16))
+def test_noise_free_partial_tracks_give_the_true_intrinsics(seed: int) -> None:
+    """Drawn captures (6 views on an arc, 60 points, each observation seen with probability
+    0.7) at zero noise, started from the perturbed truth: the true K, to the stop floor, and
+    every point seen in fewer than two images counted as dropped."""
+    x, K0, start, capture = _partial_capture(seed, 0.0)
+    fit = ba.bundle_adjust(x, K0, start=start)
+    assert fit.valid, fit.reason
+    truth = ba._params(capture.K)
+    assert np.all(np.abs(fit.params - truth) <= _floor_bound(fit, x))
+    seen_count = (~np.isnan(x[..., 0])).sum(axis=0)
+    assert fit.dropped == int(np.sum(seen_count < ba.MIN_VIEWS))
+    assert np.all(np.isnan(fit.reconstruction.X[seen_count < ba.MIN_VIEWS]))
+    jac = ba.ml_jacobian(fit).reshape(5, *x.shape)
+    assert np.all(jac[:, np.isnan(x)] == 0)
+
+
+def test_a_capture_above_the_dense_condition_size_gives_the_true_intrinsics() -> None:
+    """8 views, 250 points: the condition numbers by Lanczos (more than
+    :data:`selfcal.images._schur.DENSE_CONDITION_PARAMS` columns), the true K at zero noise."""
+    x, K0, start, capture = _partial_capture(4, 0.0, 8, 250)
+    fit = ba.bundle_adjust(x, K0, start=start)
+    assert 3 * (250 - fit.dropped) + 5 + 5 + 6 * 6 > sc.DENSE_CONDITION_PARAMS
+    assert fit.valid, fit.reason
+    truth = ba._params(capture.K)
+    assert np.all(np.abs(fit.params - truth) <= _floor_bound(fit, x))
+
+
+def test_the_minimum_with_unseen_points_is_stationary_with_them_filled_in() -> None:
+    """Noisy partial tracks: their minimum, with every unseen observation filled in by its
+    projection there (a zero residual), is a stationary point of the full problem, so the dense
+    reference started at it stays there (to the stop floors). The control: filling in the
+    observations with their noisy pixels moves the minimum by far more."""
+    x, K0, start, capture = _partial_capture(7, SIGMA, visibility=0.75)
+    fit = ba.bundle_adjust(x, K0, start=start)
+    assert fit.valid and fit.dropped == 0, fit.reason
+    rec = fit.reconstruction
+    projected = ba.reprojection_residuals(fit.params, rec, np.zeros_like(x)).reshape(x.shape)
+    filled = np.where(np.isnan(x), projected, x)
+    dense = ref.dense_bundle_adjust(filled, fit.K, start=rec)
+    assert dense.valid, dense.reason
+    bound = _floor_bound(fit, x) + _floor_bound(dense, filled)
+    assert np.all(np.abs(dense.params - fit.params) <= bound), (dense.params - fit.params, bound)
+    full = ba.bundle_adjust(capture.x_all, fit.K, start=rec)
+    assert full.valid and np.max(np.abs(full.params - fit.params) / bound) > 1e3
+
+
+def test_points_seen_in_fewer_than_two_images_are_dropped() -> None:
+    """Points 0-2 seen in one image, point 3 in none: dropped (counted, NaN), and the estimate is
+    that of the capture without them (to the stop floors)."""
+    full, K0, start, _ = _partial_capture(3, SIGMA, 5, 40, 1.0)
+    x = full.copy()
+    x[:, :4] = np.nan
+    x[2, :3] = full[2, :3]
+    fit = ba.bundle_adjust(x, K0, start=start)
+    assert fit.valid, fit.reason
+    assert fit.dropped == 4 and np.all(np.isnan(fit.reconstruction.X[:4]))
+    assert fit.seen is not None and not np.any(fit.seen[:, :4]) and np.all(fit.seen[:, 4:])
+    rest = MetricReconstruction(R=start.R, t=start.t, X=start.X[4:])
+    without = ba.bundle_adjust(x[:, 4:], K0, start=rest)
+    bound = _floor_bound(fit, x) + _floor_bound(without, x[:, 4:])
+    assert np.all(np.abs(fit.params - without.params) <= bound)
+    assert without.dropped == 0 and without.seen is None
+    assert _rel(ba.ml_covariance(fit), ba.ml_covariance(without)) < AGREE_INVERSE_FACTOR * EPS * fit.kappa
+    # a start need not have points where they are dropped
+    nan_start = MetricReconstruction(R=start.R, t=start.t, X=np.where(np.arange(40)[:, None] < 4, np.nan, start.X))
+    assert ba.bundle_adjust(x, K0, start=nan_start).valid
+    with pytest.raises(ValueError, match="start.X: expected finite"):
+        ba.bundle_adjust(x, K0, start=MetricReconstruction(R=start.R, t=start.t, X=np.where(
+            np.arange(40)[:, None] == 5, np.nan, start.X)))
+
+
+def test_the_batch_is_the_adjustment_of_each_draw() -> None:
+    """Draws with different noise and visibility, adjusted at once: each result is that draw's
+    own adjustment (to the stop floors); a draw whose start is refused comes back not valid
+    with the reason, the others unaffected."""
+    draws = [arc_capture(5, 40, sigma=SIGMA, visibility=v, seed=s) for s, v in ((1, 0.8), (2, 1.0), (3, 0.6))]
+    x = np.stack([c.x for c in draws])
+    K = np.stack([c.K_start for c in draws])
+    starts = [c.start for c in draws]
+    bad = MetricReconstruction(R=starts[1].R, t=2 * starts[1].t, X=starts[1].X)
+    fits = ba.bundle_adjust_batch(x, K, starts=[starts[0], bad, starts[2]])
+    assert not fits[1].valid and "gauge" in fits[1].reason
+    for i in (0, 2):
+        single = ba.bundle_adjust(x[i], K[i], start=starts[i])
+        assert fits[i].valid and single.valid
+        assert np.all(np.abs(fits[i].params - single.params) <= 2 * _floor_bound(single, x[i]))
+        assert fits[i].dropped == single.dropped
+    assert all(f.valid for f in ba.bundle_adjust_batch(x, K, starts=starts))
+
+
+def test_unseen_points_and_bad_tracks_are_refused_clearly() -> None:
+    x, K0, start, _ = _partial_capture(3, SIGMA)
+    half = x.copy()
+    half[0, 0, 0] = np.nan
+    half[0, 0, 1] = 1.0
+    with pytest.raises(ValueError, match="both coordinates NaN"):
+        ba.bundle_adjust(half, K0, start=start)
+    with pytest.raises(ValueError, match="finite pixels or NaN"):
+        ba.bundle_adjust(np.where(np.isnan(x), np.inf, x), K0, start=start)
+    with pytest.raises(ValueError, match="pass start"):
+        ba.bundle_adjust(x, K0)
+    few = x.copy()
+    few[1:, 7:] = np.nan
+    with pytest.raises(ValueError, match="at least 8 points"):
+        ba.bundle_adjust(few, K0, start=start)
+    sheared = start.R.copy()
+    sheared[2] = sheared[2] @ np.array([[1, 1e-6, 0], [0, 1, 0], [0, 0, 1]])
+    with pytest.raises(ValueError, match="expected rotations"):
+        ba.bundle_adjust(x, K0, start=MetricReconstruction(R=sheared, t=start.t, X=start.X))
+
+
+def test_a_start_in_any_frame_is_moved_into_the_gauge() -> None:
+    """reconstruction_in_gauge: camera 1 at [I | 0], |t_2| = 1, every image unchanged."""
+    capture = arc_capture(4, 20, sigma=0.0, seed=9)
+    rec = capture.truth
+    g = np.random.default_rng(1)
+    Q = np.linalg.qr(g.normal(size=(3, 3)))[0]
+    Q *= np.sign(np.linalg.det(Q))
+    b, s = g.normal(size=3), 3.0
+    # the world moved by X -> s Q X + b; the cameras moved to leave the images unchanged
+    R = rec.R @ Q.T
+    t = s * rec.t - R @ b
+    moved = ba.reconstruction_in_gauge(R, t, s * rec.X @ Q.T + b)
+    assert np.allclose(moved.R[0], np.eye(3), atol=ba.START_GAUGE_TOL)
+    assert np.allclose(moved.t, rec.t, atol=1e-12) and np.allclose(moved.X, rec.X, atol=1e-12)
+    assert np.allclose(moved.R, rec.R, atol=1e-12)
+
+
+@pytest.mark.thorough
+def test_a_real_sized_capture_adjusts_to_within_its_covariance() -> None:
+    """10 views on an arc, 10,000 points, 0.5 px, 70 % of the observations seen: valid, every
+    parameter within 5 sigma of the truth by the ML covariance, and d params / d x consistent
+    with it (``sigma^2 jac jac^T`` the covariance, to ~eps kappa)."""
+    capture = arc_capture(10, 10_000, sigma=SIGMA, seed=1)
+    fit = ba.bundle_adjust(capture.x, capture.K_start, start=capture.start)
+    assert fit.valid and fit.converged, fit.reason
+    seen_count = (~np.isnan(capture.x[..., 0])).sum(axis=0)
+    assert fit.dropped == int(np.sum(seen_count < ba.MIN_VIEWS))
+    cov = ba.ml_covariance(fit, SIGMA)
+    z = (fit.params - ba._params(capture.K)) / np.sqrt(np.diag(cov))
+    assert np.all(np.abs(z) < 5), z
+    jac = ba.ml_jacobian(fit)
+    assert _rel(SIGMA**2 * jac @ jac.T, cov) < PRODUCT_FACTOR * EPS * fit.kappa

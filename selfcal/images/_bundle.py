@@ -11,6 +11,18 @@ Zisserman, "Multiple View Geometry", 2nd ed., sec. 18.1, with the Levenberg-Marq
 iteration of appendix A6.2), and its first-order covariance ``sigma^2 (J^T J)^+`` depends on
 the pixel data alone (sec. 5.2; it attains the Cramer-Rao bound to first order).
 
+Sparsity. Each residual involves one camera and one point, so every iteration solves the
+reduced camera system, the points eliminated block by block, and finds the point updates by
+back-substitution (:mod:`selfcal.images._schur`; H&Z A6.3); the covariance and the condition
+number come from the same elimination in square-root form. Cost and memory are linear in the
+number of points. :func:`bundle_adjust_batch` runs the iterations of many draws of one capture
+at once (each with its own damping and stop). The dense reference, with the arithmetic of the
+implementation these replaced, is :mod:`selfcal.images._bundle_reference`.
+
+Visibility. A point need not be seen in every image: ``x`` carries NaN for both coordinates
+of an unseen observation, which has no residual; a point seen in fewer than two images is
+dropped from the adjustment (:attr:`BundleAdjustment.dropped`; its coordinates are NaN).
+
 Gauge. The images fix the reconstruction up to a similarity (7 dof: rotation, translation,
 scale), so ``J^T J`` has a 7-dimensional null space. The iteration works in the gauge camera
 1 = ``[I | 0]``, ``|t_2| = 1`` (``t_2`` moves on the unit sphere). The intrinsics are
@@ -19,35 +31,59 @@ block of the covariance is the same for every gauge fixing and equals that of th
 pseudo-inverse of the full ``J^T J`` (:func:`ml_covariance`, ``gauge="pseudo-inverse"``).
 
 The start is a metric reconstruction for the linear step's K (:mod:`selfcal.images._metric`: the
-essential matrix of images 1 and 2, triangulation, calibrated resection of the other cameras).
+essential matrix of images 1 and 2, triangulation, calibrated resection of the other cameras),
+or one the caller gives (:func:`reconstruction_in_gauge` puts cameras and points of any frame
+into the gauge).
 """
 
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from selfcal._geometry import cross_matrix, rotation_from_axis_angle
-from selfcal._validation import EPS, as_array, positive_int
+from selfcal._geometry import cross_matrix
+from selfcal._validation import EPS, as_array, first_index, positive_int
 from selfcal.images._metric import (
     MetricReconstruction,
     checked_intrinsics,
-    checked_views,
     metric_reconstruction,
+)
+from selfcal.images._schur import (
+    PARAMS,
+    JacobianBlocks,
+    NormalSystem,
+    covariance_from_square_root,
+    free_slots,
+    jacobian_blocks,
+    jacobian_from_square_root,
+    newton_step,
+    normal_system,
+    project,
+    quadratic_form,
+    rotations_from_vectors,
+    schur_step,
+    singular_value_range,
+    square_root,
+    tangent_bases,
 )
 
 __all__ = [
     "BundleAdjustment",
+    "checked_tracks",
+    "reconstruction_in_gauge",
     "reprojection_residuals",
     "reprojection_jacobian",
     "similarity_null_space",
     "bundle_adjust",
+    "bundle_adjust_batch",
     "ml_covariance",
     "ml_jacobian",
     "MAX_ITERATIONS",
+    "MIN_VIEWS",
 ]
 
 #: Cap on Levenberg-Marquardt iterations (accepted and rejected steps). Measured at 0.5 px
@@ -59,7 +95,7 @@ MAX_ITERATIONS = 200
 
 #: Stop rule: the undamped Gauss-Newton step, each parameter's change measured in pixels (the
 #: step times the Jacobian's column norm), is below ``STEP_FLOOR_FACTOR * eps * kappa * max |x|``,
-#: and it is taken as the last step. ``eps * max |x|`` is the rounding of a projected pixel; the
+#: and it is taken as the last step (max |x| over the seen coordinates). ``eps * max |x|`` is the rounding of a projected pixel; the
 #: conditioning ``kappa`` of the column-scaled Jacobian carries it into the parameters (the
 #: rounding floor of the steps measured at the minimum: ~0.1 eps kappa max |x|); the factor
 #: leaves room for the ~sqrt(2 n N) rounded terms of each normal equation. Gauss-Newton
@@ -68,8 +104,12 @@ MAX_ITERATIONS = 200
 #: minimum.
 STEP_FLOOR_FACTOR = 256
 
-#: The conditioning needed by the stop rule (one SVD) is computed only once a step is below
-#: ``sqrt(eps) * max |x|``: far above any floor the rule cannot fire.
+#: The conditioning needed by the stop rule (the extreme singular values of the scaled
+#: Jacobian) is computed only once a step is below ``sqrt(eps) * max |x|``: far above any floor
+#: the rule cannot fire. It is kept for the later iterates while they stay within this
+#: distance (the sum of the step sizes since) of the one it was computed at: the Jacobian, and
+#: with it the condition number, then changes by ~1e-8 relative, nothing next to the factor
+#: of :data:`STEP_FLOOR_FACTOR`.
 PRECHECK_RTOL = float(np.sqrt(EPS))
 
 #: Levenberg-Marquardt damping (Marquardt's scaling: ``lambda`` times the diagonal of
@@ -83,7 +123,8 @@ DAMPING_MAX = 1e12
 
 #: A step is accepted when it lowers the cost ``||r||^2``, or raises it by no more than the
 #: cost's own rounding: every residual is a difference of pixels of magnitude <= max |x|, so
-#: it carries ~eps max |x| of rounding and the cost ``2 ||r|| sqrt(2 n N) eps max |x|``; the
+#: it carries ~eps max |x| of rounding and the cost ``2 ||r|| sqrt(m) eps max |x|`` (m residuals,
+#: ``2 n N`` when every point is seen in every image); the
 #: factor 4 covers the few operations of a projection. Near the minimum the cost cannot
 #: resolve steps above the rounding floor of the parameters (its change is quadratic in the
 #: step), so this rounding, not eps times the cost, decides there.
@@ -96,17 +137,32 @@ COST_ROUNDING_FACTOR = 4
 SINGULAR_RTOL = float(np.sqrt(EPS))
 
 #: The full (gauge-free) Jacobian has exactly 7 singular values at the rounding floor (the
-#: similarity): they must lie below ``NULL_RTOL`` of the largest and the 8th above it, or the
-#: null space is not the gauge's alone. ``NULL_RTOL = sqrt(eps)``: the gauge directions are
-#: annihilated to rounding (measured ~1e-16 of the largest), the estimable ones lie above it
-#: unless the normal equations lose every digit (measured: the 8th ~2e-6 of the largest for
-#: the unscaled Jacobian of both rigs).
+#: similarity), and so has the square-root factor of its reduced camera system (the points
+#: eliminated; its null space is the similarity's camera part): they must lie below
+#: ``NULL_RTOL`` of the largest and the 8th above it, or the null space is not the gauge's
+#: alone. ``NULL_RTOL = sqrt(eps)``: the gauge directions are annihilated to rounding
+#: (measured <= 3.4e-16 of the largest for the reduced factor, <= 3.2e-16 for J), the
+#: estimable ones lie above it unless the normal equations lose every digit (measured: the
+#: 8th 5.4e-7 .. 5.3e-6 of the largest for the unscaled reduced factor, 5.3e-7 .. 5.1e-6 for
+#: the unscaled J, four noisy draws of each rig).
 NULL_RTOL = float(np.sqrt(EPS))
 
 #: The similarity group of 3-space: 3 rotations, 3 translations, 1 scale.
 GAUGE_DIMENSION = 7
 
-PARAMS = 5
+
+#: A point enters the adjustment when it is seen in at least this many images: one image fixes
+#: only its ray.
+MIN_VIEWS = 2
+
+#: A given start must be in the gauge: ``R_1 = I``, ``t_1 = 0``, ``|t_2| = 1`` to this many eps.
+START_GAUGE_TOL = 64 * EPS
+
+#: A given start's rotations must be orthonormal, ``|R_k^T R_k - I| <=`` this: the iteration's
+#: own rotations (products of at most :data:`MAX_ITERATIONS` Rodrigues updates, each orthonormal
+#: to a few eps) stay within ~1e-13; a matrix off by more would carry a shear into every
+#: projection, moving the minimum by more than the stop floor (~1e-10 relative).
+START_ROTATION_TOL = 1e-12
 
 
 @dataclasses.dataclass(frozen=True)
@@ -120,20 +176,25 @@ class BundleAdjustment:
     params : ndarray (5,)
         ``(fx, fy, skew, u0, v0)`` in pixels (NaN when not ``valid``).
     reconstruction : MetricReconstruction
-        Cameras and points at the last iterate.
+        Cameras and points at the last iterate (NaN points where dropped).
     rms : float
-        Reprojection RMS over the 2 n N coordinates (px).
+        Reprojection RMS over the m residuals (``2 n N`` when every point is seen in every
+        image), px.
     iterations : int
         Levenberg-Marquardt iterations taken (accepted and rejected steps).
     converged : bool
         The stop rule (:data:`STEP_FLOOR_FACTOR`) was met within the iteration cap.
     valid : bool
         Converged, the gauge-fixed Jacobian is not singular (:data:`SINGULAR_RTOL`), every
-        point is in front of every camera and ``fx, fy > 0``.
+        seen point is in front of the cameras that see it and ``fx, fy > 0``.
     reason : str
         Why not ``valid`` ("" when valid).
     kappa : float
         Condition number of the column-scaled, gauge-fixed Jacobian at the last iterate.
+    seen : ndarray (n, N) of bool, optional
+        The observations the adjustment used (None: every point in every image).
+    dropped : int
+        Points seen in fewer than :data:`MIN_VIEWS` images, left out of the adjustment.
     """
 
     K: NDArray[np.float64]
@@ -145,6 +206,14 @@ class BundleAdjustment:
     valid: bool
     reason: str
     kappa: float
+    seen: NDArray[np.bool_] | None = None
+    dropped: int = 0
+
+    def observations(self) -> NDArray[np.bool_]:
+        """The observations used (n, N)."""
+        if self.seen is not None:
+            return self.seen
+        return np.ones((self.reconstruction.R.shape[0], self.reconstruction.X.shape[0]), dtype=bool)
 
 
 def _intrinsics(params: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -157,22 +226,80 @@ def _params(K: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.array([K[0, 0], K[1, 1], K[0, 1], K[0, 2], K[1, 2]])
 
 
-def _projection(
-    params: NDArray[np.float64], R: NDArray[np.float64], t: NDArray[np.float64], X: NDArray[np.float64]
-) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-    """Pixels (n, N, 2), camera coordinates (n, N, 3) and normalised points (n, N, 2)."""
-    Xc = np.einsum("kab,jb->kja", R, X) + t[:, None, :]
-    m = Xc[..., :2] / Xc[..., 2:3]
-    fx, fy, skew, u0, v0 = params
-    u = fx * m[..., 0] + skew * m[..., 1] + u0
-    v = fy * m[..., 1] + v0
-    return np.stack([u, v], axis=-1), Xc, m
+def _tangent_basis(t2: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Orthonormal basis (3, 2) of the plane orthogonal to the unit vector ``t2``."""
+    return tangent_bases(t2[None])[0]
+
+
+def _rotation_from_vector(omega: NDArray[np.float64]) -> NDArray[np.float64]:
+    return rotations_from_vectors(np.asarray(omega, dtype=np.float64)[None])[0]
+
+
+def checked_tracks(x: Any) -> NDArray[np.float64]:
+    """Pixels x as float64 (..., n, N, 2), n >= 2 images and N >= 8 points, NaN in both
+    coordinates where a point is not seen, or a ValueError."""
+    arr = np.asarray(x)
+    if arr.dtype.kind not in "biuf":
+        raise ValueError(f"x: expected a real numeric array but got dtype {arr.dtype}")
+    arr = arr.astype(np.float64, copy=False)
+    if arr.ndim < 3 or arr.shape[-1] != 2:
+        raise ValueError(f"x: expected shape (..., n_images, n_points, 2) but got shape {arr.shape}")
+    positive_int(arr.shape[-3], "x: number of images", 2)
+    positive_int(arr.shape[-2], "x: number of points", 8)
+    if np.any(np.isinf(arr)):
+        bad = first_index(np.isinf(arr))
+        raise ValueError(f"x: expected finite pixels or NaN (unseen) but got {arr[bad]} at index {bad}")
+    nan = np.isnan(arr)
+    if np.any(nan[..., 0] != nan[..., 1]):
+        bad = first_index(nan[..., 0] != nan[..., 1])
+        raise ValueError(
+            f"x: expected both coordinates NaN for an unseen point but got {arr[bad].tolist()} at"
+            f" index {bad}"
+        )
+    return arr
+
+
+def _visibility(x: NDArray[np.float64]) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
+    """The observations used (..., n, N) and the kept points (..., N): seen in >= MIN_VIEWS."""
+    seen = ~np.isnan(x[..., 0])
+    kept = seen.sum(axis=-2) >= MIN_VIEWS
+    return seen & kept[..., None, :], kept
+
+
+def reconstruction_in_gauge(R: Any, t: Any, X: Any) -> MetricReconstruction:
+    """Cameras ``[R_k | t_k]`` (n >= 2) and points X of any metric frame, moved into the gauge
+    of the bundle adjustment (camera 1 = ``[I | 0]``, ``|t_2| = 1``) by the similarity
+    ``X -> s (R_1 X + t_1)`` with the cameras moved to leave every image unchanged.
+
+    Parameters
+    ----------
+    R : array_like (n, 3, 3)
+        Rotations (world -> camera k).
+    t : array_like (n, 3)
+    X : array_like (N, 3)
+        Points (NaN rows pass through: points left out).
+    """
+    R = as_array(R, "R", (None, 3, 3), allow_object=False)
+    t = as_array(t, "t", (None, 3), allow_object=False)
+    X = np.asarray(X, dtype=np.float64)
+    if R.ndim != 3 or t.shape != (R.shape[0], 3) or R.shape[0] < 2 or X.ndim != 2 or X.shape[1] != 3:
+        raise ValueError(
+            f"R, t, X: expected (n, 3, 3), (n, 3), (N, 3) with n >= 2 but got {R.shape}, {t.shape},"
+            f" {X.shape}"
+        )
+    rel = R @ R[0].T
+    t_rel = t - rel @ t[0]
+    length = float(np.linalg.norm(t_rel[1]))
+    if not length > 0:
+        raise ValueError("t: expected distinct centres of cameras 1 and 2 (the gauge's scale) but they coincide")
+    return MetricReconstruction(R=rel, t=t_rel / length, X=(X @ R[0].T + t[0]) / length)
 
 
 def reprojection_residuals(
     params: Any, reconstruction: MetricReconstruction, x: Any
 ) -> NDArray[np.float64]:
-    """Projected minus observed pixels (2 n N,), in the order of ``x.reshape(-1)``.
+    """Projected minus observed pixels (2 n N,), in the order of ``x.reshape(-1)``; zero where
+    x is NaN (an unseen point).
 
     Parameters
     ----------
@@ -180,72 +307,49 @@ def reprojection_residuals(
         ``(fx, fy, skew, u0, v0)``; camera k projects as ``K [R_k | t_k]``.
     reconstruction : MetricReconstruction
     x : array_like (n, N, 2)
-        Observed pixels.
+        Observed pixels, NaN where unseen.
     """
     theta = as_array(params, "params", (PARAMS,), allow_object=False)
-    x = checked_views(x)
-    pix, _, _ = _projection(theta, reconstruction.R, reconstruction.t, reconstruction.X)
-    return (pix - x).reshape(-1)
-
-
-def _tangent_basis(t2: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Orthonormal basis (3, 2) of the plane orthogonal to the unit vector ``t2``."""
-    _, _, Vt = np.linalg.svd(t2[None, :])
-    return Vt[1:].T
+    x = checked_tracks(x)
+    seen = ~np.isnan(x[..., 0])
+    rec = reconstruction
+    pix, _, _ = project(theta[None], rec.R[None], rec.t[None], np.nan_to_num(rec.X)[None], seen[None])
+    return np.where(seen[..., None], pix[0] - np.nan_to_num(x), 0.0).reshape(-1)
 
 
 def reprojection_jacobian(
-    params: Any, reconstruction: MetricReconstruction, *, gauge: str = "fixed"
+    params: Any,
+    reconstruction: MetricReconstruction,
+    *,
+    gauge: str = "fixed",
+    seen: Any = None,
 ) -> NDArray[np.float64]:
-    """Analytic Jacobian of :func:`reprojection_residuals` (2 n N, P).
+    """Analytic Jacobian of :func:`reprojection_residuals` (2 n N, P), formed densely from the
+    blocks of :func:`selfcal.images._schur.jacobian_blocks` (for checks on small captures).
 
     Columns: ``(fx, fy, skew, u0, v0)``; per camera a rotation increment ``omega`` (angle-axis,
     ``R <- exp([omega]_x) R``) and a translation increment; per point its 3 coordinates.
     ``gauge="free"``: every camera, P = 5 + 6 n + 3 N (a 7-dimensional null space, the
     similarity). ``gauge="fixed"``: camera 1 is held at ``[I | 0]`` and ``t_2`` moves on the
     unit sphere (two columns ``J_t2 B`` with B an orthonormal basis orthogonal to ``t_2``),
-    P = 5 + 6 n + 3 N - 7.
+    P = 5 + 6 n + 3 N - 7. ``seen`` (n, N): rows of unseen observations are zero (default:
+    every point seen).
     """
-    if gauge not in ("fixed", "free"):
-        raise ValueError(f"gauge: expected 'fixed' or 'free' but got {gauge!r}")
     theta = as_array(params, "params", (PARAMS,), allow_object=False)
     R, t, X = reconstruction.R, reconstruction.t, reconstruction.X
     n, N = R.shape[0], X.shape[0]
-    _, Xc, m = _projection(theta, R, t, X)
-    fx, fy, skew = theta[0], theta[1], theta[2]
-    A = np.array([[fx, skew], [0.0, fy]])
-    inv_z = 1.0 / Xc[..., 2]
-    dm = np.zeros((n, N, 2, 3))
-    dm[..., 0, 0] = inv_z
-    dm[..., 1, 1] = inv_z
-    dm[..., 0, 2] = -m[..., 0] * inv_z
-    dm[..., 1, 2] = -m[..., 1] * inv_z
-    G = np.einsum("ab,kjbc->kjac", A, dm)  # d pixel / d camera coordinates (n, N, 2, 3)
+    mask = np.ones((n, N), dtype=bool) if seen is None else np.asarray(seen, dtype=bool)
+    free = free_slots(n, gauge)
+    JK, Jc, Jp = (b[0] for b in jacobian_blocks(theta[None], R[None], t[None], X[None], mask[None], gauge))
     J = np.zeros((n, N, 2, PARAMS + 6 * n + 3 * N))
-    J[..., 0, 0] = m[..., 0]
-    J[..., 0, 2] = m[..., 1]
-    J[..., 0, 3] = 1.0
-    J[..., 1, 1] = m[..., 1]
-    J[..., 1, 4] = 1.0
-    rotated = Xc - t[:, None, :]  # R_k X_j
-    d_omega = -np.einsum("kjac,kjcd->kjad", G, cross_matrix(rotated))
-    d_point = np.einsum("kjac,kcd->kjad", G, R)
+    J[..., :PARAMS] = JK
     for k in range(n):
-        col = PARAMS + 6 * k
-        J[k, :, :, col : col + 3] = d_omega[k]
-        J[k, :, :, col + 3 : col + 6] = G[k]
-    cols = PARAMS + 6 * n + 3 * np.arange(N)
+        J[k, :, :, PARAMS + 6 * k : PARAMS + 6 * k + 6] = Jc[k]
+    j = np.arange(N)
     for c in range(3):
-        J[:, np.arange(N), :, cols + c] = np.moveaxis(d_point[..., c], 1, 0)
-    J = J.reshape(2 * n * N, -1)
-    if gauge == "free":
-        return J
-    t2 = PARAMS + 6 + 3
-    keep_K = J[:, :PARAMS]
-    cam2_rotation = J[:, PARAMS + 6 : PARAMS + 9]
-    cam2_translation = J[:, t2 : t2 + 3] @ _tangent_basis(t[1])
-    rest = J[:, PARAMS + 12 :]
-    return np.concatenate([keep_K, cam2_rotation, cam2_translation, rest], axis=1)
+        J[:, j, :, PARAMS + 6 * n + 3 * j + c] = np.moveaxis(Jp[..., c], 1, 0)
+    columns = np.concatenate([free, PARAMS + 6 * n + np.arange(3 * N)])
+    return J.reshape(2 * n * N, -1)[:, columns]
 
 
 def similarity_null_space(reconstruction: MetricReconstruction) -> NDArray[np.float64]:
@@ -271,55 +375,44 @@ def similarity_null_space(reconstruction: MetricReconstruction) -> NDArray[np.fl
     return out
 
 
-def _rotation_from_vector(omega: NDArray[np.float64]) -> NDArray[np.float64]:
-    angle = float(np.linalg.norm(omega))
-    if angle == 0.0:
-        return np.eye(3)
-    return np.asarray(rotation_from_axis_angle(omega, angle), dtype=np.float64)
-
-
 def _updated(
-    theta: NDArray[np.float64], rec: MetricReconstruction, step: NDArray[np.float64]
-) -> tuple[NDArray[np.float64], MetricReconstruction]:
-    """Apply a gauge-fixed step (the columns of ``reprojection_jacobian(gauge="fixed")``)."""
-    n, N = rec.R.shape[0], rec.X.shape[0]
-    R, t = rec.R.copy(), rec.t.copy()
-    R[1] = _rotation_from_vector(step[PARAMS : PARAMS + 3]) @ R[1]
-    t2 = t[1] + _tangent_basis(t[1]) @ step[PARAMS + 3 : PARAMS + 5]
-    t[1] = t2 / np.linalg.norm(t2)
-    base = PARAMS + 5
-    for k in range(2, n):
-        col = base + 6 * (k - 2)
-        R[k] = _rotation_from_vector(step[col : col + 3]) @ R[k]
-        t[k] = t[k] + step[col + 3 : col + 6]
-    X = rec.X + step[base + 6 * (n - 2) :].reshape(N, 3)
-    return theta + step[:PARAMS], MetricReconstruction(R=R, t=t, X=X)
-
-
-def _scaled_svd(
-    J: NDArray[np.float64],
+    theta: NDArray[np.float64],
+    R: NDArray[np.float64],
+    t: NDArray[np.float64],
+    X: NDArray[np.float64],
+    step_c: NDArray[np.float64],
+    step_p: NDArray[np.float64],
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-    """Column norms d and the SVD ``J / d = U S V^T``."""
-    d = np.linalg.norm(J, axis=0)
-    d = np.where(d > 0, d, 1.0)
-    U, S, Vt = np.linalg.svd(J / d, full_matrices=False)
-    return d, U, S, Vt
+    """Apply gauge-fixed steps of T draws: camera steps (T, P_c) in the fixed gauge's slots
+    (:func:`selfcal.images._schur.free_slots`), point steps (T, N, 3)."""
+    T, n = R.shape[:2]
+    slots = np.zeros((T, PARAMS + 6 * n))
+    slots[:, free_slots(n, "fixed")] = step_c
+    cam = slots[:, PARAMS:].reshape(T, n, 6)
+    R = rotations_from_vectors(cam[..., :3]) @ R
+    t2 = t[:, 1] + np.einsum("tab,tb->ta", tangent_bases(t[:, 1]), cam[:, 1, 3:5])
+    t = t + cam[..., 3:]
+    t[:, 1] = t2 / np.linalg.norm(t2, axis=-1, keepdims=True)
+    return theta + slots[:, :PARAMS], R, t, X + step_p
 
 
-#: A given start must be in the gauge: ``R_1 = I``, ``t_1 = 0``, ``|t_2| = 1`` to this many eps.
-START_GAUGE_TOL = 64 * EPS
-
-
-def _validated_start(start: MetricReconstruction, x: NDArray[np.float64]) -> MetricReconstruction:
+def _validated_start(
+    start: MetricReconstruction, x: NDArray[np.float64], kept: NDArray[np.bool_] | None = None
+) -> MetricReconstruction:
+    """A given start checked against x (n, N, 2): shapes, the gauge, rotations, and finite
+    points where ``kept`` (default: every point); points not kept become NaN."""
     n, N = x.shape[:2]
     R = as_array(start.R, "start.R", (n, 3, 3), allow_object=False)
     t = as_array(start.t, "start.t", (n, 3), allow_object=False)
-    X = as_array(start.X, "start.X", (N, 3), allow_object=False)
-    if R.ndim != 3 or t.ndim != 2 or X.ndim != 2:
-        raise ValueError(
-            f"start: expected R ({n}, 3, 3), t ({n}, 3), X ({N}, 3) but got {R.shape}, {t.shape},"
-            f" {X.shape}"
-        )
+    X = np.asarray(start.X, dtype=np.float64)
+    if R.ndim != 3 or t.ndim != 2:
+        raise ValueError(f"start: expected R ({n}, 3, 3), t ({n}, 3) but got {R.shape}, {t.shape}")
+    if X.shape != (N, 3):
+        raise ValueError(f"start.X: expected shape ({N}, 3) but got shape {X.shape}")
+    kept = np.ones(N, dtype=bool) if kept is None else kept
+    if not np.all(np.isfinite(X[kept])):
+        bad = int(np.flatnonzero(~np.all(np.isfinite(X), axis=1) & kept)[0])
+        raise ValueError(f"start.X: expected finite points but point {bad} (seen in >= 2 images) is {X[bad]}")
     gauge_error = max(
         float(np.max(np.abs(R[0] - np.eye(3)))),
         float(np.max(np.abs(t[0]))),
@@ -328,9 +421,227 @@ def _validated_start(start: MetricReconstruction, x: NDArray[np.float64]) -> Met
     if gauge_error > START_GAUGE_TOL:
         raise ValueError(
             "start: expected camera 1 = [I | 0] and |t_2| = 1 (the gauge of the bundle) but they"
-            f" are off by {gauge_error:.3g}"
+            f" are off by {gauge_error:.3g} (reconstruction_in_gauge moves a start into it)"
         )
-    return MetricReconstruction(R=R, t=t, X=X)
+    shear = float(np.max(np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(3))))
+    if shear > START_ROTATION_TOL or not np.all(np.linalg.det(R) > 0):
+        raise ValueError(f"start.R: expected rotations but R^T R - I is off by {shear:.3g} (or det R < 0)")
+    return MetricReconstruction(R=R, t=t, X=np.where(kept[:, None], X, np.nan))
+
+
+@dataclasses.dataclass
+class _State:
+    """The iterates of T draws."""
+
+    theta: NDArray[np.float64]  # (T, 5)
+    R: NDArray[np.float64]  # (T, n, 3, 3)
+    t: NDArray[np.float64]  # (T, n, 3)
+    X: NDArray[np.float64]  # (T, N, 3), zero where a point is not kept
+
+
+def _residuals(
+    theta: NDArray[np.float64],
+    R: NDArray[np.float64],
+    t: NDArray[np.float64],
+    X: NDArray[np.float64],
+    x: NDArray[np.float64],
+    seen: NDArray[np.bool_],
+) -> NDArray[np.float64]:
+    pix, _, _ = project(theta, R, t, X, seen)
+    return np.where(seen[..., None], pix - x, 0.0)
+
+
+def _system(s: _State, idx: NDArray[np.intp], r: NDArray[np.float64], seen: NDArray[np.bool_],
+            kept: NDArray[np.bool_]) -> NormalSystem:
+    blocks = jacobian_blocks(s.theta[idx], s.R[idx], s.t[idx], s.X[idx], seen[idx])
+    return normal_system(blocks, r[idx], free_slots(s.R.shape[1], "fixed"), kept[idx])
+
+
+def _scaled_range(s: _State, idx: NDArray[np.intp], seen: NDArray[np.bool_],
+                  kept: NDArray[np.bool_]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Largest and smallest singular values of the column-scaled, gauge-fixed Jacobians of the
+    draws ``idx`` at their iterates."""
+    blocks = jacobian_blocks(s.theta[idx], s.R[idx], s.t[idx], s.X[idx], seen[idx])
+    free = free_slots(s.R.shape[1], "fixed")
+    system = normal_system(blocks, np.zeros(seen[idx].shape + (2,)), free, kept[idx])
+    return singular_value_range(square_root(blocks, free, system.dc, system.dp, seen[idx]), kept[idx])
+
+
+def _largest(step_c: NDArray[np.float64], step_p: NDArray[np.float64]) -> NDArray[np.float64]:
+    """max |step| of each draw (NaN when the step is)."""
+    T = step_c.shape[0]
+    both = np.concatenate([np.abs(step_c), np.abs(step_p).reshape(T, 3 * step_p.shape[1])], axis=1)
+    return np.asarray(np.max(both, axis=1), dtype=np.float64)
+
+
+def _levenberg_marquardt(
+    x: NDArray[np.float64],
+    seen: NDArray[np.bool_],
+    kept: NDArray[np.bool_],
+    s: _State,
+    cap: int,
+) -> tuple[NDArray[np.float64], NDArray[np.int_], NDArray[np.bool_]]:
+    """Levenberg-Marquardt of T draws at once, each with its own damping, floor and stop (the
+    rules of the single adjustment, draw by draw); updates ``s`` in place and returns the
+    residuals (T, n, N, 2), the iterations and the stop flags (T,)."""
+    T = x.shape[0]
+    scale = np.max(np.abs(x), axis=(1, 2, 3))
+    m = 2 * seen.sum(axis=(1, 2))
+    r = _residuals(s.theta, s.R, s.t, s.X, x, seen)
+    cost = np.einsum("tkja,tkja->t", r, r)
+    damping, growth = np.full(T, DAMPING_START), np.full(T, 2.0)
+    converged, accepted = np.zeros(T, dtype=bool), np.ones(T, dtype=bool)
+    iterations = np.zeros(T, dtype=int)
+    floor = np.full(T, np.nan)  # NaN: not computed near the current iterate
+    moved = np.zeros(T)  # the scaled distance travelled since the floor was computed
+    system: NormalSystem | None = None
+    while True:
+        act = np.flatnonzero((iterations < cap) & ~converged & (damping <= DAMPING_MAX))
+        if act.size == 0:
+            break
+        fresh = act[accepted[act]]
+        if fresh.size:
+            update = _system(s, fresh, r, seen, kept)
+            if system is None:
+                system = NormalSystem(*(np.zeros((T,) + getattr(update, f.name).shape[1:])
+                                        for f in dataclasses.fields(update)))
+            system.put(fresh, update)
+            floor[fresh[moved[fresh] > PRECHECK_RTOL * scale[fresh]]] = np.nan
+        assert system is not None
+        iterations[act] += 1
+        sub = system.take(act)
+        lam = damping[act]
+        step_c, step_p = schur_step(sub, lam)
+        size = _largest(step_c, step_p)
+        pre = np.isnan(floor[act]) & (size <= PRECHECK_RTOL * scale[act])
+        if np.any(pre):
+            idx = act[pre]
+            largest, smallest = _scaled_range(s, idx, seen, kept)
+            with np.errstate(divide="ignore"):
+                kappa = np.where(smallest > 0, largest / smallest, np.inf)
+            floor[idx] = STEP_FLOOR_FACTOR * EPS * scale[idx] * kappa
+            moved[idx] = 0.0
+        # a damped step may be shorter than the Gauss-Newton step: the floor is reached when
+        # the undamped step is at the floor; it is taken as the last step (a step the cost
+        # cannot resolve leaves the estimate where it is, at the floor as well)
+        near = np.flatnonzero(~np.isnan(floor[act]) & (size <= floor[act]))
+        if near.size:
+            newton_c, newton_p = newton_step(sub.take(near))
+            final = _largest(newton_c, newton_p) <= floor[act[near]]
+            chosen = near[final]
+            step_c[chosen], step_p[chosen] = newton_c[final], newton_p[final]
+            converged[act[chosen]] = True
+        theta, R, t, X = _updated(s.theta[act], s.R[act], s.t[act], s.X[act],
+                                  step_c / sub.dc, step_p / sub.dp)
+        new_r = _residuals(theta, R, t, X, x[act], seen[act])
+        new_cost = np.einsum("tkja,tkja->t", new_r, new_r)
+        rounding = COST_ROUNDING_FACTOR * EPS * scale[act] * np.sqrt(cost[act] * m[act])
+        with np.errstate(invalid="ignore"):
+            ok = np.isfinite(new_cost) & (new_cost <= cost[act] + rounding)
+        linear, quad = quadratic_form(sub, step_c, step_p)
+        predicted = -(2 * linear + quad)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            # a decrease the cost cannot resolve: the linear model is trusted at this scale
+            gain = np.where(predicted > rounding, (cost[act] - new_cost) / predicted, 1.0)
+        # Nielsen's update (Madsen, Nielsen and Tingleff, "Methods for non-linear least squares
+        # problems", 2004, sec. 3.2): smooth in the gain ratio
+        lowered = np.maximum(lam * np.maximum(1 / 3, 1 - (2 * gain - 1) ** 3), DAMPING_MIN)
+        damping[act] = np.where(ok, lowered, lam * growth[act])
+        growth[act] = np.where(ok, 2.0, 2 * growth[act])
+        accepted[act] = ok
+        took = act[ok]
+        s.theta[took], s.R[took], s.t[took], s.X[took] = theta[ok], R[ok], t[ok], X[ok]
+        r[took], cost[took] = new_r[ok], new_cost[ok]
+        moved[took] += _largest(step_c[ok], step_p[ok])
+    return r, iterations, converged
+
+
+def _results(
+    x: NDArray[np.float64],
+    seen: NDArray[np.bool_],
+    kept: NDArray[np.bool_],
+    s: _State,
+    r: NDArray[np.float64],
+    iterations: NDArray[np.int_],
+    converged: NDArray[np.bool_],
+) -> list[BundleAdjustment]:
+    T = x.shape[0]
+    largest, smallest = _scaled_range(s, np.arange(T), seen, kept)
+    _, Xc, _ = project(s.theta, s.R, s.t, s.X, seen)
+    out = []
+    for i in range(T):
+        kappa = float(largest[i] / smallest[i]) if smallest[i] > 0 else float("inf")
+        rms = float(np.sqrt(np.sum(r[i] ** 2) / (2 * seen[i].sum())))
+        theta = s.theta[i]
+        reason = ""
+        if not converged[i]:
+            reason = (
+                f"the bundle adjustment did not converge in {iterations[i]} iterations (reprojection"
+                f" RMS {rms:.3g} px, condition number {kappa:.3g} at the last iterate): the start K is"
+                " too far from the estimate, or the images do not determine K"
+            )
+        elif not smallest[i] > SINGULAR_RTOL * largest[i]:
+            reason = (
+                f"the bundle adjustment's normal equations are singular (condition number {kappa:.3g}"
+                " of the scaled Jacobian): the images do not determine K (a critical motion, too few"
+                " images or a degenerate scene)"
+            )
+        elif not np.all(Xc[i][seen[i]][:, 2] > 0):
+            reason = "the bundle adjustment put a point behind a camera that sees it"
+        elif not (theta[0] > 0 and theta[1] > 0):
+            reason = f"the bundle adjustment gave non-positive focal lengths {theta[0]}, {theta[1]}"
+        valid = reason == ""
+        params = theta.copy() if valid else np.full(PARAMS, np.nan)
+        X = np.where(kept[i][:, None], s.X[i], np.nan)
+        out.append(BundleAdjustment(
+            K=_intrinsics(params),
+            params=params,
+            reconstruction=MetricReconstruction(R=s.R[i].copy(), t=s.t[i].copy(), X=X),
+            rms=rms,
+            iterations=int(iterations[i]),
+            converged=bool(converged[i]),
+            valid=valid,
+            reason=reason,
+            kappa=kappa,
+            seen=None if np.all(seen[i]) else seen[i].copy(),
+            dropped=int(np.sum(~kept[i])),
+        ))
+    return out
+
+
+def _adjusted(
+    x: NDArray[np.float64], K: Sequence[NDArray[np.float64]], starts: Sequence[MetricReconstruction], cap: int
+) -> list[BundleAdjustment]:
+    """Adjust T draws x (T, n, N, 2) from their start intrinsics and reconstructions."""
+    seen, kept = _visibility(x)
+    s = _State(
+        theta=np.stack([_params(k) for k in K]),
+        R=np.stack([st.R for st in starts]),
+        t=np.stack([st.t for st in starts]),
+        X=np.where(kept[..., None], np.nan_to_num(np.stack([st.X for st in starts])), 0.0),
+    )
+    observed = np.where(seen[..., None], np.nan_to_num(x), 0.0)
+    r, iterations, converged = _levenberg_marquardt(observed, seen, kept, s, cap)
+    return _results(observed, seen, kept, s, r, iterations, converged)
+
+
+def _start(x: NDArray[np.float64], K: NDArray[np.float64], start: MetricReconstruction | None,
+           kept: NDArray[np.bool_]) -> MetricReconstruction:
+    if start is not None:
+        return _validated_start(start, x, kept)
+    if np.any(np.isnan(x)):
+        raise ValueError(
+            "start: x has unseen points (NaN) and the default start (metric_reconstruction) needs"
+            " every point in every image: pass start (reconstruction_in_gauge)"
+        )
+    return metric_reconstruction(x, K)
+
+
+def _enough_points(kept: NDArray[np.bool_]) -> None:
+    if int(kept.sum()) < 8:
+        raise ValueError(
+            f"x: expected at least 8 points seen in >= {MIN_VIEWS} images but got {int(kept.sum())}"
+        )
 
 
 def bundle_adjust(
@@ -344,17 +655,21 @@ def bundle_adjust(
 
     Minimises the sum of squared reprojection errors in pixels over ``(fx, fy, skew, u0, v0)``,
     the rotations and translations of cameras 2..n and the points (camera 1 = ``K [I | 0]``,
-    ``|t_2| = 1``) by Levenberg-Marquardt with Marquardt's scaling and the analytic Jacobian
-    (:func:`reprojection_jacobian`), the normal equations solved densely.
+    ``|t_2| = 1``) by Levenberg-Marquardt with Marquardt's scaling and the analytic Jacobian,
+    every step from the reduced camera system (the points eliminated block by block,
+    :mod:`selfcal.images._schur`; H&Z A6.3).
 
     Parameters
     ----------
     x : array_like (n, N, 2)
-        Observed pixels of N >= 8 points in n >= 2 images (n >= 3 for K to be determined).
+        Observed pixels of N >= 8 points in n >= 2 images (n >= 3 for K to be determined); NaN
+        (both coordinates) where a point is not seen. A point seen in fewer than
+        :data:`MIN_VIEWS` images is dropped; at least 8 must remain.
     K : array_like (3, 3)
         Start intrinsics (e.g. the linear Kruppa or dual-quadric estimate).
     start : MetricReconstruction, optional
-        Start cameras and points; default :func:`metric_reconstruction` of ``x`` for ``K``.
+        Start cameras and points in the gauge (:func:`reconstruction_in_gauge`); default
+        :func:`metric_reconstruction` of ``x`` for ``K`` (every point seen in every image).
     max_iterations : int
         Iteration cap (:data:`MAX_ITERATIONS`).
 
@@ -363,113 +678,89 @@ def bundle_adjust(
     BundleAdjustment
         ``valid`` False (K and params NaN, ``reason`` saying why) when the iteration did not
         converge, the gauge-fixed Jacobian is singular (K not determined by the images), a
-        point is behind a camera or a focal length is not positive.
+        point is behind a camera that sees it or a focal length is not positive.
 
     Raises
     ------
     ValueError
-        Wrong shapes or non-finite input, a K that is not upper triangular with positive focal
-        lengths, or no start reconstruction (no motion of E with the points in front).
+        Wrong shapes, infinite input or a point with one coordinate NaN, a K that is not upper
+        triangular with positive focal lengths, fewer than 8 points seen in two images, a
+        start outside the gauge, or no start reconstruction (no motion of E with the points in
+        front; unseen points without a start).
     """
-    x = checked_views(x)
+    x = checked_tracks(x)
+    if x.ndim != 3:
+        raise ValueError(f"x: expected shape (n_images, n_points, 2) but got shape {x.shape}")
     K0 = checked_intrinsics(K)
     cap = positive_int(max_iterations, "max_iterations", 1)
-    rec = metric_reconstruction(x, K0) if start is None else _validated_start(start, x)
-    theta = _params(K0)
-    scale = float(np.max(np.abs(x)))
-    r = reprojection_residuals(theta, rec, x)
-    cost = float(r @ r)
-    damping, growth = DAMPING_START, 2.0
-    converged, accepted = False, True
-    iterations = 0
-    while iterations < cap and not converged and damping <= DAMPING_MAX:
-        if accepted:
-            J = reprojection_jacobian(theta, rec)
-            d = np.linalg.norm(J, axis=0)
-            d = np.where(d > 0, d, 1.0)
-            Js = J / d
-            H = Js.T @ Js
-            g = Js.T @ r
-            floor = None
-        iterations += 1
+    _, kept = _visibility(x)
+    _enough_points(kept)
+    return _adjusted(x[None], [K0], [_start(x, K0, start, kept)], cap)[0]
+
+
+def _refused(reason: str, n: int, N: int) -> BundleAdjustment:
+    nan = np.full(PARAMS, np.nan)
+    rec = MetricReconstruction(R=np.full((n, 3, 3), np.nan), t=np.full((n, 3), np.nan), X=np.full((N, 3), np.nan))
+    return BundleAdjustment(K=_intrinsics(nan), params=nan, reconstruction=rec, rms=float("nan"), iterations=0,
+                            converged=False, valid=False, reason=reason, kappa=float("nan"))
+
+
+def bundle_adjust_batch(
+    x: Any,
+    K: Any,
+    *,
+    starts: Sequence[MetricReconstruction] | None = None,
+    max_iterations: int = MAX_ITERATIONS,
+) -> list[BundleAdjustment]:
+    """:func:`bundle_adjust` of T draws of one capture at once: one Levenberg-Marquardt
+    iteration for all, each draw with its own damping, visibility, floor and stop, so each
+    result is that of its own :func:`bundle_adjust` (to rounding).
+
+    Parameters
+    ----------
+    x : array_like (T, n, N, 2)
+        The draws' pixels (NaN where unseen).
+    K : array_like (T, 3, 3) or (3, 3)
+        Start intrinsics, per draw or shared.
+    starts : sequence of T MetricReconstruction, optional
+        Start reconstructions; default :func:`metric_reconstruction` of each draw.
+    max_iterations : int
+
+    Returns
+    -------
+    list of BundleAdjustment
+        One per draw. A draw whose start cannot be built or checked (a ValueError of
+        :func:`bundle_adjust`) is not valid, with that error as its ``reason``.
+    """
+    x = checked_tracks(x)
+    if x.ndim != 4:
+        raise ValueError(f"x: expected shape (draws, n_images, n_points, 2) but got shape {x.shape}")
+    T, n, N = x.shape[:3]
+    K_all = as_array(K, "K", (3, 3), allow_object=False)
+    K_all = np.broadcast_to(K_all, (T, 3, 3)) if K_all.ndim == 2 else K_all
+    if K_all.shape != (T, 3, 3):
+        raise ValueError(f"K: expected shape (3, 3) or ({T}, 3, 3) but got shape {K_all.shape}")
+    if starts is not None and len(starts) != T:
+        raise ValueError(f"starts: expected {T} reconstructions but got {len(starts)}")
+    cap = positive_int(max_iterations, "max_iterations", 1)
+    _, kept = _visibility(x)
+    out: list[BundleAdjustment | None] = [None] * T
+    good, K_good, start_good = [], [], []
+    for i in range(T):
         try:
-            step_s = -np.linalg.solve(H + damping * np.diag(np.diag(H)), g)
-        except np.linalg.LinAlgError:
-            step_s = np.full_like(g, np.nan)
-        size = float(np.max(np.abs(step_s)))
-        if floor is None and size <= PRECHECK_RTOL * scale:
-            S = np.linalg.svd(Js, compute_uv=False)
-            floor = STEP_FLOOR_FACTOR * EPS * scale * (S[0] / S[-1] if S[-1] > 0 else np.inf)
-        if floor is not None and size <= floor:
-            # a damped step may be shorter than the Gauss-Newton step: the floor is reached
-            # when the undamped step is at the floor; it is taken as the last step (a step the
-            # cost cannot resolve leaves the estimate where it is, at the floor as well)
-            newton = -np.linalg.lstsq(H, g, rcond=None)[0]
-            if np.max(np.abs(newton)) <= floor:
-                step_s, converged = newton, True
-        new_theta, new_rec = _updated(theta, rec, step_s / d)
-        new_r = reprojection_residuals(new_theta, new_rec, x)
-        new_cost = float(new_r @ new_r)
-        rounding = COST_ROUNDING_FACTOR * EPS * scale * np.sqrt(cost * r.size)
-        accepted = bool(np.isfinite(new_cost) and new_cost <= cost + rounding)
-        if accepted:
-            predicted = -float(2 * g @ step_s + step_s @ H @ step_s)
-            # a decrease the cost cannot resolve: the linear model is trusted at this scale
-            gain = (cost - new_cost) / predicted if predicted > rounding else 1.0
-            # Nielsen's update (Madsen, Nielsen and Tingleff, "Methods for non-linear least
-            # squares problems", 2004, sec. 3.2): smooth in the gain ratio
-            damping = max(damping * max(1 / 3, 1 - (2 * gain - 1) ** 3), DAMPING_MIN)
-            growth = 2.0
-            theta, rec, r, cost = new_theta, new_rec, new_r, new_cost
-        else:
-            damping *= growth
-            growth *= 2
-    return _result(x, theta, rec, r, iterations, converged)
-
-
-def _result(
-    x: NDArray[np.float64],
-    theta: NDArray[np.float64],
-    rec: MetricReconstruction,
-    r: NDArray[np.float64],
-    iterations: int,
-    converged: bool,
-) -> BundleAdjustment:
-    J = reprojection_jacobian(theta, rec)
-    S = np.linalg.svd(J / np.where(np.any(J != 0, axis=0), np.linalg.norm(J, axis=0), 1.0), compute_uv=False)
-    kappa = float(S[0] / S[-1]) if S[-1] > 0 else float("inf")
-    _, Xc, _ = _projection(theta, rec.R, rec.t, rec.X)
-    rms = float(np.sqrt(np.mean(r**2)))
-    reason = ""
-    if not converged:
-        reason = (
-            f"the bundle adjustment did not converge in {iterations} iterations (reprojection RMS"
-            f" {rms:.3g} px, condition number {kappa:.3g} at the last iterate): the start K is too"
-            " far from the estimate, or the images do not determine K"
-        )
-    elif not S[-1] > SINGULAR_RTOL * S[0]:
-        reason = (
-            f"the bundle adjustment's normal equations are singular (condition number {kappa:.3g}"
-            " of the scaled Jacobian): the images do not determine K (a critical motion, too few"
-            " images or a degenerate scene)"
-        )
-    elif not np.all(Xc[..., 2] > 0):
-        reason = "the bundle adjustment put a point behind a camera"
-    elif not (theta[0] > 0 and theta[1] > 0):
-        reason = f"the bundle adjustment gave non-positive focal lengths {theta[0]}, {theta[1]}"
-    valid = reason == ""
-    params = theta if valid else np.full(PARAMS, np.nan)
-    return BundleAdjustment(
-        K=_intrinsics(params),
-        params=params,
-        reconstruction=rec,
-        rms=rms,
-        iterations=iterations,
-        converged=converged,
-        valid=valid,
-        reason=reason,
-        kappa=kappa,
-    )
+            K0 = checked_intrinsics(K_all[i])
+            _enough_points(kept[i])
+            start = _start(x[i], K0, None if starts is None else starts[i], kept[i])
+        except ValueError as exc:
+            out[i] = _refused(str(exc), n, N)
+            continue
+        good.append(i)
+        K_good.append(K0)
+        start_good.append(start)
+    if good:
+        for i, fit in zip(good, _adjusted(x[good], K_good, start_good, cap), strict=True):
+            out[i] = fit
+    return [fit for fit in out if fit is not None]
 
 
 def _require_valid(result: BundleAdjustment) -> None:
@@ -477,29 +768,50 @@ def _require_valid(result: BundleAdjustment) -> None:
         raise ValueError(f"result: expected a valid bundle adjustment but {result.reason}")
 
 
+def _estimate_blocks(
+    result: BundleAdjustment, gauge: str
+) -> tuple[JacobianBlocks, NDArray[np.bool_], NDArray[np.bool_]]:
+    """Jacobian blocks (T = 1) at the estimate, with the observations and kept points."""
+    rec = result.reconstruction
+    seen = result.observations()
+    kept = np.asarray(seen.any(axis=0), dtype=bool)
+    X = np.where(kept[:, None], rec.X, 0.0)
+    blocks = jacobian_blocks(result.params[None], rec.R[None], rec.t[None], X[None], seen[None], gauge)
+    return blocks, seen, kept
+
+
 def ml_jacobian(result: BundleAdjustment) -> NDArray[np.float64]:
     """``d params / d x`` (5, 2 n N) of the maximum-likelihood estimate to first order.
 
     At the minimum ``J^T r = 0`` with ``r = f(p) - x``; to first order (Gauss-Newton: the
     residuals' curvature neglected, exact at zero noise) ``dp = (J^T J)^-1 J^T dx`` in the
-    fixed gauge; its K rows. Columns in the order of ``x.reshape(-1)``.
+    fixed gauge; its K rows, from the reduced camera system in square-root form
+    (:func:`selfcal.images._schur.jacobian_from_square_root`; no matrix of the size of the
+    points). Columns in the order of ``x.reshape(-1)``; zero for an unseen or dropped point.
     """
     _require_valid(result)
-    J = reprojection_jacobian(result.params, result.reconstruction)
-    d, U, S, Vt = _scaled_svd(J)
-    return np.asarray((Vt.T[:PARAMS] / d[:PARAMS, None]) @ (U / S).T, dtype=np.float64)
+    blocks, seen, kept = _estimate_blocks(result, "fixed")
+    free = free_slots(seen.shape[0], "fixed")
+    system = normal_system(blocks, np.zeros(seen.shape + (2,))[None], free, kept[None])
+    root = square_root(blocks, free, system.dc, system.dp, seen[None])
+    return jacobian_from_square_root(blocks, free, root, seen[None])[0].reshape(PARAMS, -1)
 
 
 def ml_covariance(result: BundleAdjustment, sigma: float = 1.0, *, gauge: str = "fixed") -> NDArray[np.float64]:
     """First-order covariance (5, 5) of the maximum-likelihood ``(fx, fy, skew, u0, v0)`` (px^2).
 
     ``sigma^2 [(J^T J)^+]_KK`` for independent isotropic pixel noise of standard deviation
-    ``sigma`` (H&Z sec. 5.2), J the reprojection Jacobian at the estimate. K is estimable
-    (invariant under the similarity gauge), so this block is the same for every gauge fixing:
-    ``gauge="fixed"`` inverts the normal equations of the fixed gauge (camera 1 = ``[I | 0]``,
-    ``|t_2| = 1``, column-scaled, by SVD); ``gauge="pseudo-inverse"`` takes the Moore-Penrose
-    pseudo-inverse of the full ``J^T J`` (every camera free), its 7-dimensional null space
-    (:data:`GAUGE_DIMENSION`) removed.
+    ``sigma`` (H&Z sec. 5.2), J the reprojection Jacobian at the estimate. With the points
+    eliminated this is the K block of the inverse of the reduced camera system ``S``, taken
+    from the SVD of its square-root factor ``R_c`` (``R_c^T R_c = S``,
+    :func:`selfcal.images._schur.square_root`). K is estimable (invariant under the similarity
+    gauge), so this block is the same for every gauge fixing: ``gauge="fixed"`` inverts the
+    reduced system of the fixed gauge (camera 1 = ``[I | 0]``, ``|t_2| = 1``, column-scaled);
+    ``gauge="pseudo-inverse"`` takes the Moore-Penrose pseudo-inverse of the reduced system of
+    every camera free (unscaled), its 7-dimensional null space (:data:`GAUGE_DIMENSION`, the
+    similarity's camera part) removed. That is the K block of the pseudo-inverse of the full
+    ``J^T J``: a generalised inverse of S, lifted by the point blocks, is one of ``J^T J``, and
+    an estimable block is the same for all of them.
 
     Raises
     ------
@@ -508,20 +820,27 @@ def ml_covariance(result: BundleAdjustment, sigma: float = 1.0, *, gauge: str = 
         (:data:`NULL_RTOL`).
     """
     _require_valid(result)
-    theta, rec = result.params, result.reconstruction
+    if gauge not in ("fixed", "pseudo-inverse"):
+        raise ValueError(f"gauge: expected 'fixed' or 'pseudo-inverse' but got {gauge!r}")
+    n = result.reconstruction.R.shape[0]
     if gauge == "fixed":
-        d, _, S, Vt = _scaled_svd(reprojection_jacobian(theta, rec))
-        V = Vt.T[:PARAMS] / d[:PARAMS, None]
-        return np.asarray(sigma**2 * (V / S**2) @ V.T, dtype=np.float64)
-    if gauge == "pseudo-inverse":
-        J = reprojection_jacobian(theta, rec, gauge="free")
-        _, S, Vt = np.linalg.svd(J, full_matrices=False)
-        kept = S.size - GAUGE_DIMENSION
-        if not (S[kept - 1] > NULL_RTOL * S[0] and S[kept] <= NULL_RTOL * S[0]):
-            raise ValueError(
-                f"J: expected a {GAUGE_DIMENSION}-dimensional null space (the similarity) but the"
-                f" singular values around it are {S[kept - 1]:.3g}, {S[kept]:.3g} of {S[0]:.3g}"
-            )
-        V = Vt[:kept, :PARAMS].T
-        return np.asarray(sigma**2 * (V / S[:kept] ** 2) @ V.T, dtype=np.float64)
-    raise ValueError(f"gauge: expected 'fixed' or 'pseudo-inverse' but got {gauge!r}")
+        blocks, seen, kept = _estimate_blocks(result, "fixed")
+        free = free_slots(n, "fixed")
+        system = normal_system(blocks, np.zeros(seen.shape + (2,))[None], free, kept[None])
+        root = square_root(blocks, free, system.dc, system.dp, seen[None])
+        cov, _ = covariance_from_square_root(root.Rc, system.dc[:, :PARAMS])
+        return np.asarray(sigma**2 * cov[0], dtype=np.float64)
+    blocks, seen, kept = _estimate_blocks(result, "free")
+    free = free_slots(n, "free")
+    N = seen.shape[1]
+    root = square_root(blocks, free, np.ones((1, free.size)), np.ones((1, N, 3)), seen[None])
+    cov, S = covariance_from_square_root(root.Rc, np.ones((1, PARAMS)), null=GAUGE_DIMENSION)
+    S = S[0]
+    kept_values = S.size - GAUGE_DIMENSION
+    if not (S[kept_values - 1] > NULL_RTOL * S[0] and S[kept_values] <= NULL_RTOL * S[0]):
+        raise ValueError(
+            f"J: expected a {GAUGE_DIMENSION}-dimensional null space (the similarity) but the"
+            f" singular values of the reduced camera system's factor around it are"
+            f" {S[kept_values - 1]:.3g}, {S[kept_values]:.3g} of {S[0]:.3g}"
+        )
+    return np.asarray(sigma**2 * cov[0], dtype=np.float64)

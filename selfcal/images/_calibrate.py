@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 from selfcal._calibrate import calibrate_quadric
 from selfcal._simulate import image_pairs
 from selfcal._vech import vech
-from selfcal.images._bundle import bundle_adjust, ml_jacobian
+from selfcal.images._bundle import bundle_adjust, bundle_adjust_batch, ml_jacobian
 from selfcal.images._covariance import parameters_jacobian
 from selfcal.images._linear import (
     kruppa_linear,
@@ -171,16 +171,13 @@ def _bundled(
     K = np.full((T, 3, 3), np.nan)
     params = np.full((T, 5), np.nan)
     jac = np.full((T, 5, 2 * n * N), np.nan)
-    for t in range(T):
-        if not valid[t]:
-            continue
-        try:
-            fit = bundle_adjust(flat[t], K_start[t])
-        except ValueError:
-            if batch == ():
-                raise
-            valid[t] = False
-            continue
+    todo = np.flatnonzero(valid)
+    if batch == ():
+        fits = [bundle_adjust(flat[t], K_start[t]) for t in todo]
+    else:
+        # the draws adjusted at once; a draw whose start fails comes back not valid
+        fits = bundle_adjust_batch(flat[todo], K_start[todo]) if todo.size else []
+    for t, fit in zip(todo, fits, strict=True):
         if not fit.valid:
             if batch == ():
                 raise ValueError(f"x: {fit.reason}")

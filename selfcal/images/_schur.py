@@ -1,0 +1,603 @@
+"""The reduced camera system of the metric bundle adjustment: the points eliminated block by block.
+
+Every residual of the bundle adjustment (:mod:`selfcal.images._bundle`) is one coordinate of one
+point in one image, so the Jacobian has one block row per observation ``(k, j)``: a block
+``A_kj`` (2 x 5 + 6) in the intrinsics and camera k's parameters and a block ``B_kj`` (2 x 3) in
+point j's coordinates, nothing else. The normal equations then have the arrow shape
+``[[U, W], [W^T, V]]`` with V block diagonal (one 3 x 3 block ``V_j`` per point), and the points
+are eliminated block by block: the reduced camera system ``S = U - sum_j W_j V_j^-1 W_j^T`` in
+the intrinsics and the cameras alone, then the point updates by back-substitution
+``dX_j = -V_j^-1 (g_j + W_j^T dc)`` (Hartley and Zisserman, "Multiple View Geometry", 2nd ed.,
+appendix A6.3, algorithm A6.4; Triggs, McLauchlan, Hartley and Fitzgibbon, "Bundle adjustment:
+a modern synthesis", 2000, sec. 6.1; the Schur eliminators of Ceres and g2o). The cost of an
+iteration is linear in the number of points, its memory too.
+
+For the covariance and the condition number the same elimination is done in square-root form,
+with orthogonal transformations instead of the normal equations: each point's rows are
+reduced by the QR factorisation ``B_j = Q_j R_j`` (2 n x 3), which leaves ``A_j - Q_j Q_j^T A_j``
+in the camera columns; the R factor ``R_c`` of all of them stacked has ``R_c^T R_c = S``, and
+``[[R_p, Q^T A], [0, R_c]]`` (R_p block diagonal) is the R factor of the whole Jacobian. So the
+K block of ``(J^T J)^-1`` is that of ``(R_c^T R_c)^-1`` and the singular values of J are those
+of the block triangular factor, both without the dense (3 N x 3 N) point block.
+
+Layout. The camera parameters live in *slots*: 5 for ``(fx, fy, skew, u0, v0)``, then 6 per
+camera (the rotation increment ``omega``, ``R <- exp([omega]_x) R``, and the translation). The
+fixed gauge (camera 1 = ``[I | 0]``, ``|t_2| = 1``, :mod:`selfcal.images._bundle`) uses all slots
+but camera 1's six and the last of camera 2's, whose translation moves on the unit sphere in
+two tangent coordinates (slots 3 and 4 of camera 2); the free gauge uses every slot. Arrays
+carry a leading axis of T draws (the Levenberg-Marquardt iterations of many draws at once);
+an unseen observation has zero blocks and a zero residual, a point seen in fewer than two
+images is not *kept* (its blocks are all zero, and its V block is replaced by the identity so
+that it takes a zero step).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Iterator
+from typing import NamedTuple
+
+import numpy as np
+import scipy.linalg
+import scipy.sparse.linalg
+from numpy.typing import NDArray
+
+from selfcal._geometry import rotation_from_axis_angle
+from selfcal._validation import EPS
+
+__all__ = [
+    "PARAMS",
+    "CAMERA_SLOTS",
+    "DENSE_CONDITION_PARAMS",
+    "LANCZOS_RTOL",
+    "JacobianBlocks",
+    "NormalSystem",
+    "SquareRoot",
+    "free_slots",
+    "camera_columns",
+    "rotations_from_vectors",
+    "tangent_bases",
+    "project",
+    "jacobian_blocks",
+    "normal_system",
+    "schur_step",
+    "newton_step",
+    "quadratic_form",
+    "square_root",
+    "singular_value_range",
+    "covariance_from_square_root",
+    "jacobian_from_square_root",
+]
+
+#: ``(fx, fy, skew, u0, v0)``.
+PARAMS = 5
+#: Slots per camera: the rotation increment (3) and the translation (3).
+CAMERA_SLOTS = 6
+
+#: The extreme singular values of the whole column-scaled Jacobian (the condition number of the
+#: stop rule and of the singularity test, :mod:`selfcal.images._bundle`) come from the SVD of
+#: its block triangular R factor, formed densely, when it has at most this many columns
+#: (``3 N + P_c``; the SVD then costs < ~30 ms and 3 MB); above it by Lanczos iterations on the
+#: factor and on its inverse (block back-substitution), which never form it.
+DENSE_CONDITION_PARAMS = 600
+
+#: Relative accuracy asked of the Lanczos singular values (ARPACK's ``tol``). The condition
+#: number enters the stop rule's floor, which leaves a factor 256 of room
+#: (:data:`selfcal.images._bundle.STEP_FLOOR_FACTOR`), and the singularity test at a ratio of
+#: sqrt(eps) (:data:`selfcal.images._bundle.SINGULAR_RTOL`): 1e-10 changes neither except for a
+#: condition number within 1e-10 of the test's bound, while the rounding of the factor already
+#: moves the smallest singular value by ~eps kappa relative (~1e-13 at kappa ~1e3, measured
+#: against the dense route in tests/test_schur.py).
+LANCZOS_RTOL = 1e-10
+
+#: A point block without a Cholesky factor (singular: a point on the line of the camera
+#: centres that see it) is inverted by its eigenvalues above this share of the largest, as
+#: ``numpy.linalg.pinv`` does (rounding of a 3 x 3 eigendecomposition: a few eps).
+BLOCK_PINV_RTOL = 3 * EPS
+
+#: Points per chunk of the square-root elimination: each chunk holds a few arrays of
+#: ``T * points * 2 n * P_c`` floats; this many elements (16 MB) per array bounds the memory.
+CHUNK_ELEMENTS = 2**21
+
+
+def free_slots(n: int, gauge: str) -> NDArray[np.intp]:
+    """Indices (P_c,) of the slots a gauge uses among the ``5 + 6 n`` of ``n`` cameras."""
+    slots = np.arange(PARAMS + CAMERA_SLOTS * n)
+    if gauge == "free":
+        return slots
+    if gauge != "fixed":
+        raise ValueError(f"gauge: expected 'fixed' or 'free' but got {gauge!r}")
+    dropped = set(range(PARAMS, PARAMS + CAMERA_SLOTS)) | {PARAMS + 2 * CAMERA_SLOTS - 1}
+    return np.array([s for s in slots if s not in dropped], dtype=np.intp)
+
+
+def rotations_from_vectors(omega: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``exp([omega]_x)`` (..., 3, 3) for rotation vectors omega (..., 3) (Rodrigues)."""
+    angle = np.linalg.norm(omega, axis=-1)
+    moving = angle > 0
+    axis = np.where(moving[..., None], omega / np.where(moving, angle, 1.0)[..., None], [1.0, 0.0, 0.0])
+    out = np.asarray(rotation_from_axis_angle(axis, angle), dtype=np.float64)
+    return np.where(moving[..., None, None], out, np.eye(3))
+
+
+def tangent_bases(t2: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Orthonormal bases (..., 3, 2) of the planes orthogonal to the unit vectors t2 (..., 3)."""
+    _, _, Vt = np.linalg.svd(t2[..., None, :])
+    return np.swapaxes(Vt[..., 1:, :], -1, -2)
+
+
+def project(
+    theta: NDArray[np.float64],
+    R: NDArray[np.float64],
+    t: NDArray[np.float64],
+    X: NDArray[np.float64],
+    seen: NDArray[np.bool_],
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Pixels (T, n, N, 2), camera coordinates (T, n, N, 3) and normalised points (T, n, N, 2).
+
+    ``theta`` (T, 5), ``R`` (T, n, 3, 3), ``t`` (T, n, 3), ``X`` (T, N, 3), ``seen`` (T, n, N). Where
+    a point is not seen the depth is taken as 1 (its pixel is then meaningless, and zeroed by the
+    callers), so that a point behind or on the plane of a camera that does not see it costs
+    nothing.
+    """
+    Xc = X[:, None] @ np.swapaxes(R, -1, -2) + t[:, :, None, :]
+    z = np.where(seen, Xc[..., 2], 1.0)
+    m = Xc[..., :2] / z[..., None]
+    fx, fy, skew, u0, v0 = (theta[:, i, None, None] for i in range(PARAMS))
+    u = fx * m[..., 0] + skew * m[..., 1] + u0
+    v = fy * m[..., 1] + v0
+    return np.stack([u, v], axis=-1), Xc, m
+
+
+class JacobianBlocks(NamedTuple):
+    """The Jacobian blocks of every observation of T draws (:func:`jacobian_blocks`)."""
+
+    K: NDArray[np.float64]  # (T, n, N, 2, 5)
+    cameras: NDArray[np.float64]  # (T, n, N, 2, 6)
+    points: NDArray[np.float64]  # (T, n, N, 2, 3)
+
+
+def jacobian_blocks(
+    theta: NDArray[np.float64],
+    R: NDArray[np.float64],
+    t: NDArray[np.float64],
+    X: NDArray[np.float64],
+    seen: NDArray[np.bool_],
+    gauge: str = "fixed",
+) -> JacobianBlocks:
+    """The analytic Jacobian blocks of every observation, zero where unseen.
+
+    Returns ``JK`` (T, n, N, 2, 5) in ``(fx, fy, skew, u0, v0)``, ``Jc`` (T, n, N, 2, 6) in camera
+    k's six slots and ``Jp`` (T, n, N, 2, 3) in point j's coordinates. ``gauge="fixed"``: camera
+    1's slots are zero and camera 2's translation is in the two tangent coordinates
+    (:func:`tangent_bases` of ``t_2``; its sixth slot zero); ``gauge="free"``: every camera's
+    rotation increment and translation.
+    """
+    _, Xc, m = project(theta, R, t, X, seen)
+    inv_z = 1.0 / np.where(seen, Xc[..., 2], 1.0)
+    fx, fy, skew = (theta[:, i, None, None] for i in range(3))
+    # d pixel / d camera coordinates (T, n, N, 2, 3): [[fx, skew], [0, fy]] times d m / d Xc
+    G = np.zeros(Xc.shape[:-1] + (2, 3))
+    G[..., 0, 0] = fx * inv_z
+    G[..., 0, 1] = skew * inv_z
+    G[..., 0, 2] = -(fx * m[..., 0] + skew * m[..., 1]) * inv_z
+    G[..., 1, 1] = fy * inv_z
+    G[..., 1, 2] = -fy * m[..., 1] * inv_z
+    mask = seen[..., None, None]
+    G = np.where(mask, G, 0.0)
+    JK = np.zeros(Xc.shape[:-1] + (2, PARAMS))
+    JK[..., 0, 0] = m[..., 0]
+    JK[..., 0, 2] = m[..., 1]
+    JK[..., 0, 3] = 1.0
+    JK[..., 1, 1] = m[..., 1]
+    JK[..., 1, 4] = 1.0
+    JK = np.where(mask, JK, 0.0)
+    rotated = Xc - t[:, :, None, :]  # R_k X_j
+    # d pixel / d omega = -G [R_k X_j]_x: row a is (R_k X_j) x G_a
+    d_omega = np.cross(rotated[..., None, :], G)
+    Jc = np.concatenate([d_omega, G], axis=-1)
+    if gauge == "fixed":
+        Jc[:, 0] = 0.0
+        basis = tangent_bases(t[:, 1])  # (T, 3, 2)
+        Jc[:, 1, ..., 3:5] = np.einsum("tjac,tcd->tjad", G[:, 1], basis)
+        Jc[:, 1, ..., 5] = 0.0
+    elif gauge != "free":
+        raise ValueError(f"gauge: expected 'fixed' or 'free' but got {gauge!r}")
+    Jp = G @ R[:, :, None]
+    return JacobianBlocks(JK, Jc, Jp)
+
+
+def _by_point(blocks: NDArray[np.float64]) -> NDArray[np.float64]:
+    """(T, n, N, 2, c) -> (T, N, 2 n, c): one point's rows, image by image."""
+    T, n, N, _, c = blocks.shape
+    return np.ascontiguousarray(blocks.transpose(0, 2, 1, 3, 4)).reshape(T, N, 2 * n, c)
+
+
+@dataclasses.dataclass
+class NormalSystem:
+    """The column-scaled normal equations ``[[U, W], [W^T, V]] = D^-1 J^T J D^-1`` of T draws in
+    block form, with the gradient ``D^-1 J^T r`` (D the column norms of J).
+
+    Attributes
+    ----------
+    U : (T, P_c, P_c)
+        Intrinsics and cameras (the gauge's slots).
+    W : (T, N, P_c, 3)
+        Cameras against each point.
+    V : (T, N, 3, 3)
+        Each point's block; the identity for a point that is not kept.
+    gc : (T, P_c)
+    gp : (T, N, 3)
+    dc : (T, P_c)
+        Column norms of the camera columns (1 for a zero column).
+    dp : (T, N, 3)
+        Column norms of the point columns (1 for a zero column).
+    """
+
+    U: NDArray[np.float64]
+    W: NDArray[np.float64]
+    V: NDArray[np.float64]
+    gc: NDArray[np.float64]
+    gp: NDArray[np.float64]
+    dc: NDArray[np.float64]
+    dp: NDArray[np.float64]
+
+    def take(self, idx: NDArray[np.intp]) -> NormalSystem:
+        """The draws ``idx``."""
+        return NormalSystem(*(getattr(self, f.name)[idx] for f in dataclasses.fields(self)))
+
+    def put(self, idx: NDArray[np.intp], other: NormalSystem) -> None:
+        """Overwrite the draws ``idx`` with ``other``'s."""
+        for f in dataclasses.fields(self):
+            getattr(self, f.name)[idx] = getattr(other, f.name)
+
+
+def _norms(gram_diagonal: NDArray[np.float64]) -> NDArray[np.float64]:
+    d = np.sqrt(gram_diagonal)
+    return np.where(d > 0, d, 1.0)
+
+
+def camera_columns(n: int, free: NDArray[np.intp]) -> list[tuple[int, NDArray[np.intp], NDArray[np.intp]]]:
+    """Per camera k with columns in the gauge: ``(k, slots, columns)``, its slots (of 0..5) that
+    the gauge ``free`` uses and their columns in the gauge's layout."""
+    out = []
+    for k in range(n):
+        slots = PARAMS + CAMERA_SLOTS * k + np.arange(CAMERA_SLOTS)
+        used = np.isin(slots, free)
+        if np.any(used):
+            out.append((k, np.flatnonzero(used), np.searchsorted(free, slots[used])))
+    return out
+
+
+def normal_system(
+    blocks: JacobianBlocks,
+    r: NDArray[np.float64],
+    free: NDArray[np.intp],
+    kept: NDArray[np.bool_],
+) -> NormalSystem:
+    """The column-scaled normal equations and gradient of :func:`jacobian_blocks` and residuals
+    ``r`` (T, n, N, 2), in the slots ``free`` (:func:`free_slots`); ``kept`` (T, N)."""
+    JK, Jc, Jp = blocks
+    T, n, N = JK.shape[:3]
+    Pc = free.size
+    JKf = JK.reshape(T, n * N * 2, PARAMS)
+    Jck = Jc.reshape(T, n, N * 2, CAMERA_SLOTS)
+    JKk = JK.reshape(T, n, N * 2, PARAMS)
+    rk = r.reshape(T, n, N * 2)
+    UKc = np.swapaxes(JKk, -1, -2) @ Jck  # (T, n, 5, 6)
+    Ucc = np.swapaxes(Jck, -1, -2) @ Jck  # (T, n, 6, 6)
+    gck = np.einsum("tkmp,tkm->tkp", Jck, rk)
+    Wc = (np.swapaxes(Jc, -1, -2) @ Jp).transpose(0, 2, 1, 3, 4)  # (T, N, n, 6, 3)
+    Jpj = _by_point(Jp)
+    U = np.zeros((T, Pc, Pc))
+    g = np.zeros((T, Pc))
+    U[:, :PARAMS, :PARAMS] = np.swapaxes(JKf, -1, -2) @ JKf
+    g[:, :PARAMS] = np.einsum("tmp,tm->tp", JKf, r.reshape(T, -1))
+    for k, slots, cols in camera_columns(n, free):
+        U[:, :PARAMS, cols] = UKc[:, k][..., slots]
+        U[:, cols, :PARAMS] = np.swapaxes(UKc[:, k][..., slots], -1, -2)
+        U[:, cols[:, None], cols] = Ucc[:, k][:, slots[:, None], slots]
+        g[:, cols] = gck[:, k][:, slots]
+    W = np.concatenate(
+        [np.swapaxes(_by_point(JK), -1, -2) @ Jpj,
+         Wc.reshape(T, N, CAMERA_SLOTS * n, 3)[:, :, free[PARAMS:] - PARAMS]],
+        axis=2,
+    )
+    V = np.swapaxes(Jpj, -1, -2) @ Jpj
+    gp = np.einsum("tjmp,tjm->tjp", Jpj, _by_point(r[..., None])[..., 0])
+    dc = _norms(np.diagonal(U, axis1=-2, axis2=-1))
+    dp = _norms(np.diagonal(V, axis1=-2, axis2=-1))
+    U /= dc[:, :, None] * dc[:, None, :]
+    W /= dc[:, None, :, None]
+    W /= dp[:, :, None, :]
+    V /= dp[..., :, None] * dp[..., None, :]
+    V[~kept] = np.eye(3)
+    return NormalSystem(U=U, W=W, V=V, gc=g / dc, gp=gp / dp, dc=dc, dp=dp)
+
+
+def _inverse_factors(V: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Factors F (..., 3, 3) with ``F F^T = V^-1`` of symmetric positive semi-definite blocks V:
+    ``F = C^-T`` of the Cholesky factor ``V = C C^T``; for a block that has none (singular),
+    ``U diag(lambda^-1/2) U^T`` of its eigenvalues above :data:`BLOCK_PINV_RTOL` (``F F^T``
+    the pseudo-inverse)."""
+    try:
+        return np.swapaxes(np.linalg.inv(np.linalg.cholesky(V)), -1, -2)
+    except np.linalg.LinAlgError:
+        pass
+    flat = V.reshape((-1,) + V.shape[-2:])
+    out = np.empty_like(flat)
+    for i, block in enumerate(flat):
+        try:
+            out[i] = np.linalg.inv(np.linalg.cholesky(block)).T
+        except np.linalg.LinAlgError:
+            lam, U = np.linalg.eigh(block)
+            big = lam > BLOCK_PINV_RTOL * max(float(lam[-1]), 0.0)
+            out[i] = (U * np.where(big, 1.0 / np.sqrt(np.where(big, lam, 1.0)), 0.0)) @ U.T
+    return out.reshape(V.shape)
+
+
+def _with_damped_diagonal(M: NDArray[np.float64], damping: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``M + lambda diag(M)`` for a stack M (T, ..., m, m) and lambda (T,) (Marquardt)."""
+    diag = np.diagonal(M, axis1=-2, axis2=-1)
+    lam = damping.reshape(damping.shape + (1,) * (diag.ndim - 1))
+    return M + (lam * diag)[..., None] * np.eye(M.shape[-1])
+
+
+def _reduced(
+    system: NormalSystem, damping: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """The reduced camera system ``S`` (T, P_c, P_c), its right-hand side (T, P_c) and the point
+    blocks' inverse factors F (T, N, 3, 3), ``F_j F_j^T = V_j^-1``, of the damped normal
+    equations. ``S = U - sum_j L_j L_j^T`` with ``L_j = W_j F_j``: a symmetric rank-3N update,
+    a product of a matrix with its transpose."""
+    T, N, Pc, _ = system.W.shape
+    F = _inverse_factors(_with_damped_diagonal(system.V, damping))
+    L = np.ascontiguousarray((system.W @ F).transpose(0, 2, 1, 3)).reshape(T, Pc, 3 * N)
+    S = _with_damped_diagonal(system.U, damping) - L @ np.swapaxes(L, -1, -2)
+    Fg = np.einsum("tjba,tjb->tja", F, system.gp).reshape(T, 3 * N)
+    rhs = system.gc - np.einsum("tpm,tm->tp", L, Fg)
+    return S, rhs, F
+
+
+def _back_substituted(
+    system: NormalSystem, F: NDArray[np.float64], dc: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """The point steps ``-V_j^-1 (g_j + W_j^T dc)`` (T, N, 3), ``V_j^-1 = F_j F_j^T``."""
+    rhs = system.gp + np.einsum("tjpa,tp->tja", system.W, dc)
+    return -np.einsum("tjab,tjb->tja", F, np.einsum("tjcb,tjc->tjb", F, rhs))
+
+
+def schur_step(
+    system: NormalSystem, damping: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The Levenberg-Marquardt step of ``(H + lambda diag(H)) delta = -g`` (scaled), with the
+    points eliminated: camera steps (T, P_c) and point steps (T, N, 3); NaN for a draw whose
+    reduced system LAPACK finds singular."""
+    S, rhs, F = _reduced(system, damping)
+    dc: NDArray[np.float64]
+    try:
+        dc = -np.asarray(np.linalg.solve(S, rhs[..., None])[..., 0], dtype=np.float64)
+    except np.linalg.LinAlgError:
+        dc = np.full_like(rhs, np.nan)
+        for i in range(S.shape[0]):
+            try:
+                dc[i] = -np.linalg.solve(S[i], rhs[i])
+            except np.linalg.LinAlgError:
+                pass
+    return dc, _back_substituted(system, F, dc)
+
+
+def newton_step(system: NormalSystem) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The undamped (Gauss-Newton) step, the reduced camera system solved by its pseudo-inverse
+    (least squares, as for a singular one: the minimum-norm camera step)."""
+    S, rhs, F = _reduced(system, np.zeros(system.U.shape[0]))
+    dc = -np.einsum("tpq,tq->tp", np.linalg.pinv(S, hermitian=True), rhs)
+    return dc, _back_substituted(system, F, dc)
+
+
+def quadratic_form(
+    system: NormalSystem, dc: NDArray[np.float64], dp: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """``g^T delta`` and ``delta^T H delta`` (T,) of the undamped scaled system for steps (dc, dp)."""
+    linear = np.einsum("tp,tp->t", system.gc, dc) + np.einsum("tja,tja->t", system.gp, dp)
+    quad = (
+        np.einsum("tp,tp->t", dc, np.einsum("tpq,tq->tp", system.U, dc))
+        + 2 * np.einsum("tp,tp->t", dc, np.einsum("tjpa,tja->tp", system.W, dp))
+        + np.einsum("tja,tja->t", dp, np.einsum("tjab,tjb->tja", system.V, dp))
+    )
+    return linear, quad
+
+
+@dataclasses.dataclass(frozen=True)
+class SquareRoot:
+    """The block triangular R factor ``[[R_p, T_p], [0, R_c]]`` of the column-scaled Jacobian of
+    T draws (rows of unseen observations are zero).
+
+    Attributes
+    ----------
+    Rc : (T, P_c, P_c)
+        R factor of the camera columns after the points are eliminated: ``R_c^T R_c = S``.
+    Rp : (T, N, 3, 3)
+        Each point's R factor (``B_j = Q_j R_j``); zero for a point that is not kept.
+    Tp : (T, N, 3, P_c)
+        ``Q_j^T A_j``.
+    dc, dp :
+        The column norms the factor is scaled by (as in :class:`NormalSystem`).
+    """
+
+    Rc: NDArray[np.float64]
+    Rp: NDArray[np.float64]
+    Tp: NDArray[np.float64]
+    dc: NDArray[np.float64]
+    dp: NDArray[np.float64]
+
+
+def _camera_rows(blocks: JacobianBlocks, free: NDArray[np.intp], j0: int, j1: int) -> NDArray[np.float64]:
+    """Points j0..j1's rows in the camera columns: (T, j1 - j0, 2 n, P_c)."""
+    JK, Jc, _ = blocks
+    T, n = JK.shape[:2]
+    A = np.zeros((T, j1 - j0, n, 2, free.size))
+    A[..., :PARAMS] = JK[:, :, j0:j1].transpose(0, 2, 1, 3, 4)
+    for k, slots, cols in camera_columns(n, free):
+        A[:, :, k][..., cols] = Jc[:, k, j0:j1][..., slots]
+    return A.reshape(T, j1 - j0, 2 * n, free.size)
+
+
+def _eliminated(
+    blocks: JacobianBlocks,
+    free: NDArray[np.intp],
+    dc: NDArray[np.float64],
+    dp: NDArray[np.float64],
+) -> Iterator[tuple[int, int, NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]]:
+    """Chunks of points with their rows reduced by their own QR: ``(j0, j1, R_j, Q_j^T A_j,
+    A_j - Q_j Q_j^T A_j)`` for points j0..j1, scaled by the column norms."""
+    JK, _, Jp = blocks
+    T, n, N = JK.shape[:3]
+    step = max(1, CHUNK_ELEMENTS // max(1, T * 2 * n * free.size))
+    for j0 in range(0, N, step):
+        j1 = min(N, j0 + step)
+        A = _camera_rows(blocks, free, j0, j1) / dc[:, None, None, :]
+        B = _by_point(Jp[:, :, j0:j1]) / dp[:, j0:j1, None, :]
+        Q, Rj = np.linalg.qr(B)
+        Tj = np.swapaxes(Q, -1, -2) @ A
+        yield j0, j1, Rj, Tj, A - Q @ Tj
+
+
+def square_root(
+    blocks: JacobianBlocks,
+    free: NDArray[np.intp],
+    dc: NDArray[np.float64],
+    dp: NDArray[np.float64],
+    seen: NDArray[np.bool_],
+) -> SquareRoot:
+    """The block R factor of the Jacobian blocks scaled by ``dc``, ``dp`` (ones: unscaled).
+
+    The camera rows left by each chunk of points are folded into ``R_c`` by a QR of ``R_c`` on
+    top of them (a tall-skinny QR): memory bounded by :data:`CHUNK_ELEMENTS`, not by N. The
+    rows of unseen observations (``seen`` (T, n, N) False) are zero and left out."""
+    T, n, N = blocks.K.shape[:3]
+    Pc = free.size
+    Rc = np.zeros((T, 0, Pc))
+    Rp = np.zeros((T, N, 3, 3))
+    Tp = np.zeros((T, N, 3, Pc))
+    for j0, j1, Rj, Tj, rest in _eliminated(blocks, free, dc, dp):
+        Rp[:, j0:j1], Tp[:, j0:j1] = Rj, Tj
+        rows = rest.reshape(T, -1, Pc)
+        used = np.repeat(seen[:, :, j0:j1].transpose(0, 2, 1), 2, axis=2).reshape(T, -1)
+        rows = rows[:, used[0]] if T == 1 else np.where(used[..., None], rows, 0.0)
+        Rc = np.asarray(np.linalg.qr(np.concatenate([Rc, rows], axis=1), mode="r"), dtype=np.float64)
+    if Rc.shape[1] < Pc:
+        Rc = np.concatenate([Rc, np.zeros((T, Pc - Rc.shape[1], Pc))], axis=1)
+    return SquareRoot(Rc=Rc, Rp=Rp, Tp=Tp, dc=dc, dp=dp)
+
+
+def _dense_factor(Rp: NDArray[np.float64], Tp: NDArray[np.float64], Rc: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``[[blockdiag(R_p), T_p], [0, R_c]]`` (T, 3 N + P_c, 3 N + P_c) of the kept points."""
+    T, N = Rp.shape[:2]
+    Pc = Rc.shape[-1]
+    P = 3 * N + Pc
+    out = np.zeros((T, P, P))
+    j = np.arange(N)[:, None, None]
+    a = np.arange(3)[None, :, None]
+    b = np.arange(3)[None, None, :]
+    out[:, 3 * j + a, 3 * j + b] = Rp
+    out[:, : 3 * N, 3 * N :] = Tp.reshape(T, 3 * N, Pc)
+    out[:, 3 * N :, 3 * N :] = Rc
+    return out
+
+
+def _lanczos_range(Rp: NDArray[np.float64], Tp: NDArray[np.float64], Rc: NDArray[np.float64]) -> tuple[float, float]:
+    """Largest and smallest singular value of one draw's block factor by Lanczos (ARPACK) on
+    the factor and on its inverse; the smallest 0 when the factor is singular."""
+    N, Pc = Rp.shape[0], Rc.shape[0]
+    P = 3 * N + Pc
+
+    def split(v: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        return v[: 3 * N].reshape(N, 3), v[3 * N :]
+
+    def apply(v: NDArray[np.float64]) -> NDArray[np.float64]:
+        p, c = split(np.asarray(v, dtype=np.float64).reshape(-1))
+        top = np.einsum("jab,jb->ja", Rp, p) + np.einsum("jap,p->ja", Tp, c)
+        return np.concatenate([top.reshape(-1), Rc @ c])
+
+    def apply_t(v: NDArray[np.float64]) -> NDArray[np.float64]:
+        p, c = split(np.asarray(v, dtype=np.float64).reshape(-1))
+        top = np.einsum("jba,jb->ja", Rp, p)
+        return np.concatenate([top.reshape(-1), np.einsum("jap,ja->p", Tp, p) + Rc.T @ c])
+
+    def solve(v: NDArray[np.float64]) -> NDArray[np.float64]:
+        p, c = split(np.asarray(v, dtype=np.float64).reshape(-1))
+        c = np.asarray(scipy.linalg.solve_triangular(Rc, c))
+        p = np.linalg.solve(Rp, (p - np.einsum("jap,p->ja", Tp, c))[..., None])[..., 0]
+        return np.concatenate([p.reshape(-1), c])
+
+    def solve_t(v: NDArray[np.float64]) -> NDArray[np.float64]:
+        p, c = split(np.asarray(v, dtype=np.float64).reshape(-1))
+        p = np.asarray(np.linalg.solve(np.swapaxes(Rp, -1, -2), p[..., None])[..., 0], dtype=np.float64)
+        c = np.asarray(scipy.linalg.solve_triangular(Rc, c - np.einsum("jap,ja->p", Tp, p), trans="T"))
+        return np.concatenate([p.reshape(-1), c])
+
+    # a fixed start vector: the same figures on every run
+    v0 = np.linspace(1.0, 2.0, P)
+    forward = scipy.sparse.linalg.LinearOperator((P, P), matvec=apply, rmatvec=apply_t, dtype=np.float64)
+    largest = scipy.sparse.linalg.svds(forward, k=1, tol=LANCZOS_RTOL, v0=v0, return_singular_vectors=False)
+    diagonal = np.concatenate([np.abs(np.diagonal(Rp, axis1=-2, axis2=-1)).reshape(-1), np.abs(np.diag(Rc))])
+    if not np.all(diagonal > 0):
+        return float(largest[0]), 0.0
+    inverse = scipy.sparse.linalg.LinearOperator((P, P), matvec=solve, rmatvec=solve_t, dtype=np.float64)
+    inv_largest = scipy.sparse.linalg.svds(inverse, k=1, tol=LANCZOS_RTOL, v0=v0, return_singular_vectors=False)
+    return float(largest[0]), float(1.0 / inv_largest[0]) if np.isfinite(inv_largest[0]) else 0.0
+
+
+def singular_value_range(root: SquareRoot, kept: NDArray[np.bool_]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Largest and smallest singular values (T,) of each draw's column-scaled Jacobian (its kept
+    points' columns and the cameras'): the SVD of the dense block factor up to
+    :data:`DENSE_CONDITION_PARAMS` columns (draws with as many kept points in one stack), else
+    Lanczos."""
+    T, Pc = root.Rc.shape[0], root.Rc.shape[-1]
+    largest, smallest = np.zeros(T), np.zeros(T)
+    counts = kept.sum(axis=1)
+    for count in np.unique(counts):
+        draws = np.flatnonzero(counts == count)
+        if 3 * int(count) + Pc <= DENSE_CONDITION_PARAMS:
+            Rp = np.stack([root.Rp[t][kept[t]] for t in draws])
+            Tp = np.stack([root.Tp[t][kept[t]] for t in draws])
+            S = np.linalg.svd(_dense_factor(Rp, Tp, root.Rc[draws]), compute_uv=False)
+            largest[draws], smallest[draws] = S[:, 0], S[:, -1]
+            continue
+        for t in draws:
+            largest[t], smallest[t] = _lanczos_range(root.Rp[t][kept[t]], root.Tp[t][kept[t]], root.Rc[t])
+    return largest, smallest
+
+
+def covariance_from_square_root(
+    Rc: NDArray[np.float64], dK: NDArray[np.float64], null: int = 0
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The K block (T, 5, 5) of ``(R_c^T R_c)^+`` unscaled by the column norms ``dK`` (T, 5), and
+    the singular values (T, P_c) of ``R_c``; the ``null`` smallest are left out (a gauge's
+    null space)."""
+    _, S, Vt = np.linalg.svd(Rc)
+    kept = S.shape[-1] - null
+    VK = np.swapaxes(Vt[:, :kept, :PARAMS], -1, -2) / dK[:, :, None]
+    cov = (VK / S[:, None, :kept] ** 2) @ np.swapaxes(VK, -1, -2)
+    return cov, S
+
+
+def jacobian_from_square_root(
+    blocks: JacobianBlocks,
+    free: NDArray[np.intp],
+    root: SquareRoot,
+    seen: NDArray[np.bool_],
+) -> NDArray[np.float64]:
+    """``d params / d x`` (T, 5, n, N, 2): the K rows of ``J^+`` (the Gauss-Newton map of the
+    residuals to the step), ``[(R_c^T R_c)^-1]_K (A_j - Q_j Q_j^T A_j)^T`` for point j's
+    observations, unscaled; zero where unseen."""
+    T, n, N = blocks.K.shape[:3]
+    _, S, Vt = np.linalg.svd(root.Rc)
+    ZK = (np.swapaxes(Vt[:, :, :PARAMS], -1, -2) / S[:, None, :] ** 2) @ Vt  # (T, 5, P_c)
+    out = np.zeros((T, PARAMS, N, n, 2))
+    for j0, j1, _, _, rest in _eliminated(blocks, free, root.dc, root.dp):
+        block = ZK[:, None] @ np.swapaxes(rest, -1, -2)  # (T, c, 5, 2 n)
+        out[:, :, j0:j1] = block.reshape(T, j1 - j0, PARAMS, n, 2).transpose(0, 2, 1, 3, 4)
+    out = out.transpose(0, 1, 3, 2, 4) / root.dc[:, :PARAMS, None, None, None]
+    return np.where(seen[:, None, :, :, None], out, 0.0)
