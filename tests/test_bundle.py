@@ -26,6 +26,7 @@ from selfcal.beyond._scene import (
 )
 from selfcal.images import _bundle as ba
 from selfcal.images import _bundle_reference as ref
+from selfcal.images import _levenberg as lev
 from selfcal.images import _schur as sc
 from selfcal.images._metric import MetricReconstruction
 from selfcal.testing._captures import ArcCapture, arc_capture
@@ -119,7 +120,7 @@ def _fixed_update(
     """A step of the ``gauge="fixed"`` columns (cameras, then points)."""
     N = rec.X.shape[0]
     cams = step.size - 3 * N
-    theta, R, t, X = ba._updated(params[None], rec.R[None], rec.t[None], rec.X[None], step[None, :cams],
+    theta, R, t, X = lev.apply_steps(params[None], rec.R[None], rec.t[None], rec.X[None], step[None, :cams],
                                  step[None, cams:].reshape(1, N, 3))
     return theta[0], MetricReconstruction(R=R[0], t=t[0], X=X[0])
 

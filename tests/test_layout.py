@@ -63,6 +63,7 @@ IMAGE_PIPELINE: tuple[str, ...] = (
     "selfcal.images._linear",
     "selfcal.images._metric",
     "selfcal.images._schur",
+    "selfcal.images._levenberg",
     "selfcal.images._bundle",
     "selfcal.images._bundle_reference",
     "selfcal.images._tangents",

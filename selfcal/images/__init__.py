@@ -9,7 +9,10 @@ The modules follow the data, each importing only the ones before it:
 3. :mod:`~selfcal.images._linear`: the linear Kruppa (paper eq. (1), (2)) and dual-quadric
    (eq. (3), (4)) steps with their scales estimated, and their refinement;
 4. :mod:`~selfcal.images._metric` and :mod:`~selfcal.images._bundle`: the metric bundle
-   adjustment from a linear K (H&Z sec. 18.1) and its maximum-likelihood covariance;
+   adjustment from a linear K (H&Z sec. 18.1) and its maximum-likelihood covariance, with the
+   reduced camera system (:mod:`~selfcal.images._schur`; H&Z A6.3), the Levenberg-Marquardt
+   iteration of many draws at once (:mod:`~selfcal.images._levenberg`) and the dense
+   reference it is checked against (:mod:`~selfcal.images._bundle_reference`);
 5. :mod:`~selfcal.images._tangents` and :mod:`~selfcal.images._covariance`: the first-order
    covariance of the linear steps (H&Z sec. 5.2);
 6. :mod:`~selfcal.images._calibrate`: :func:`calibrate_images`, the entry point (also at the

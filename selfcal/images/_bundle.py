@@ -15,9 +15,10 @@ Sparsity. Each residual involves one camera and one point, so every iteration so
 reduced camera system, the points eliminated block by block, and finds the point updates by
 back-substitution (:mod:`selfcal.images._schur`; H&Z A6.3); the covariance and the condition
 number come from the same elimination in square-root form. Cost and memory are linear in the
-number of points. :func:`bundle_adjust_batch` runs the iterations of many draws of one capture
-at once (each with its own damping and stop). The dense reference, with the arithmetic of the
-implementation these replaced, is :mod:`selfcal.images._bundle_reference`.
+number of points. The iteration (:mod:`selfcal.images._levenberg`) runs many draws of one
+capture at once, each with its own damping and stop (:func:`bundle_adjust_batch`). The dense
+reference, with the arithmetic of the implementation these replaced, is
+:mod:`selfcal.images._bundle_reference`.
 
 Visibility. A point need not be seen in every image: ``x`` carries NaN for both coordinates
 of an unseen observation, which has no residual; a point seen in fewer than two images is
@@ -47,6 +48,18 @@ from numpy.typing import NDArray
 
 from selfcal._geometry import cross_matrix
 from selfcal._validation import EPS, as_array, first_index, positive_int
+from selfcal.images._levenberg import (
+    COST_ROUNDING_FACTOR,
+    DAMPING_MAX,
+    DAMPING_MIN,
+    DAMPING_START,
+    MAX_ITERATIONS,
+    PRECHECK_RTOL,
+    STEP_FLOOR_FACTOR,
+    Iterates,
+    levenberg_marquardt,
+    scaled_singular_values,
+)
 from selfcal.images._metric import (
     MetricReconstruction,
     checked_intrinsics,
@@ -55,18 +68,13 @@ from selfcal.images._metric import (
 from selfcal.images._schur import (
     PARAMS,
     JacobianBlocks,
-    NormalSystem,
     covariance_from_square_root,
     free_slots,
     jacobian_blocks,
     jacobian_from_square_root,
-    newton_step,
     normal_system,
     project,
-    quadratic_form,
     rotations_from_vectors,
-    schur_step,
-    singular_value_range,
     square_root,
     tangent_bases,
 )
@@ -83,52 +91,17 @@ __all__ = [
     "ml_covariance",
     "ml_jacobian",
     "MAX_ITERATIONS",
+    "STEP_FLOOR_FACTOR",
+    "PRECHECK_RTOL",
+    "DAMPING_START",
+    "DAMPING_MIN",
+    "DAMPING_MAX",
+    "COST_ROUNDING_FACTOR",
+    "SINGULAR_RTOL",
+    "NULL_RTOL",
+    "GAUGE_DIMENSION",
     "MIN_VIEWS",
 ]
-
-#: Cap on Levenberg-Marquardt iterations (accepted and rejected steps). Measured at 0.5 px
-#: noise from the linear Kruppa start: median 14 iterations (OTHER_RIG of
-#: :mod:`selfcal.beyond._scene`) and 28 (PAPER_RIG), one start 23 % off in f took 112; starts
-#: off by more than ~60 % in f end in other minima, which a cap of 1000 does not change. A run
-#: that has not stopped by the cap is reported as not converged.
-MAX_ITERATIONS = 200
-
-#: Stop rule: the undamped Gauss-Newton step, each parameter's change measured in pixels (the
-#: step times the Jacobian's column norm), is below ``STEP_FLOOR_FACTOR * eps * kappa * max |x|``,
-#: and it is taken as the last step (max |x| over the seen coordinates). ``eps * max |x|`` is the rounding of a projected pixel; the
-#: conditioning ``kappa`` of the column-scaled Jacobian carries it into the parameters (the
-#: rounding floor of the steps measured at the minimum: ~0.1 eps kappa max |x|); the factor
-#: leaves room for the ~sqrt(2 n N) rounded terms of each normal equation. Gauss-Newton
-#: contracts the remaining error by the residuals' relative curvature (measured 1e-3 .. 4e-2 per
-#: step at 0.5 px), so after that step the estimate is within ~10 eps kappa max |x| of the
-#: minimum.
-STEP_FLOOR_FACTOR = 256
-
-#: The conditioning needed by the stop rule (the extreme singular values of the scaled
-#: Jacobian) is computed only once a step is below ``sqrt(eps) * max |x|``: far above any floor
-#: the rule cannot fire. It is kept for the later iterates while they stay within this
-#: distance (the sum of the step sizes since) of the one it was computed at: the Jacobian, and
-#: with it the condition number, then changes by ~1e-8 relative, nothing next to the factor
-#: of :data:`STEP_FLOOR_FACTOR`.
-PRECHECK_RTOL = float(np.sqrt(EPS))
-
-#: Levenberg-Marquardt damping (Marquardt's scaling: ``lambda`` times the diagonal of
-#: ``J^T J``, H&Z A6.2) at the start; it then follows Nielsen's gain-ratio rule.
-DAMPING_START = 1e-3
-#: Floor of the damping: below ~eps relative to the unit diagonal it no longer changes the step.
-DAMPING_MIN = EPS
-#: Damping above this (relative to the unit diagonal) means no descent direction was found:
-#: the step is ~1e-12 of the gradient step, below any rounding floor.
-DAMPING_MAX = 1e12
-
-#: A step is accepted when it lowers the cost ``||r||^2``, or raises it by no more than the
-#: cost's own rounding: every residual is a difference of pixels of magnitude <= max |x|, so
-#: it carries ~eps max |x| of rounding and the cost ``2 ||r|| sqrt(m) eps max |x|`` (m residuals,
-#: ``2 n N`` when every point is seen in every image); the
-#: factor 4 covers the few operations of a projection. Near the minimum the cost cannot
-#: resolve steps above the rounding floor of the parameters (its change is quadratic in the
-#: step), so this rounding, not eps times the cost, decides there.
-COST_ROUNDING_FACTOR = 4
 
 #: The column-scaled, gauge-fixed Jacobian is singular when its smallest singular value is below
 #: ``sqrt(eps)`` of its largest: the normal equations then have a condition number above
@@ -375,27 +348,6 @@ def similarity_null_space(reconstruction: MetricReconstruction) -> NDArray[np.fl
     return out
 
 
-def _updated(
-    theta: NDArray[np.float64],
-    R: NDArray[np.float64],
-    t: NDArray[np.float64],
-    X: NDArray[np.float64],
-    step_c: NDArray[np.float64],
-    step_p: NDArray[np.float64],
-) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-    """Apply gauge-fixed steps of T draws: camera steps (T, P_c) in the fixed gauge's slots
-    (:func:`selfcal.images._schur.free_slots`), point steps (T, N, 3)."""
-    T, n = R.shape[:2]
-    slots = np.zeros((T, PARAMS + 6 * n))
-    slots[:, free_slots(n, "fixed")] = step_c
-    cam = slots[:, PARAMS:].reshape(T, n, 6)
-    R = rotations_from_vectors(cam[..., :3]) @ R
-    t2 = t[:, 1] + np.einsum("tab,tb->ta", tangent_bases(t[:, 1]), cam[:, 1, 3:5])
-    t = t + cam[..., 3:]
-    t[:, 1] = t2 / np.linalg.norm(t2, axis=-1, keepdims=True)
-    return theta + slots[:, :PARAMS], R, t, X + step_p
-
-
 def _validated_start(
     start: MetricReconstruction, x: NDArray[np.float64], kept: NDArray[np.bool_] | None = None
 ) -> MetricReconstruction:
@@ -429,144 +381,17 @@ def _validated_start(
     return MetricReconstruction(R=R, t=t, X=np.where(kept[:, None], X, np.nan))
 
 
-@dataclasses.dataclass
-class _State:
-    """The iterates of T draws."""
-
-    theta: NDArray[np.float64]  # (T, 5)
-    R: NDArray[np.float64]  # (T, n, 3, 3)
-    t: NDArray[np.float64]  # (T, n, 3)
-    X: NDArray[np.float64]  # (T, N, 3), zero where a point is not kept
-
-
-def _residuals(
-    theta: NDArray[np.float64],
-    R: NDArray[np.float64],
-    t: NDArray[np.float64],
-    X: NDArray[np.float64],
-    x: NDArray[np.float64],
-    seen: NDArray[np.bool_],
-) -> NDArray[np.float64]:
-    pix, _, _ = project(theta, R, t, X, seen)
-    return np.where(seen[..., None], pix - x, 0.0)
-
-
-def _system(s: _State, idx: NDArray[np.intp], r: NDArray[np.float64], seen: NDArray[np.bool_],
-            kept: NDArray[np.bool_]) -> NormalSystem:
-    blocks = jacobian_blocks(s.theta[idx], s.R[idx], s.t[idx], s.X[idx], seen[idx])
-    return normal_system(blocks, r[idx], free_slots(s.R.shape[1], "fixed"), kept[idx])
-
-
-def _scaled_range(s: _State, idx: NDArray[np.intp], seen: NDArray[np.bool_],
-                  kept: NDArray[np.bool_]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Largest and smallest singular values of the column-scaled, gauge-fixed Jacobians of the
-    draws ``idx`` at their iterates."""
-    blocks = jacobian_blocks(s.theta[idx], s.R[idx], s.t[idx], s.X[idx], seen[idx])
-    free = free_slots(s.R.shape[1], "fixed")
-    system = normal_system(blocks, np.zeros(seen[idx].shape + (2,)), free, kept[idx])
-    return singular_value_range(square_root(blocks, free, system.dc, system.dp, seen[idx]), kept[idx])
-
-
-def _largest(step_c: NDArray[np.float64], step_p: NDArray[np.float64]) -> NDArray[np.float64]:
-    """max |step| of each draw (NaN when the step is)."""
-    T = step_c.shape[0]
-    both = np.concatenate([np.abs(step_c), np.abs(step_p).reshape(T, 3 * step_p.shape[1])], axis=1)
-    return np.asarray(np.max(both, axis=1), dtype=np.float64)
-
-
-def _levenberg_marquardt(
-    x: NDArray[np.float64],
-    seen: NDArray[np.bool_],
-    kept: NDArray[np.bool_],
-    s: _State,
-    cap: int,
-) -> tuple[NDArray[np.float64], NDArray[np.int_], NDArray[np.bool_]]:
-    """Levenberg-Marquardt of T draws at once, each with its own damping, floor and stop (the
-    rules of the single adjustment, draw by draw); updates ``s`` in place and returns the
-    residuals (T, n, N, 2), the iterations and the stop flags (T,)."""
-    T = x.shape[0]
-    scale = np.max(np.abs(x), axis=(1, 2, 3))
-    m = 2 * seen.sum(axis=(1, 2))
-    r = _residuals(s.theta, s.R, s.t, s.X, x, seen)
-    cost = np.einsum("tkja,tkja->t", r, r)
-    damping, growth = np.full(T, DAMPING_START), np.full(T, 2.0)
-    converged, accepted = np.zeros(T, dtype=bool), np.ones(T, dtype=bool)
-    iterations = np.zeros(T, dtype=int)
-    floor = np.full(T, np.nan)  # NaN: not computed near the current iterate
-    moved = np.zeros(T)  # the scaled distance travelled since the floor was computed
-    system: NormalSystem | None = None
-    while True:
-        act = np.flatnonzero((iterations < cap) & ~converged & (damping <= DAMPING_MAX))
-        if act.size == 0:
-            break
-        fresh = act[accepted[act]]
-        if fresh.size:
-            update = _system(s, fresh, r, seen, kept)
-            if system is None:
-                system = NormalSystem(*(np.zeros((T,) + getattr(update, f.name).shape[1:])
-                                        for f in dataclasses.fields(update)))
-            system.put(fresh, update)
-            floor[fresh[moved[fresh] > PRECHECK_RTOL * scale[fresh]]] = np.nan
-        assert system is not None
-        iterations[act] += 1
-        sub = system.take(act)
-        lam = damping[act]
-        step_c, step_p = schur_step(sub, lam)
-        size = _largest(step_c, step_p)
-        pre = np.isnan(floor[act]) & (size <= PRECHECK_RTOL * scale[act])
-        if np.any(pre):
-            idx = act[pre]
-            largest, smallest = _scaled_range(s, idx, seen, kept)
-            with np.errstate(divide="ignore"):
-                kappa = np.where(smallest > 0, largest / smallest, np.inf)
-            floor[idx] = STEP_FLOOR_FACTOR * EPS * scale[idx] * kappa
-            moved[idx] = 0.0
-        # a damped step may be shorter than the Gauss-Newton step: the floor is reached when
-        # the undamped step is at the floor; it is taken as the last step (a step the cost
-        # cannot resolve leaves the estimate where it is, at the floor as well)
-        near = np.flatnonzero(~np.isnan(floor[act]) & (size <= floor[act]))
-        if near.size:
-            newton_c, newton_p = newton_step(sub.take(near))
-            final = _largest(newton_c, newton_p) <= floor[act[near]]
-            chosen = near[final]
-            step_c[chosen], step_p[chosen] = newton_c[final], newton_p[final]
-            converged[act[chosen]] = True
-        theta, R, t, X = _updated(s.theta[act], s.R[act], s.t[act], s.X[act],
-                                  step_c / sub.dc, step_p / sub.dp)
-        new_r = _residuals(theta, R, t, X, x[act], seen[act])
-        new_cost = np.einsum("tkja,tkja->t", new_r, new_r)
-        rounding = COST_ROUNDING_FACTOR * EPS * scale[act] * np.sqrt(cost[act] * m[act])
-        with np.errstate(invalid="ignore"):
-            ok = np.isfinite(new_cost) & (new_cost <= cost[act] + rounding)
-        linear, quad = quadratic_form(sub, step_c, step_p)
-        predicted = -(2 * linear + quad)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            # a decrease the cost cannot resolve: the linear model is trusted at this scale
-            gain = np.where(predicted > rounding, (cost[act] - new_cost) / predicted, 1.0)
-        # Nielsen's update (Madsen, Nielsen and Tingleff, "Methods for non-linear least squares
-        # problems", 2004, sec. 3.2): smooth in the gain ratio
-        lowered = np.maximum(lam * np.maximum(1 / 3, 1 - (2 * gain - 1) ** 3), DAMPING_MIN)
-        damping[act] = np.where(ok, lowered, lam * growth[act])
-        growth[act] = np.where(ok, 2.0, 2 * growth[act])
-        accepted[act] = ok
-        took = act[ok]
-        s.theta[took], s.R[took], s.t[took], s.X[took] = theta[ok], R[ok], t[ok], X[ok]
-        r[took], cost[took] = new_r[ok], new_cost[ok]
-        moved[took] += _largest(step_c[ok], step_p[ok])
-    return r, iterations, converged
-
-
 def _results(
     x: NDArray[np.float64],
     seen: NDArray[np.bool_],
     kept: NDArray[np.bool_],
-    s: _State,
+    s: Iterates,
     r: NDArray[np.float64],
     iterations: NDArray[np.int_],
     converged: NDArray[np.bool_],
 ) -> list[BundleAdjustment]:
     T = x.shape[0]
-    largest, smallest = _scaled_range(s, np.arange(T), seen, kept)
+    largest, smallest = scaled_singular_values(s, np.arange(T), seen, kept)
     _, Xc, _ = project(s.theta, s.R, s.t, s.X, seen)
     out = []
     for i in range(T):
@@ -614,14 +439,14 @@ def _adjusted(
 ) -> list[BundleAdjustment]:
     """Adjust T draws x (T, n, N, 2) from their start intrinsics and reconstructions."""
     seen, kept = _visibility(x)
-    s = _State(
+    s = Iterates(
         theta=np.stack([_params(k) for k in K]),
         R=np.stack([st.R for st in starts]),
         t=np.stack([st.t for st in starts]),
         X=np.where(kept[..., None], np.nan_to_num(np.stack([st.X for st in starts])), 0.0),
     )
     observed = np.where(seen[..., None], np.nan_to_num(x), 0.0)
-    r, iterations, converged = _levenberg_marquardt(observed, seen, kept, s, cap)
+    r, iterations, converged = levenberg_marquardt(observed, seen, kept, s, cap)
     return _results(observed, seen, kept, s, r, iterations, converged)
 
 

@@ -5,7 +5,8 @@ and the normal equations (P, P), P = 5 + 6 n + 3 N - 7, formed and solved densel
 covariance and ``d params / d x`` from the SVD of the whole column-scaled Jacobian. This is the
 bundle adjustment as it was before the points were eliminated block by block (the reduced
 camera system of :mod:`selfcal.images._schur`), kept with its arithmetic unchanged and with the
-same stop rules and named tolerances (imported from :mod:`selfcal.images._bundle`): the
+same stop rules and named tolerances (imported from :mod:`selfcal.images._levenberg` and
+:mod:`selfcal.images._bundle`): the
 reference that ``tests/test_bundle.py`` compares the minima, the covariance and the derivative
 with, and that ``bench/bundle.py`` times the reduced camera system against. Its cost grows as
 ``(3 N)^3`` per iteration and its memory as ``(3 N)^2``: for small captures only (every point
@@ -22,17 +23,10 @@ from numpy.typing import NDArray
 from selfcal._geometry import cross_matrix
 from selfcal._validation import EPS, as_array, positive_int
 from selfcal.images._bundle import (
-    COST_ROUNDING_FACTOR,
-    DAMPING_MAX,
-    DAMPING_MIN,
-    DAMPING_START,
     GAUGE_DIMENSION,
-    MAX_ITERATIONS,
     NULL_RTOL,
     PARAMS,
-    PRECHECK_RTOL,
     SINGULAR_RTOL,
-    STEP_FLOOR_FACTOR,
     BundleAdjustment,
     _intrinsics,
     _params,
@@ -40,6 +34,15 @@ from selfcal.images._bundle import (
     _rotation_from_vector,
     _tangent_basis,
     _validated_start,
+)
+from selfcal.images._levenberg import (
+    COST_ROUNDING_FACTOR,
+    DAMPING_MAX,
+    DAMPING_MIN,
+    DAMPING_START,
+    MAX_ITERATIONS,
+    PRECHECK_RTOL,
+    STEP_FLOOR_FACTOR,
 )
 from selfcal.images._metric import (
     MetricReconstruction,
