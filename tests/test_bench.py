@@ -71,3 +71,27 @@ def test_quick_kernel_bench_prints_every_ratio_and_the_c_kernels_do_numpys_work(
         assert row["numpy_over_c"] == pytest.approx(row["numpy_ms"] / row["c_ms"], rel=RATIO_TOL)
         # the one assertion on numbers, not time: the C blocks are the NumPy blocks, bitwise
         assert row["same_values"] is True
+
+
+BUNDLE_BENCH = Path(__file__).resolve().parent.parent / "bench" / "bundle.py"
+
+
+def test_quick_bundle_bench_prints_every_figure_and_the_routes_reach_the_same_minima() -> None:
+    done = subprocess.run(
+        [sys.executable, str(BUNDLE_BENCH), "--quick"], capture_output=True, text=True, check=True
+    )
+    lines = done.stdout.strip().splitlines()
+    assert len(lines) == 1
+    report = json.loads(lines[0])
+    assert report["blas_threads"] == 1
+    for rig in ("paper", "other"):
+        row = report["draws"][rig]
+        for key in ("batch_us_per_draw", "single_us_per_draw", "dense_us_per_draw"):
+            assert row[key] > 0, (rig, key)
+        # the one assertion on numbers, not time: the three routes end at the same minima
+        assert row["same_minima"] is True and row["valid"] == row["draws"]
+    for row in report["points"]:
+        assert row["schur_s"] > 0 and row["dense_s"] > 0 and row["same_minimum"] is True
+        assert row["schur_peak_mib"] > 0 and row["dense_peak_mib"] > 0
+    capture = report["capture"]
+    assert capture["valid"] is True and capture["adjust_s"] > 0 and capture["adjust_peak_mib"] > 0
