@@ -461,6 +461,10 @@ def test_points_seen_in_fewer_than_two_images_are_dropped() -> None:
     assert fit.valid, fit.reason
     assert fit.dropped == 4 and np.all(np.isnan(fit.reconstruction.X[:4]))
     assert fit.seen is not None and not np.any(fit.seen[:, :4]) and np.all(fit.seen[:, 4:])
+    r = ba.reprojection_residuals(fit.params, fit.reconstruction, x).reshape(x.shape)
+    assert np.all(np.isnan(r[2, :3])) and np.all(np.isfinite(r[:, 4:])) and np.all(r[:2, :4] == 0)
+    J = ba.reprojection_jacobian(fit.params, fit.reconstruction, seen=fit.seen)
+    assert np.all(np.isfinite(J)) and np.all(J.reshape(*x.shape, -1)[:, :4] == 0)
     rest = MetricReconstruction(R=start.R, t=start.t, X=start.X[4:])
     without = ba.bundle_adjust(x[:, 4:], K0, start=rest)
     bound = _floor_bound(fit, x) + _floor_bound(without, x[:, 4:])

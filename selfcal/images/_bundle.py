@@ -272,7 +272,7 @@ def reprojection_residuals(
     params: Any, reconstruction: MetricReconstruction, x: Any
 ) -> NDArray[np.float64]:
     """Projected minus observed pixels (2 n N,), in the order of ``x.reshape(-1)``; zero where
-    x is NaN (an unseen point).
+    x is NaN (an unseen point), NaN where a seen point has no coordinates (NaN: dropped).
 
     Parameters
     ----------
@@ -286,7 +286,7 @@ def reprojection_residuals(
     x = checked_tracks(x)
     seen = ~np.isnan(x[..., 0])
     rec = reconstruction
-    pix, _, _ = project(theta[None], rec.R[None], rec.t[None], np.nan_to_num(rec.X)[None], seen[None])
+    pix, _, _ = project(theta[None], rec.R[None], rec.t[None], rec.X[None], seen[None])
     return np.where(seen[..., None], pix[0] - np.nan_to_num(x), 0.0).reshape(-1)
 
 

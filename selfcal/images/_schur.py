@@ -195,7 +195,7 @@ def jacobian_blocks(
     rotated = Xc - t[:, :, None, :]  # R_k X_j
     # d pixel / d omega = -G [R_k X_j]_x: row a is (R_k X_j) x G_a
     d_omega = np.cross(rotated[..., None, :], G)
-    Jc = np.concatenate([d_omega, G], axis=-1)
+    Jc = np.where(mask, np.concatenate([d_omega, G], axis=-1), 0.0)
     if gauge == "fixed":
         Jc[:, 0] = 0.0
         basis = tangent_bases(t[:, 1])  # (T, 3, 2)
