@@ -57,11 +57,12 @@ __all__ = [
 MAX_ITERATIONS = 200
 
 #: Stop rule: the undamped Gauss-Newton step, each parameter's change measured in pixels (the
-#: step times the Jacobian's column norm), is below ``STEP_FLOOR_FACTOR * eps * kappa * max |x|``,
-#: and it is taken as the last step (max |x| over the seen coordinates). ``eps * max |x|`` is the rounding of a projected pixel; the
-#: conditioning ``kappa`` of the column-scaled Jacobian carries it into the parameters (the
-#: rounding floor of the steps measured at the minimum: ~0.1 eps kappa max |x|); the factor
-#: leaves room for the ~sqrt(2 n N) rounded terms of each normal equation. Gauss-Newton
+#: step times the Jacobian's column norm), is below ``STEP_FLOOR_FACTOR * eps * kappa * max |x|``
+#: (max |x| over the seen coordinates), and it is taken as the last step. ``eps * max |x|`` is
+#: the rounding of a projected pixel; the conditioning ``kappa`` of the column-scaled Jacobian
+#: carries it into the parameters (the rounding floor of the steps measured at the minimum:
+#: ~0.1 eps kappa max |x|); the factor leaves room for the ~sqrt(2 n N) rounded terms of each
+#: normal equation. Gauss-Newton
 #: contracts the remaining error by the residuals' relative curvature (measured 1e-3 .. 4e-2 per
 #: step at 0.5 px), so after that step the estimate is within ~10 eps kappa max |x| of the
 #: minimum.
@@ -86,9 +87,9 @@ DAMPING_MAX = 1e12
 
 #: A step is accepted when it lowers the cost ``||r||^2``, or raises it by no more than the
 #: cost's own rounding: every residual is a difference of pixels of magnitude <= max |x|, so
-#: it carries ~eps max |x| of rounding and the cost ``2 ||r|| sqrt(m) eps max |x|`` (m residuals,
-#: ``2 n N`` when every point is seen in every image); the
-#: factor 4 covers the few operations of a projection. Near the minimum the cost cannot
+#: it carries ~eps max |x| of rounding and the cost ``2 ||r|| sqrt(m) eps max |x|`` (m
+#: residuals, ``2 n N`` when every point is seen in every image); the factor 4 covers the few
+#: operations of a projection. Near the minimum the cost cannot
 #: resolve steps above the rounding floor of the parameters (its change is quadratic in the
 #: step), so this rounding, not eps times the cost, decides there.
 COST_ROUNDING_FACTOR = 4
@@ -144,8 +145,9 @@ def _system(s: Iterates, idx: NDArray[np.intp], r: NDArray[np.float64], seen: ND
     return normal_system(blocks, r[idx], free_slots(s.R.shape[1], "fixed"), kept[idx])
 
 
-def scaled_singular_values(s: Iterates, idx: NDArray[np.intp], seen: NDArray[np.bool_],
-                  kept: NDArray[np.bool_]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def scaled_singular_values(
+    s: Iterates, idx: NDArray[np.intp], seen: NDArray[np.bool_], kept: NDArray[np.bool_]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Largest and smallest singular values of the column-scaled, gauge-fixed Jacobians of the
     draws ``idx`` at their iterates."""
     blocks = jacobian_blocks(s.theta[idx], s.R[idx], s.t[idx], s.X[idx], seen[idx])
@@ -218,8 +220,9 @@ def levenberg_marquardt(
             chosen = near[final]
             step_c[chosen], step_p[chosen] = newton_c[final], newton_p[final]
             converged[act[chosen]] = True
-        theta, R, t, X = apply_steps(s.theta[act], s.R[act], s.t[act], s.X[act],
-                                  step_c / sub.dc, step_p / sub.dp)
+        theta, R, t, X = apply_steps(
+            s.theta[act], s.R[act], s.t[act], s.X[act], step_c / sub.dc, step_p / sub.dp
+        )
         new_r = residuals(theta, R, t, X, x[act], seen[act])
         new_cost = np.einsum("tkja,tkja->t", new_r, new_r)
         rounding = COST_ROUNDING_FACTOR * EPS * scale[act] * np.sqrt(cost[act] * m[act])
