@@ -171,13 +171,13 @@ def _bundled(
     K = np.full((T, 3, 3), np.nan)
     params = np.full((T, 5), np.nan)
     jac = np.full((T, 5, 2 * n * N), np.nan)
-    todo = np.flatnonzero(valid)
+    started = np.flatnonzero(valid)
     if batch == ():
-        fits = [bundle_adjust(flat[t], K_start[t]) for t in todo]
+        fits = [bundle_adjust(flat[t], K_start[t]) for t in started]
     else:
         # the draws adjusted at once; a draw whose start fails comes back not valid
-        fits = bundle_adjust_batch(flat[todo], K_start[todo]) if todo.size else []
-    for t, fit in zip(todo, fits, strict=True):
+        fits = bundle_adjust_batch(flat[started], K_start[started]) if started.size else []
+    for t, fit in zip(started, fits, strict=True):
         if not fit.valid:
             if batch == ():
                 raise ValueError(f"x: {fit.reason}")
