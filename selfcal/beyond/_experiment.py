@@ -14,7 +14,6 @@ from selfcal._linalg import CONDITION_KINDS, condition_number, row_normalize
 from selfcal._matrices import kruppa_matrix, quadric_matrix
 from selfcal._simulate import image_pairs, simulation_from_motion
 from selfcal.beyond._scene import RigConfig, Scene, pixels_with_noise, scene_from_config
-from selfcal.images._calibrate import epipolar_rms, resection_rms
 from selfcal.images._linear import (
     LinearResult,
     intrinsics_error,
@@ -24,6 +23,7 @@ from selfcal.images._linear import (
 )
 from selfcal.images._reconstruct import normalizing_intrinsics, projective_reconstruction
 from selfcal.images._refine import refine_kruppa, refine_quadric
+from selfcal.images._route import epipolar_rms, resection_rms
 from selfcal.images._twoview import (
     epipole_from_fundamental,
     fundamental_distance,

@@ -19,34 +19,20 @@ import numpy as np
 from numpy.typing import NDArray
 
 from selfcal._calibrate import intrinsics_from_conic
-from selfcal._geometry import homogeneous
-from selfcal._motions import nearest_motion
 from selfcal._simulate import image_pairs
 from selfcal._vech import unvech
-from selfcal.images._bundle import bundle_adjust, ml_jacobian
+from selfcal.images._bundle import BundleAdjustment, bundle_adjust_batch, ml_jacobian
 from selfcal.images._covariance import parameters_jacobian
 from selfcal.images._linear import (
-    NEAR_CRITICAL_MARGIN,
-    RESIDUAL_NOISE_FACTOR,
-    LinearResult,
-    kruppa_linear,
     plane_from_dual_quadric,
-    quadric_linear,
 )
-from selfcal.images._metric import metric_reconstruction
 from selfcal.images._reconstruct import (
     normalizing_intrinsics,
-    projective_reconstruction,
-    resection_inconsistency,
 )
 from selfcal.images._refine import refine_kruppa, refine_quadric
-from selfcal.images._twoview import (
-    epipolar_inconsistency,
-    epipole_from_fundamental,
-    fundamental_from_points,
-)
+from selfcal.images._route import LinearRoute, linear_route, refusal
 
-__all__ = ["IMAGE_METHODS", "ImageCalibration", "calibrate_images", "epipolar_rms", "resection_rms"]
+__all__ = ["IMAGE_METHODS", "ImageCalibration", "calibrate_images"]
 
 
 #: The routes :func:`calibrate_images` accepts. ``"quadric_rank3"`` is the dual quadric whose
@@ -169,105 +155,6 @@ def _image_size(x: NDArray[np.float64], image_size: Any) -> tuple[float, float]:
     return width, height
 
 
-#: What each method's scale-free equations are about, for the messages.
-_UNKNOWN = {"kruppa": "conic", "quadric": "dual quadric", "quadric_rank3": "dual quadric"}
-
-
-def _nearest_family(x: NDArray[np.float64], K: NDArray[np.float64]) -> str:
-    """The nearest critical family of the motion reconstructed with K (:func:`selfcal.
-    _motions.nearest_motion`), as text; K may be off on a critical capture, which moves the
-    motion only within the family's own ambiguity."""
-    try:
-        motion = metric_reconstruction(x, K)
-    except ValueError as error:
-        return f"the motion could not be reconstructed ({error})"
-    nearest = nearest_motion(motion.R[1:], motion.t[1:])
-    return f"nearest motion family {nearest['motion'].replace('_', ' ')} (departure {nearest['departure']:.2g} rad)"
-
-
-def _focal(solution: NDArray[np.float64], K_N: NDArray[np.float64], normalized: bool) -> float:
-    """fx (px) of a solution's conic (its first six entries), NaN where it is not definite."""
-    K, ok = intrinsics_from_conic(unvech(solution[:6]))
-    return float((K_N @ K if normalized else K)[0, 0]) if bool(ok) else float("nan")
-
-
-def _refusal(
-    method: str, lin: LinearResult, inconsistency: float, x: NDArray[np.float64],
-    K_N: NDArray[np.float64], normalized: bool,
-) -> str:
-    """The one-line reason that one trial has no K."""
-    status = str(lin.status[0])
-    what = _UNKNOWN[method]
-    if status in ("critical", "near-critical"):
-        K, ok = intrinsics_from_conic(unvech(lin.solution[0, :6]))
-        K_pixels = (K_N @ K if normalized else K) if bool(ok) else K_N
-        family = _nearest_family(x, K_pixels)
-        if status == "critical":
-            return (
-                f"x: the capture is critical for the scale-free {method} equations: their"
-                f" solutions form a family of dimension {int(lin.family[0])} (gap"
-                f" {lin.gap[0]:.1e}), so K is not determined; {family}"
-            )
-        return (
-            f"x: the capture is near-critical for the scale-free {method} equations: the gap"
-            f" {lin.gap[0]:.1e} that separates their solution from a family is within"
-            f" {NEAR_CRITICAL_MARGIN:g}x the data's inconsistency {inconsistency:.1e}, so the"
-            f" noise can make it critical; {family}"
-        )
-    if status == "ambiguous":
-        kept = _focal(lin.solution[0], K_N, normalized)
-        rival = _focal(lin.rival[0], K_N, normalized)
-        other = f" (fx {kept:.4g} px and {rival:.4g} px)" if np.isfinite(kept + rival) else ""
-        return (
-            f"x: two {what}s fit the {method} equations within the data's noise: residuals"
-            f" {lin.residual[0]:.3e} and {lin.rival_residual[0]:.3e}{other}; the images cannot"
-            " tell them apart"
-        )
-    if status == "not converged":
-        return (
-            f"x: the scale-free {method} equations did not converge from any start (residual"
-            f" {lin.residual[0]:.1e} after {int(lin.iterations[0])} iterations)"
-        )
-    if status == "inconsistent":
-        return (
-            f"x: no {what} fits the {method} equations within the data's noise: the best"
-            f" residual {lin.residual[0]:.1e} exceeds {RESIDUAL_NOISE_FACTOR:g}x the"
-            f" inconsistency {inconsistency:.1e} (outliers, or images the model does not"
-            " describe)"
-        )
-    return (
-        f"x: the linear {method} step gave no positive definite conic at the estimated scales"
-        f" (residual {lin.residual[0]:.1e}): noise too large for this capture"
-    )
-
-
-def _rms(ratios: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Root mean square over the last axis: the data's inconsistency from the per-pair (or
-    per-camera) relative perturbations, the size they give a stack of unit-scaled equations."""
-    return np.asarray(np.sqrt(np.mean(ratios**2, axis=-1)), dtype=np.float64)
-
-
-def epipolar_rms(x: NDArray[np.float64]) -> NDArray[np.float64]:
-    """The Kruppa route's data inconsistency (T,) for pixels x (T, n, N, 2): the root mean
-    square over every pair of :func:`selfcal.images.epipolar_inconsistency`."""
-    pairs = image_pairs(x.shape[-3], "all")
-    i = [p[0] - 1 for p in pairs]
-    j = [p[1] - 1 for p in pairs]
-    return _rms(epipolar_inconsistency(x[:, i], x[:, j]))
-
-
-def resection_rms(
-    x: NDArray[np.float64], X: NDArray[np.float64], K_N: NDArray[np.float64]
-) -> NDArray[np.float64]:
-    """The dual-quadric route's data inconsistency (T,) for pixels x (T, n, N, 2) and the
-    reconstruction's points X (T, N, 4) (normalised coordinates of K_N, as
-    :func:`selfcal.images.projective_reconstruction` returns them): the root mean square over
-    cameras 2..n of :func:`selfcal.images.resection_inconsistency`."""
-    x_N = (homogeneous(x[:, 1:]) @ np.linalg.inv(K_N).T)[..., :2]
-    X_views = np.broadcast_to(X[:, None], x_N.shape[:2] + X.shape[1:])
-    return _rms(resection_inconsistency(X_views, x_N))
-
-
 def _propagated(
     jac: NDArray[np.float64], noise: float, batch: tuple[int, ...]
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
@@ -279,6 +166,27 @@ def _propagated(
     return covariance, std, jac.reshape(batch + jac.shape[1:])
 
 
+def _bundle_starts(
+    route: LinearRoute, K_N: NDArray[np.float64], normalized: bool
+) -> NDArray[np.float64]:
+    """The start intrinsics (T, 2, 3, 3) in pixels of the bundle adjustment of every trial:
+    the linear step's K, or where the linear step judged the capture ambiguous or near-critical
+    (two conics fit, or the noise reaches the gap) its solution's and its rival's conic, which
+    the maximum likelihood then decides between; NaN where there is none."""
+    lin = route.linear
+    T = lin.K.shape[0]
+    starts = np.full((T, 2, 3, 3), np.nan)
+    starts[:, 0] = lin.K
+    judged = np.isin(lin.status, ("ambiguous", "near-critical"))
+    for slot, solution in enumerate((lin.solution, lin.rival)):
+        found = np.all(np.isfinite(solution), axis=-1)
+        K, ok = intrinsics_from_conic(unvech(np.where(found[:, None], solution, 1.0)[..., :6]))
+        take = judged & ok & found
+        starts[take, slot] = K[take]
+    back = K_N if normalized else np.eye(3)
+    return np.asarray(back @ starts, dtype=np.float64)
+
+
 def _bundled(
     arr: NDArray[np.float64],
     method: str,
@@ -287,35 +195,40 @@ def _bundled(
     normalized: bool,
 ) -> ImageCalibration:
     """:func:`calibrate_images` with ``bundle=True``: the linear step (no covariance) starts
-    the bundle adjustment of every trial."""
-    start = calibrate_images(arr, method, image_size=image_size, normalized=normalized)
+    the bundle adjustment of every trial (from each of its candidates, :func:`_bundle_starts`,
+    the one of least reprojection error kept)."""
     batch = arr.shape[:-3]
     n, N = arr.shape[-3:-1]
     flat = arr.reshape((-1, n, N, 2))
-    K_start = start.K.reshape((-1, 3, 3))
-    valid = start.valid.reshape(-1).copy()
     T = flat.shape[0]
+    K_N = normalizing_intrinsics(*_image_size(arr, image_size))
+    route = linear_route(flat, method, K_N, normalized)
+    lin = route.linear
+    starts = _bundle_starts(route, K_N, normalized)
+    trial, slot = np.nonzero(np.all(np.isfinite(starts), axis=(-2, -1)))
+    if batch == () and trial.size == 0:
+        raise ValueError(refusal(method, lin, route.inconsistency[0], flat[0], K_N, normalized))
+    fits = bundle_adjust_batch(flat[trial], starts[trial, slot]) if trial.size else []
+    best: dict[int, BundleAdjustment] = {}
+    for t, fit in zip(trial.tolist(), fits, strict=True):
+        if fit.valid and (t not in best or fit.rms < best[t].rms):
+            best[t] = fit
+    if batch == () and not best:
+        reasons = "; ".join(sorted({fit.reason for fit in fits}))
+        raise ValueError(f"x: {reasons}")
     K = np.full((T, 3, 3), np.nan)
     params = np.full((T, 5), np.nan)
     jac = np.full((T, 5, 2 * n * N), np.nan)
+    status = np.where(np.isin(lin.status, ("ambiguous", "near-critical")), "ok", lin.status)
+    status = np.asarray(status, dtype=object)
     for t in range(T):
-        if not valid[t]:
-            continue
-        try:
-            fit = bundle_adjust(flat[t], K_start[t])
-        except ValueError:
-            if batch == ():
-                raise
-            valid[t] = False
-            continue
-        if not fit.valid:
-            if batch == ():
-                raise ValueError(f"x: {fit.reason}")
-            valid[t] = False
-            continue
-        K[t], params[t] = fit.K, fit.params
-        if noise is not None:
-            jac[t] = ml_jacobian(fit)
+        if t in best:
+            K[t], params[t] = best[t].K, best[t].params
+            if noise is not None:
+                jac[t] = ml_jacobian(best[t])
+        elif status[t] == "ok":
+            status[t] = "bundle"
+    valid = np.array([t in best for t in range(T)])
     covariance = std = jacobian = None
     if noise is not None:
         covariance, std, jacobian = _propagated(jac, noise, batch)
@@ -329,6 +242,11 @@ def _bundled(
         method=method,
         refined=False,
         bundled=True,
+        status=status.astype(str).reshape(batch),
+        residual=lin.residual.reshape(batch),
+        inconsistency=route.inconsistency.reshape(batch),
+        gap=lin.gap.reshape(batch),
+        start=np.array(lin.start, dtype=str).reshape(batch),
     )
 
 
@@ -418,37 +336,21 @@ def calibrate_images(
     flat = arr.reshape((-1, n, N, 2))
     T = flat.shape[0]
     K_N = normalizing_intrinsics(*_image_size(arr, image_size))
-    frame = np.eye(3) if normalized else K_N
     pairs = image_pairs(n, "all")
-    i = [p[0] - 1 for p in pairs]
-    j = [p[1] - 1 for p in pairs]
-    if method == "kruppa":
-        inconsistency = epipolar_rms(flat)
-        F = fundamental_from_points(flat[:, i], flat[:, j])
-        e = epipole_from_fundamental(F)
-        if normalized:
-            F = K_N.T @ F @ K_N
-            e = np.asarray(np.linalg.solve(K_N, e[..., None])[..., 0], dtype=np.float64)
-        lin = kruppa_linear(F, e, frame, inconsistency=inconsistency)
-    else:
-        F12 = fundamental_from_points(flat[:, 0], flat[:, 1])
-        P_N, P_pix, X = projective_reconstruction(F12, flat, K_N)
-        P = P_N if normalized else P_pix
-        inconsistency = resection_rms(flat, X, K_N)
-        lin = quadric_linear(
-            P, frame, inconsistency=inconsistency, rank3=method == "quadric_rank3"
-        )
+    route = linear_route(flat, method, K_N, normalized)
+    lin, inconsistency = route.linear, route.inconsistency
     if batch == () and not lin.valid[0]:
-        raise ValueError(_refusal(method, lin, inconsistency[0], flat[0], K_N, normalized))
+        raise ValueError(refusal(method, lin, inconsistency[0], flat[0], K_N, normalized))
     K = lin.K
     if refine:
         K = K.copy()
         for t in np.flatnonzero(lin.valid):
             if method == "kruppa":
-                fit = refine_kruppa(F[t], e[t], lin.K[t])
+                assert route.F is not None and route.e is not None
+                fit = refine_kruppa(route.F[t], route.e[t], lin.K[t])
             else:
-                assert lin.omega is not None
-                fit = refine_quadric(P[t, 1:], lin.K[t], plane_from_dual_quadric(lin.omega[t]))
+                assert lin.omega is not None and route.P is not None
+                fit = refine_quadric(route.P[t, 1:], lin.K[t], plane_from_dual_quadric(lin.omega[t]))
             K[t] = fit.K if fit.valid else np.nan
     if normalized:
         K = K_N @ K

@@ -132,12 +132,16 @@ FAMILY_GAP = float(np.sqrt(EPS))
 NEAR_CRITICAL_MARGIN = 1.0
 
 #: The data cannot choose between two minima of the scale-free residual when the second's
-#: residual is within this fraction of the first's (plus :data:`RESIDUAL_FLOOR`): with noise
-#: the residual of the true solution itself varies by tens of percent from draw to draw (it
-#: is a root mean square over a dozen or so equations). Measured on a converging capture
-#: (every camera looking at the scene, 0.5 px): a near-degenerate conic of focal length 75 px
-#: fits with residual 0.01493, the true one (852 px against 820) with 0.01517.
-AMBIGUITY_RATIO = 0.25
+#: extra cost ``sum_k |r_k|^2`` is below this quantile (chi-square, one degree of freedom, 95 %)
+#: times the first's cost per degree of freedom (the residuals' own variance): a
+#: likelihood-ratio test of one extra parameter would not tell them apart. The degrees of
+#: freedom are the independent scalar equations less the unknowns: two per Kruppa pair less
+#: five, five per camera 2..n less nine on the quadric side. A rival that is itself a solution
+#: (residual below :data:`RESIDUAL_FLOOR`) always ties. Measured on a converging capture (every
+#: camera looking at the scene, 0.5 px): a near-degenerate conic of focal length 75 px fits
+#: with residual 0.01493, the true one (852 px against 820) with 0.01517: a tie; on another
+#: (5 images, 10 pairs), 0.01998 against the true one's 0.01617: told apart.
+AMBIGUITY_QUANTILE = 3.841458820694124
 
 #: Largest |eigenvalue| of a rank-3-enforced Omega* of the wrong sign, relative to the largest,
 #: still accepted as rounding: the eigenvalues of a symmetric 4x4 are accurate to ~4 eps ||.||.
@@ -159,7 +163,7 @@ class LinearResult:
         scale-free equations' solutions form a family: ``family`` > 0, or > 1 for the rank-3
         route), ``"near-critical"`` (their gap is within :data:`NEAR_CRITICAL_MARGIN` of the
         data's inconsistency), ``"ambiguous"`` (another minimum of the residual, ``rival``,
-        fits within :data:`AMBIGUITY_RATIO` of it), ``"not converged"``, ``"inconsistent"``
+        fits as well, :data:`AMBIGUITY_QUANTILE`), ``"not converged"``, ``"inconsistent"``
         (not ``consistent``),
         ``"not definite"`` (C, or on the quadric side the rank-3 Omega*, is not definite).
     family : ndarray (T,) of int
@@ -295,6 +299,7 @@ def _inconsistency(value: Any, T: int) -> NDArray[np.float64] | None:
 def _status(
     sv: NDArray[np.float64], fit: ScaleFit, consistent: NDArray[np.bool_],
     definite: NDArray[np.bool_], inconsistency: NDArray[np.float64] | None, allowed: int,
+    equations: int, dof: int,
 ) -> tuple[NDArray[np.str_], NDArray[np.int64]]:
     """The status of every trial (:data:`STATUSES`) and the family dimensions."""
     top = sv[:, :1]
@@ -306,8 +311,10 @@ def _status(
     noise = np.zeros_like(gap) if inconsistency is None else inconsistency
     status = np.full(sv.shape[0], "ok", dtype=object)
     # the starts reach different members of an allowed family: that is one solution set
+    cost, rival_cost = equations * fit.residual**2, equations * fit.rival_residual**2
     ambiguous = (family == 0) & (
-        fit.rival_residual <= (1 + AMBIGUITY_RATIO) * fit.residual + RESIDUAL_FLOOR
+        (rival_cost - cost <= AMBIGUITY_QUANTILE * cost / max(dof, 1))
+        | (fit.rival_residual <= RESIDUAL_FLOOR)
     )
     checks = (
         ("not definite", ~definite),
@@ -370,7 +377,8 @@ def kruppa_linear(F: Any, e: Any, K0: Any, *, inconsistency: Any = None) -> Line
     K, definite = intrinsics_from_conic(unvech(x))
     noise = _inconsistency(inconsistency, F.shape[0])
     consistent = _consistent(fit, noise)
-    status, family = _status(sv, fit, consistent, definite, noise, 0)
+    m = F.shape[1]
+    status, family = _status(sv, fit, consistent, definite, noise, 0, m, 2 * m - 5)
     ok = status == "ok"
     K[~ok] = np.nan
     return LinearResult(
@@ -595,15 +603,16 @@ def quadric_linear(
     B = _rows_normalised(L, R, s)
     y = _null_vector(B, y_fit)
     O3, psd = rank3_dual_quadric(unvech(y))
+    k = P.shape[1] - 1
     noise = _inconsistency(inconsistency, P.shape[0])
     consistent = _consistent(fit, noise)
     if rank3:
         K, definite, unique = _rank3_intrinsics(B)
-        status, family = _status(sv, fit, consistent, definite, noise, 1)
+        status, family = _status(sv, fit, consistent, definite, noise, 1, k, 5 * k - 9)
         status = np.where(unique, status, "critical")
     else:
         K, definite = intrinsics_from_conic(O3[..., :3, :3])
-        status, family = _status(sv, fit, consistent, definite & psd, noise, 0)
+        status, family = _status(sv, fit, consistent, definite & psd, noise, 0, k, 5 * k - 9)
     ok = status == "ok"
     K[~ok] = np.nan
     return LinearResult(

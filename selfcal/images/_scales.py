@@ -119,7 +119,8 @@ DEAD_COLUMN = float(np.sqrt(EPS))
 #: above 179.8 degrees. It is the rank-1 conic ``p p^T`` of a point, which solves the
 #: equations when every optical axis passes through one point (all cameras see it at their
 #: principal point): measured residual 6e-17 on such a draw, below the true conic's. Such a
-#: minimum is neither kept nor counted as a rival.
+#: minimum, or one whose conic is not definite (the equations do not know that C = K K^T),
+#: is neither kept, while a start reached a camera's conic, nor counted as a rival.
 DEGENERATE_CONIC = 1e-6
 
 #: A step is accepted when it lowers the cost, or raises it by no more than the cost's own
@@ -341,13 +342,13 @@ def scale_free_singular_values(
     return np.asarray(np.linalg.svd(scaled, compute_uv=False), dtype=np.float64)
 
 
-def _degenerate(v: NDArray[np.float64]) -> NDArray[np.bool_]:
-    """Whether the conic ``v[CONIC]`` of every solution (P, c) is degenerate
-    (:data:`DEGENERATE_CONIC`)."""
+def _admissible(v: NDArray[np.float64]) -> NDArray[np.bool_]:
+    """Whether the conic ``v[CONIC]`` of every solution (P, c) can be a camera's: definite
+    (eigenvalues of one sign) and not degenerate (:data:`DEGENERATE_CONIC`)."""
     w = np.linalg.eigvalsh(unvech(v[..., CONIC]))
     magnitude = np.abs(w)
     one_sign = (w.min(axis=-1) > 0) | (w.max(axis=-1) < 0)
-    return np.asarray(one_sign & (magnitude.min(axis=-1) < DEGENERATE_CONIC * magnitude.max(axis=-1)), dtype=bool)
+    return np.asarray(one_sign & (magnitude.min(axis=-1) >= DEGENERATE_CONIC * magnitude.max(axis=-1)), dtype=bool)
 
 
 def fit_scale_free(
@@ -366,8 +367,9 @@ def fit_scale_free(
     -------
     ScaleFit
         The start of least residual after its iteration (of those within
-        :data:`RESIDUAL_TIE` of it, the first whose iteration met its stop rule), a degenerate
-        conic (:data:`DEGENERATE_CONIC`) never.
+        :data:`RESIDUAL_TIE` of it, the first whose iteration met its stop rule), among the
+        camera conics (definite, not degenerate: :data:`DEGENERATE_CONIC`) where a start
+        reached one.
     """
     T, S, c = starts.shape
     m = L.shape[-3]
@@ -376,7 +378,10 @@ def fit_scale_free(
     v, cost, converged, iterations = _levenberg_marquardt(Lp, Rp, starts.reshape(T * S, c))
     cost = cost.reshape(T, S)
     residual = np.sqrt(cost / m)
-    residual = np.where(_degenerate(v).reshape(T, S), np.inf, residual)
+    # a camera's conic only (definite, not degenerate), unless no start reached one
+    admissible = _admissible(v).reshape(T, S)
+    any_admissible = np.any(admissible & np.isfinite(residual), axis=1, keepdims=True)
+    residual = np.where(admissible | ~any_admissible, residual, np.inf)
     converged = converged.reshape(T, S)
     # the first converged start among those within RESIDUAL_TIE of the lowest, else the lowest
     good = converged & (residual <= np.min(residual, axis=1, keepdims=True) + RESIDUAL_TIE)
@@ -390,7 +395,7 @@ def fit_scale_free(
         np.linalg.norm(u - kept[:, None], axis=-1), np.linalg.norm(u + kept[:, None], axis=-1)
     )
     # a rival is another minimum: a start whose iteration stopped at a stationary point
-    other = np.where((apart > DISTINCT_MINIMA) & converged, residual, np.inf)
+    other = np.where((apart > DISTINCT_MINIMA) & converged & admissible, residual, np.inf)
     second = np.argmin(other, axis=1)
     rival_residual = other[rows, second]
     rival = np.where(np.isfinite(rival_residual)[:, None], u[rows, second], np.nan)

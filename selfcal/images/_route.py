@@ -1,0 +1,181 @@
+"""One image route up to its linear step: the two-view geometry or the projective
+reconstruction of the points, the linear Kruppa (paper eq. (1), (2)) or dual-quadric (eq. (3),
+(4)) step with its scales estimated (:mod:`selfcal.images._linear`), the data's inconsistency
+it is judged against, and the one-line reason a trial has no K.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from selfcal._calibrate import intrinsics_from_conic
+from selfcal._geometry import homogeneous
+from selfcal._motions import nearest_motion
+from selfcal._simulate import image_pairs
+from selfcal._vech import unvech
+from selfcal.images._linear import (
+    NEAR_CRITICAL_MARGIN,
+    RESIDUAL_NOISE_FACTOR,
+    LinearResult,
+    kruppa_linear,
+    quadric_linear,
+)
+from selfcal.images._metric import metric_reconstruction
+from selfcal.images._reconstruct import projective_reconstruction, resection_inconsistency
+from selfcal.images._twoview import (
+    epipolar_inconsistency,
+    epipole_from_fundamental,
+    fundamental_from_points,
+)
+
+__all__ = ["LinearRoute", "epipolar_rms", "linear_route", "refusal", "resection_rms"]
+
+
+@dataclass(frozen=True)
+class LinearRoute:
+    """A route's linear step on T trials and what it was computed from.
+
+    Attributes
+    ----------
+    linear : LinearResult
+        The step (route's frame).
+    inconsistency : ndarray (T,)
+        The data's inconsistency it was judged against.
+    F, e : ndarray (T, m, 3, 3), (T, m, 3) or None
+        Kruppa: the pairs' F and epipoles in the route's frame.
+    P : ndarray (T, n, 3, 4) or None
+        Dual quadric: the reconstruction's cameras in the route's frame.
+    """
+
+    linear: LinearResult
+    inconsistency: NDArray[np.float64]
+    F: NDArray[np.float64] | None = None
+    e: NDArray[np.float64] | None = None
+    P: NDArray[np.float64] | None = None
+
+
+def linear_route(
+    flat: NDArray[np.float64], method: str, K_N: NDArray[np.float64], normalized: bool
+) -> LinearRoute:
+    """The linear step of ``method`` on pixels (T, n, N, 2), in ``K_N^-1`` coordinates or in
+    pixels (:func:`selfcal.calibrate_images`)."""
+    frame = np.eye(3) if normalized else K_N
+    if method == "kruppa":
+        pairs = image_pairs(flat.shape[-3], "all")
+        i = [p[0] - 1 for p in pairs]
+        j = [p[1] - 1 for p in pairs]
+        inconsistency = epipolar_rms(flat)
+        F = fundamental_from_points(flat[:, i], flat[:, j])
+        e = epipole_from_fundamental(F)
+        if normalized:
+            F = K_N.T @ F @ K_N
+            e = np.asarray(np.linalg.solve(K_N, e[..., None])[..., 0], dtype=np.float64)
+        return LinearRoute(kruppa_linear(F, e, frame, inconsistency=inconsistency), inconsistency, F=F, e=e)
+    F12 = fundamental_from_points(flat[:, 0], flat[:, 1])
+    P_N, P_pix, X = projective_reconstruction(F12, flat, K_N)
+    P = P_N if normalized else P_pix
+    inconsistency = resection_rms(flat, X, K_N)
+    lin = quadric_linear(P, frame, inconsistency=inconsistency, rank3=method == "quadric_rank3")
+    return LinearRoute(lin, inconsistency, P=P)
+
+
+#: What each method's scale-free equations are about, for the messages.
+_UNKNOWN = {"kruppa": "conic", "quadric": "dual quadric", "quadric_rank3": "dual quadric"}
+
+
+def _nearest_family(x: NDArray[np.float64], K: NDArray[np.float64]) -> str:
+    """The nearest critical family of the motion reconstructed with K (:func:`selfcal.
+    _motions.nearest_motion`), as text; K may be off on a critical capture, which moves the
+    motion only within the family's own ambiguity."""
+    try:
+        motion = metric_reconstruction(x, K)
+    except ValueError as error:
+        return f"the motion could not be reconstructed ({error})"
+    nearest = nearest_motion(motion.R[1:], motion.t[1:])
+    return f"nearest motion family {nearest['motion'].replace('_', ' ')} (departure {nearest['departure']:.2g} rad)"
+
+
+def _focal(solution: NDArray[np.float64], K_N: NDArray[np.float64], normalized: bool) -> float:
+    """fx (px) of a solution's conic (its first six entries), NaN where it is not definite."""
+    K, ok = intrinsics_from_conic(unvech(solution[:6]))
+    return float((K_N @ K if normalized else K)[0, 0]) if bool(ok) else float("nan")
+
+
+def refusal(
+    method: str, lin: LinearResult, inconsistency: float, x: NDArray[np.float64],
+    K_N: NDArray[np.float64], normalized: bool,
+) -> str:
+    """The one-line reason that one trial has no K."""
+    status = str(lin.status[0])
+    what = _UNKNOWN[method]
+    if status in ("critical", "near-critical"):
+        K, ok = intrinsics_from_conic(unvech(lin.solution[0, :6]))
+        K_pixels = (K_N @ K if normalized else K) if bool(ok) else K_N
+        family = _nearest_family(x, K_pixels)
+        if status == "critical":
+            return (
+                f"x: the capture is critical for the scale-free {method} equations: their"
+                f" solutions form a family of dimension {int(lin.family[0])} (gap"
+                f" {lin.gap[0]:.1e}), so K is not determined; {family}"
+            )
+        return (
+            f"x: the capture is near-critical for the scale-free {method} equations: the gap"
+            f" {lin.gap[0]:.1e} that separates their solution from a family is within"
+            f" {NEAR_CRITICAL_MARGIN:g}x the data's inconsistency {inconsistency:.1e}, so the"
+            f" noise can make it critical; {family}"
+        )
+    if status == "ambiguous":
+        kept = _focal(lin.solution[0], K_N, normalized)
+        rival = _focal(lin.rival[0], K_N, normalized)
+        other = f" (fx {kept:.4g} px and {rival:.4g} px)" if np.isfinite(kept + rival) else ""
+        return (
+            f"x: two {what}s fit the {method} equations within the data's noise: residuals"
+            f" {lin.residual[0]:.3e} and {lin.rival_residual[0]:.3e}{other}; the images cannot"
+            " tell them apart"
+        )
+    if status == "not converged":
+        return (
+            f"x: the scale-free {method} equations did not converge from any start (residual"
+            f" {lin.residual[0]:.1e} after {int(lin.iterations[0])} iterations)"
+        )
+    if status == "inconsistent":
+        return (
+            f"x: no {what} fits the {method} equations within the data's noise: the best"
+            f" residual {lin.residual[0]:.1e} exceeds {RESIDUAL_NOISE_FACTOR:g}x the"
+            f" inconsistency {inconsistency:.1e} (outliers, or images the model does not"
+            " describe)"
+        )
+    return (
+        f"x: the linear {method} step gave no positive definite conic at the estimated scales"
+        f" (residual {lin.residual[0]:.1e}): noise too large for this capture"
+    )
+
+
+def _rms(ratios: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Root mean square over the last axis: the data's inconsistency from the per-pair (or
+    per-camera) relative perturbations, the size they give a stack of unit-scaled equations."""
+    return np.asarray(np.sqrt(np.mean(ratios**2, axis=-1)), dtype=np.float64)
+
+
+def epipolar_rms(x: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The Kruppa route's data inconsistency (T,) for pixels x (T, n, N, 2): the root mean
+    square over every pair of :func:`selfcal.images.epipolar_inconsistency`."""
+    pairs = image_pairs(x.shape[-3], "all")
+    i = [p[0] - 1 for p in pairs]
+    j = [p[1] - 1 for p in pairs]
+    return _rms(epipolar_inconsistency(x[:, i], x[:, j]))
+
+
+def resection_rms(
+    x: NDArray[np.float64], X: NDArray[np.float64], K_N: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """The dual-quadric route's data inconsistency (T,) for pixels x (T, n, N, 2) and the
+    reconstruction's points X (T, N, 4) (normalised coordinates of K_N, as
+    :func:`selfcal.images.projective_reconstruction` returns them): the root mean square over
+    cameras 2..n of :func:`selfcal.images.resection_inconsistency`."""
+    x_N = (homogeneous(x[:, 1:]) @ np.linalg.inv(K_N).T)[..., :2]
+    X_views = np.broadcast_to(X[:, None], x_N.shape[:2] + X.shape[1:])
+    return _rms(resection_inconsistency(X_views, x_N))
