@@ -1,8 +1,12 @@
 """Generate selfcal's coefficient kernels from the SymPy derivation, for every target.
 
-One symbolic source (symbolic/derivation.py), one printer per target:
+The symbolic sources are the derivations (symbolic/derivation.py for the coefficient families,
+symbolic/jacobians.py for their derivatives), which import no printer. Every printer reads them
+through one printing layer, :mod:`symbolic._printing` (the families, their generator order,
+their entries term by term, the "generated file" notices); one printer per target:
 
-* ``numpy``: batched NumPy kernels, ``selfcal/_generated/`` (printed here);
+* ``numpy``: batched NumPy kernels and derivative kernels, ``selfcal/_generated/`` (printed
+  here);
 * ``array-api``: kernels for any array-API library, ``selfcal/_generated_xp/``
   (:mod:`symbolic.codegen_xp`);
 * ``c``: the header-only C99 / C++ ``kernels/c/selfcal_kernels.h`` and its README
@@ -29,11 +33,18 @@ from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-import sympy as sp
-
 from symbolic import codegen_c, codegen_xp, kernel_readme
-from symbolic._printing import expression, python_power
-from symbolic.derivation import Family, families
+from symbolic._printing import (
+    constant,
+    derivative_families,
+    expression,
+    generators,
+    kernel_families,
+    python_notice,
+    python_power,
+    used_symbols,
+)
+from symbolic.derivation import Family
 
 __all__ = [
     "DEFAULT_OUTPUT_DIR",
@@ -51,12 +62,13 @@ __all__ = [
 ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_OUTPUT_DIR = ROOT / "selfcal" / "_generated"
 
-HEADER = '''\
-# GENERATED FILE -- DO NOT EDIT.
-# Source: symbolic/derivation.py (SymPy derivation of the coefficient families),
-# printed by symbolic/codegen.py. Regenerate with `python -m symbolic.codegen`;
-# `python -m symbolic.codegen --check` fails when this file drifts from the derivation.
-'''
+HEADER = python_notice(
+    "symbolic/derivation.py (SymPy derivation of the coefficient families)", "symbolic/codegen.py"
+)
+#: The notice of ``jacobians.py``: printed here from the derivative families.
+JACOBIANS_HEADER = python_notice(
+    "symbolic/jacobians.py (SymPy derivation of the derivative kernels)", "symbolic/codegen.py"
+)
 
 RUNTIME = '''\
 import numpy as np
@@ -103,23 +115,12 @@ def _batch_last(out):
 '''
 
 
-def _expression(entry: sp.Expr, gens: list[sp.Symbol]) -> str:
-    """Python source of a polynomial entry with integer coefficients, terms in lex order."""
-    return expression(entry, gens, python_power)
-
-
 def _kernel(family: Family) -> str:
+    """One NumPy kernel: the family's entries, each one contiguous elementwise expression."""
     matrix = family.matrix
     rows, cols = matrix.shape
-    # generator order: argument order, then index order
-    gens = sorted(
-        family.components,
-        key=lambda sym: (
-            [a for a, _ in family.inputs].index(family.components[sym][0]),
-            family.components[sym][1],
-        ),
-    )
-    used = set().union(*(entry.free_symbols for entry in matrix))
+    gens = generators(family)
+    used = used_symbols(family)
     args = [name for name, _ in family.inputs]
     shapes = ", ".join(
         f"{name} (..., {', '.join(map(str, trailing))})" if trailing else f"{name} (...)"
@@ -149,42 +150,45 @@ def _kernel(family: Family) -> str:
             lines.append(f"    {sym.name} = {arg}")
     for i in range(rows):
         for j in range(cols):
-            entry = sp.expand(matrix[i, j])
-            if entry == 0:
+            value = constant(matrix[i, j])
+            if value == 0:
                 continue
-            if entry.is_Number:
-                if not entry.is_Integer:
-                    raise ValueError(f"non-integer constant {entry}")
-                value = "one" if entry == 1 else f"{int(entry)} * one"
-                lines.append(f"    out[{i}, {j}] = {value}")
+            if value is not None:
+                text = "one" if value == 1 else f"{value} * one"
             else:
-                lines.append(f"    out[{i}, {j}] = {_expression(entry, gens)}")
+                text = expression(matrix[i, j], gens, python_power)
+            lines.append(f"    out[{i}, {j}] = {text}")
     lines.append("    return _batch_last(out)")
     return "\n".join(lines) + "\n"
 
 
-def render() -> dict[str, str]:
-    """The generated files, as a mapping from file name to text."""
-    fams = families()
-    names = [f.name for f in fams]
-    body = [
-        HEADER,
-        '"""Batched coefficient kernels of selfcal, generated from the SymPy derivation.',
-        "",
-        "Each kernel takes arrays with leading batch axes that broadcast against each other and",
-        "returns the coefficient matrices with those leading axes. float64 in, float64 out; object",
-        "arrays (mpmath, SymPy, python-flint numbers) in, object arrays out, computed exactly as the",
-        "numbers' own arithmetic does.",
-        '"""',
-        "",
-        RUNTIME,
-        "__all__ = [" + ", ".join(repr(n) for n in names) + "]",
-        "",
-    ]
+def _module(header: str, doc: list[str], fams: tuple[Family, ...]) -> str:
+    """A generated NumPy module: notice, docstring, runtime, ``__all__`` and one kernel a
+    family."""
+    body = [header, *doc, "", RUNTIME, "__all__ = [" + ", ".join(repr(f.name) for f in fams) + "]", ""]
     for family in fams:
         body.append("")
         body.append(_kernel(family))
-    kernels = "\n".join(body).rstrip() + "\n"
+    return "\n".join(body).rstrip() + "\n"
+
+
+def render() -> dict[str, str]:
+    """The generated files, as a mapping from file name to text."""
+    fams = kernel_families()
+    names = [f.name for f in fams]
+    kernels = _module(
+        HEADER,
+        [
+            '"""Batched coefficient kernels of selfcal, generated from the SymPy derivation.',
+            "",
+            "Each kernel takes arrays with leading batch axes that broadcast against each other and",
+            "returns the coefficient matrices with those leading axes. float64 in, float64 out; object",
+            "arrays (mpmath, SymPy, python-flint numbers) in, object arrays out, computed exactly as the",
+            "numbers' own arithmetic does.",
+            '"""',
+        ],
+        fams,
+    )
     init = (
         HEADER
         + '"""Generated kernels (see kernels.py)."""\n\n'
@@ -194,11 +198,18 @@ def render() -> dict[str, str]:
         + ", ".join(repr(n) for n in names)
         + "]\n"
     )
-    files = {"__init__.py": init, "kernels.py": kernels}
-    from symbolic import jacobians  # the derivative kernels (imports this module's printer)
-
-    files.update(jacobians.render())
-    return files
+    derivatives = _module(
+        JACOBIANS_HEADER,
+        [
+            '"""Batched derivative kernels of selfcal, generated from the SymPy derivation.',
+            "",
+            "Same conventions as kernels.py: leading batch axes broadcast; float64 in, float64 out;",
+            "object arrays (mpmath, SymPy, python-flint numbers) in, object arrays out, exactly.",
+            '"""',
+        ],
+        derivative_families(),
+    )
+    return {"__init__.py": init, "kernels.py": kernels, "jacobians.py": derivatives}
 
 
 def _render_c() -> dict[str, str]:

@@ -11,7 +11,7 @@ compiled without floating-point contraction (``-ffp-contract=off``, the default 
 Clang in ISO C mode) the C kernels give the NumPy kernels' float64 values to the last bit.
 
 A new kernel (a derivative family, say) is one :class:`CKernel` entry in :data:`REGISTRY`
-naming a family of :func:`symbolic.derivation.families`.
+naming a family of :func:`symbolic._printing.family` (a coefficient or a derivative family).
 """
 
 from __future__ import annotations
@@ -19,10 +19,16 @@ from __future__ import annotations
 from dataclasses import dataclass
 from math import prod
 
-import sympy as sp
-
-from symbolic._printing import expression, generators, used_symbols
-from symbolic.derivation import Family, families
+from symbolic import _printing
+from symbolic._printing import (
+    c_integer,
+    constant,
+    expression,
+    generators,
+    square_power,
+    used_symbols,
+)
+from symbolic.derivation import Family
 
 __all__ = [
     "CKernel",
@@ -48,8 +54,8 @@ class CKernel:
     Attributes
     ----------
     family : str
-        Name of the family in :func:`symbolic.derivation.families`; the C function is
-        ``selfcal_<family>`` (and ``selfcal_<family>_n``, batched).
+        Name of a coefficient or derivative family (:func:`symbolic._printing.family`); the
+        C function is ``selfcal_<family>`` (and ``selfcal_<family>_n``, batched).
     output : str
         Name of the output parameter.
     inputs : tuple of str or None
@@ -114,12 +120,7 @@ def function_name(kernel: CKernel, batched: bool = False) -> str:
 
 
 def _family(kernel: CKernel) -> Family:
-    from symbolic import jacobians  # the derivative kernels of the covariance propagation
-
-    by_name = {f.name: f for f in (*families(), *jacobians.families())}
-    if kernel.family not in by_name:
-        raise ValueError(f"family: expected one of {sorted(by_name)} but got {kernel.family!r}")
-    return by_name[kernel.family]
+    return _printing.family(kernel.family)
 
 
 def _inputs(kernel: CKernel, family: Family) -> list[tuple[str, tuple[int, ...]]]:
@@ -178,16 +179,6 @@ def prototypes(prefix: str = PREFIX) -> list[str]:
     return out
 
 
-def _c_power(name: str, k: int) -> str:
-    if k != 2:
-        raise ValueError(f"power {k} of {name}: only squares are printed (as a parenthesised x*x)")
-    return f"({name}*{name})"
-
-
-def _c_integer(value: int) -> str:
-    return f"{value}.0"
-
-
 def _shape_text(shape: tuple[int, ...]) -> str:
     return " x ".join(map(str, shape)) if shape else "scalar"
 
@@ -220,16 +211,13 @@ def _single(kernel: CKernel) -> str:
             lines.append(f"    const double {sym.name} = {arg};")
     for i in range(rows):
         for j in range(cols):
-            entry = sp.expand(family.matrix[i, j])
-            if entry == 0:
-                value = "0.0"
-            elif entry.is_Number:
-                if not entry.is_Integer:
-                    raise ValueError(f"non-integer constant {entry}")
-                value = _c_integer(int(entry))
-            else:
-                value = expression(entry, gens, _c_power, _c_integer)
-            lines.append(f"    {kernel.output}[{cols * i + j}] = {value};")
+            value = constant(family.matrix[i, j])
+            text = (
+                c_integer(value)
+                if value is not None
+                else expression(family.matrix[i, j], gens, square_power, c_integer)
+            )
+            lines.append(f"    {kernel.output}[{cols * i + j}] = {text};")
     lines.append("}")
     return "\n".join(lines) + "\n"
 

@@ -12,21 +12,25 @@ is what NumPy's ``x**2`` computes, so the values do not depend on a library's ``
 
 from __future__ import annotations
 
-import sympy as sp
-
-from symbolic._printing import expression, generators, used_symbols
-from symbolic.derivation import Family, families
+from symbolic._printing import (
+    constant,
+    expression,
+    generators,
+    kernel_families,
+    python_notice,
+    square_power,
+    used_symbols,
+)
+from symbolic.derivation import Family
 
 __all__ = ["MODULE_NAME", "render"]
 
 MODULE_NAME = "kernels.py"
 
-HEADER = """\
-# GENERATED FILE -- DO NOT EDIT.
-# Source: symbolic/derivation.py (SymPy derivation of the coefficient families),
-# printed by symbolic/codegen_xp.py. Regenerate with `python -m symbolic.codegen`;
-# `python -m symbolic.codegen --check` fails when this file drifts from the derivation.
-"""
+HEADER = python_notice(
+    "symbolic/derivation.py (SymPy derivation of the coefficient families)",
+    "symbolic/codegen_xp.py",
+)
 
 DOC = '''\
 """Coefficient kernels of selfcal for any array library of the Python array API standard.
@@ -106,12 +110,6 @@ def _assemble(xp, entries, batch, shape):
 '''
 
 
-def _power(name: str, k: int) -> str:
-    if k != 2:
-        raise ValueError(f"power {k} of {name}: only squares are printed (as a parenthesised x*x)")
-    return f"({name}*{name})"
-
-
 def _index_text(index: tuple[int, ...]) -> str:
     return ", ".join(str(i) for i in index)
 
@@ -152,17 +150,17 @@ def _kernel(family: Family) -> str:
     needs_zero = needs_one = False
     for i in range(rows):
         for j in range(cols):
-            entry = sp.expand(family.matrix[i, j])
-            if entry == 0:
+            value = constant(family.matrix[i, j])
+            if value == 0:
                 needs_zero = True
                 entries.append("zero")
-            elif entry.is_Number:
-                if entry != 1:
-                    raise ValueError(f"constant entry {entry}: only 0 and 1 are printed")
+            elif value is not None:
+                if value != 1:
+                    raise ValueError(f"constant entry {value}: only 0 and 1 are printed")
                 needs_one = True
                 entries.append("one")
             else:
-                entries.append(expression(entry, gens, _power))
+                entries.append(expression(family.matrix[i, j], gens, square_power))
     if needs_zero:
         lines.append("    zero = xp.zeros(batch, dtype=dtype, device=device)")
     if needs_one:
@@ -177,7 +175,7 @@ def _kernel(family: Family) -> str:
 
 def render() -> dict[str, str]:
     """The generated files of ``selfcal/_generated_xp``, file name to text."""
-    fams = families()
+    fams = kernel_families()
     names = [f.name for f in fams]
     all_line = "__all__ = [" + ", ".join(repr(n) for n in names) + "]"
     body = [HEADER, DOC, RUNTIME, all_line, ""]

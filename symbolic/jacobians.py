@@ -2,7 +2,8 @@
 
 The linear self-calibration routes end in algebraic steps whose derivatives are polynomials
 with integer coefficients; each is derived here by differentiating the identity it comes from
-(never typed in) and printed by :mod:`symbolic.codegen` into ``selfcal/_generated/jacobians.py``:
+(never typed in); :mod:`symbolic.codegen` prints them into ``selfcal/_generated/jacobians.py``
+and :mod:`symbolic.codegen_c` into the C header (this module imports no printer):
 
 * ``kruppa_block_jacobian``: the derivative of one pair's six rows ``L(F) - s R(e)`` of A(s)
   (eq. (2)) with respect to ``(vec F, e, s)``, row-major vec;
@@ -35,14 +36,12 @@ from symbolic.derivation import (
     vech3,
 )
 
-__all__ = ["HEADER", "families", "render"]
-
-HEADER = '''\
-# GENERATED FILE -- DO NOT EDIT.
-# Source: symbolic/jacobians.py (SymPy derivation of the derivative kernels),
-# printed by symbolic/codegen.py. Regenerate with `python -m symbolic.codegen`;
-# `python -m symbolic.codegen --check` fails when this file drifts from the derivation.
-'''
+__all__ = [
+    "conic_jacobian_from_intrinsics",
+    "families",
+    "kruppa_block_jacobian",
+    "quadric_block_jacobian",
+]
 
 
 def _vector(letter: str, n: int) -> sp.Matrix:
@@ -119,27 +118,3 @@ def families() -> tuple[Family, ...]:
             "d vech(K K^T) / d theta, theta = (fx, fy, skew, u0, v0), K33 = 1",
         ),
     )
-
-
-def render() -> dict[str, str]:
-    """The generated module ``jacobians.py`` as a mapping from file name to text."""
-    from symbolic.codegen import RUNTIME, _kernel
-
-    fams = families()
-    names = [f.name for f in fams]
-    body = [
-        HEADER,
-        '"""Batched derivative kernels of selfcal, generated from the SymPy derivation.',
-        "",
-        "Same conventions as kernels.py: leading batch axes broadcast; float64 in, float64 out;",
-        "object arrays (mpmath, SymPy, python-flint numbers) in, object arrays out, exactly.",
-        '"""',
-        "",
-        RUNTIME,
-        "__all__ = [" + ", ".join(repr(n) for n in names) + "]",
-        "",
-    ]
-    for family in fams:
-        body.append("")
-        body.append(_kernel(family))
-    return {"jacobians.py": "\n".join(body).rstrip() + "\n"}

@@ -8,7 +8,8 @@ derived kernels embody, symbolic/appendix_audit.py, audit_reports/appendix.md).
 from __future__ import annotations
 
 from symbolic import codegen_c
-from symbolic.derivation import VECH3_INDEX, VECH4_INDEX, families
+from symbolic._printing import kernel_families
+from symbolic.derivation import VECH3_INDEX, VECH4_INDEX
 
 __all__ = ["TARGET_FILES", "render_readme"]
 
@@ -41,7 +42,7 @@ def _functions(target: str) -> list[str]:
     if target == "c":
         return ["```c", *codegen_c.prototypes(), "```"]
     lines = ["```python"]
-    for family in families():
+    for family in kernel_families():
         rows, cols = family.matrix.shape
         args = ", ".join(name for name, _ in family.inputs)
         lines.append(f"{family.name}({args})  # -> (..., {rows}, {cols})")
@@ -122,7 +123,7 @@ def render_readme(target: str) -> str:
         "",
         "## Identities (each kernel is derived from one)",
         "",
-        *[f"- `{family.name}`: {family.identity}" for family in families()],
+        *[f"- `{family.name}`: {family.identity}" for family in kernel_families()],
         "",
         "## Corrections of the printed appendix these kernels embody",
         "",

@@ -1,10 +1,12 @@
 """The floors of the package: lower floors never import higher ones, and no import circles.
 
-Every ``import`` / ``from ... import`` statement of every module under ``selfcal/`` (at
-module level or inside a function: a lazy import is still a dependency) is read with ``ast``
-and resolved to the module it names. The package face ``selfcal/__init__.py`` resolves the
-public subpackages and the moved names by ``importlib`` at attribute access; those are
-names, not import statements, and are not dependencies of the floors.
+Every ``import`` / ``from ... import`` statement of every module under ``selfcal/`` and
+``symbolic/`` (at module level or inside a function: a lazy import is still a dependency) is
+read with ``ast`` and resolved to the module it names. The floors are selfcal's; the circles
+are looked for in both packages together, so a circle inside symbolic/ (the derivations and
+their printers) fails as one inside selfcal does. The package face ``selfcal/__init__.py``
+resolves the public subpackages and the moved names by ``importlib`` at attribute access;
+those are names, not import statements, and are not dependencies of the floors.
 """
 
 from __future__ import annotations
@@ -16,6 +18,9 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 PACKAGE = ROOT / "selfcal"
+#: The packages whose imports make the graph: selfcal (on floors) and symbolic (the derivations
+#: and the printers, which selfcal reads at build and export time).
+PACKAGES = ("selfcal", "symbolic")
 
 #: The floors, lowest first: (name, module patterns). A pattern ending in ``.*`` is a
 #: subpackage (its ``__init__`` and every module in it); otherwise one module.
@@ -72,7 +77,13 @@ def _module_name(path: Path) -> str:
     return ".".join(parts)
 
 
-MODULES: dict[str, Path] = {_module_name(p): p for p in sorted(PACKAGE.rglob("*.py"))}
+MODULES: dict[str, Path] = {
+    _module_name(p): p for package in PACKAGES for p in sorted((ROOT / package).rglob("*.py"))
+}
+#: The modules on selfcal's floors.
+FLOORED = sorted(m for m in MODULES if m == "selfcal" or m.startswith("selfcal."))
+#: The derivations: what every printer prints from. They import no printer.
+DERIVATIONS = ("symbolic.derivation", "symbolic.jacobians")
 
 
 def _floor_of(module: str) -> int:
@@ -87,9 +98,13 @@ def _floor_of(module: str) -> int:
     raise AssertionError(f"{module} is on no floor: add it to FLOORS in tests/test_layout.py")
 
 
-def _imports(module: str) -> set[str]:
-    """The selfcal modules ``module`` imports (a ``from P import n`` of a submodule n is P.n)."""
-    tree = ast.parse(MODULES[module].read_text(encoding="utf-8"))
+def _imports(module: str, source: str | None = None) -> set[str]:
+    """The selfcal and symbolic modules ``module`` imports, at module level or inside a
+    function (a ``from P import n`` of a submodule n is P.n); ``source`` stands in for the
+    module's text."""
+    if source is None:
+        source = MODULES[module].read_text(encoding="utf-8")
+    tree = ast.parse(source)
     out: set[str] = set()
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
@@ -104,7 +119,7 @@ def _imports(module: str) -> set[str]:
         else:
             continue
         for name in names:
-            if name == "selfcal" or name.startswith("selfcal."):
+            if name.split(".")[0] in PACKAGES:
                 # "import selfcal.a.b" names selfcal.a.b; keep the longest known module
                 while name not in MODULES:
                     name = name.rsplit(".", 1)[0]
@@ -116,27 +131,31 @@ def _imports(module: str) -> set[str]:
 GRAPH: dict[str, set[str]] = {module: _imports(module) for module in MODULES}
 
 
+def _floored(names: set[str]) -> set[str]:
+    return {name for name in names if name in FLOORED}
+
+
 def test_every_module_is_on_a_floor():
-    for module in MODULES:
+    for module in FLOORED:
         _floor_of(module)
 
 
 def test_the_ground_floor_imports_only_the_ground_floor_and_generated_code():
     allowed = {level for level, (name, _) in enumerate(FLOORS) if name in GROUND_MAY_IMPORT}
     ground = next(level for level, (name, _) in enumerate(FLOORS) if name == "ground")
-    for module, imported in GRAPH.items():
+    for module in FLOORED:
         if _floor_of(module) != ground:
             continue
-        wrong = sorted(name for name in imported if _floor_of(name) not in allowed)
+        wrong = sorted(name for name in _floored(GRAPH[module]) if _floor_of(name) not in allowed)
         assert not wrong, f"{module} (ground floor) imports {wrong}"
 
 
-@pytest.mark.parametrize("module", sorted(MODULES))
+@pytest.mark.parametrize("module", FLOORED)
 def test_no_module_imports_from_a_higher_floor(module):
     level = _floor_of(module)
     higher = sorted(
         f"{name} ({FLOORS[_floor_of(name)][0]})"
-        for name in GRAPH[module]
+        for name in _floored(GRAPH[module])
         if _floor_of(name) > level
     )
     assert not higher, f"{module} ({FLOORS[level][0]}) imports from a higher floor: {higher}"
@@ -171,6 +190,43 @@ def _cycle(graph: dict[str, set[str]]) -> list[str] | None:
 
 def test_there_are_no_import_circles():
     assert _cycle(GRAPH) is None, " -> ".join(_cycle(GRAPH) or [])
+
+
+def _symbolic(graph: dict[str, set[str]]) -> dict[str, set[str]]:
+    """The graph among symbolic's own modules."""
+    inside = {m for m in graph if m.startswith("symbolic")}
+    return {m: graph[m] & inside for m in inside}
+
+
+def test_symbolic_has_no_import_circle_also_through_function_level_imports():
+    assert _cycle(_symbolic(GRAPH)) is None, " -> ".join(_cycle(_symbolic(GRAPH)) or [])
+
+
+def test_the_derivations_import_no_printer():
+    for module in DERIVATIONS:
+        imported = {m for m in GRAPH[module] if m.startswith("symbolic")}
+        assert imported <= set(DERIVATIONS), f"{module} imports {sorted(imported)}"
+
+
+def test_every_printer_reads_the_derivations_through_the_printing_layer():
+    printers = [m for m in MODULES if m.startswith("symbolic.codegen")]
+    assert "symbolic.codegen_c" in printers and "symbolic.codegen_xp" in printers
+    for module in printers:
+        assert "symbolic._printing" in GRAPH[module], module
+        assert "symbolic.jacobians" not in GRAPH[module], module
+
+
+def test_the_symbolic_checks_see_function_level_imports_and_a_planted_circle():
+    """Control: a function-level import is an edge, and the tie the printing layer replaced
+    (jacobians taking codegen's NumPy printer inside a function) is a circle again."""
+    assert "symbolic.appendix_audit" in GRAPH["symbolic.kernel_readme"]  # inside a function
+    assert "symbolic.codegen" in GRAPH["symbolic"]  # inside a function of the package face
+    lazy = "def render():\n    from symbolic.codegen import RUNTIME, _kernel\n    return RUNTIME\n"
+    planted = {**GRAPH, "symbolic.jacobians": _imports("symbolic.jacobians", lazy)}
+    assert planted["symbolic.jacobians"] == {"symbolic.codegen"}
+    circle = _cycle(_symbolic(planted))
+    assert circle is not None and "symbolic.jacobians" in circle and "symbolic.codegen" in circle
+    assert _cycle(planted) is not None
 
 
 def test_the_checks_see_a_planted_upward_import_and_a_planted_circle():
