@@ -10,7 +10,9 @@ their entries term by term, the "generated file" notices); one printer per targe
 * ``array-api``: kernels for any array-API library, ``selfcal/_generated_xp/``
   (:mod:`symbolic.codegen_xp`);
 * ``c``: the header-only C99 / C++ ``kernels/c/selfcal_kernels.h`` and its README
-  (:mod:`symbolic.codegen_c`, :mod:`symbolic.kernel_readme`).
+  (:mod:`symbolic.codegen_c`, :mod:`symbolic.kernel_readme`);
+* ``chain``: the fused Monte Carlo chain (blocks, row normalisation, Jacobi singular values)
+  in C, ``selfcal/_generated_chain/`` (:mod:`symbolic.codegen_chain`).
 
 ``python -m symbolic.codegen`` rewrites every target; ``python -m symbolic.codegen --check``
 renders them in memory and exits with status 1 and a unified diff when a committed file
@@ -33,7 +35,7 @@ from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from symbolic import codegen_c, codegen_xp, kernel_readme
+from symbolic import codegen_c, codegen_chain, codegen_xp, kernel_readme
 from symbolic._printing import (
     constant,
     derivative_families,
@@ -233,6 +235,7 @@ TARGETS: tuple[Target, ...] = (
     Target("numpy", Path("selfcal/_generated"), render),
     Target("array-api", Path("selfcal/_generated_xp"), codegen_xp.render),
     Target("c", Path("kernels/c"), _render_c),
+    Target("chain", Path("selfcal/_generated_chain"), codegen_chain.render),
 )
 _BY_NAME = {t.name: t for t in TARGETS}
 

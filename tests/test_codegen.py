@@ -207,7 +207,7 @@ def test_codegen_check_passes_on_the_committed_tree():
 
 def test_generated_files_are_what_the_derivation_renders():
     rendered = codegen.render_targets()
-    assert sorted(rendered) == ["array-api", "c", "numpy"]
+    assert sorted(rendered) == ["array-api", "c", "chain", "numpy"]
     assert rendered["numpy"] == codegen.render()
     sources = ("Source: symbolic/derivation.py", "Source: symbolic/jacobians.py")
     for target in codegen.TARGETS:
@@ -284,6 +284,18 @@ def test_codegen_check_fails_with_a_diff_when_the_array_api_kernel_is_altered(
     assert codegen.main(["--check", "--root", str(generated_copy), "--target", "array-api"]) == 1
     out = capsys.readouterr().out
     assert "+        -(e3*e3),  # (1, 1)" in out
+
+
+def test_codegen_check_fails_with_a_diff_when_the_chain_is_altered(generated_copy, capsys):
+    source = generated_copy / "selfcal" / "_generated_chain" / "chain.c"
+    text = source.read_text(encoding="utf-8")
+    line = "    out[0] = (F11*F11);\n"  # kruppa_block (0, 0), as in every other target
+    assert text.count(line) == 1
+    source.write_text(text.replace(line, "    out[0] = (F11*F12);\n"), encoding="utf-8")
+    assert codegen.main(["--check", "--root", str(generated_copy), "--target", "chain"]) == 1
+    out = capsys.readouterr().out
+    assert "-    out[0] = (F11*F12);" in out and "+    out[0] = (F11*F11);" in out
+    assert codegen.main(["--check", "--root", str(generated_copy), "--target", "numpy"]) == 0
 
 
 def test_codegen_check_fails_when_a_generated_file_is_missing(generated_copy, capsys):

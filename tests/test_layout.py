@@ -25,7 +25,7 @@ PACKAGES = ("selfcal", "symbolic")
 #: The floors, lowest first: (name, module patterns). A pattern ending in ``.*`` is a
 #: subpackage (its ``__init__`` and every module in it); otherwise one module.
 FLOORS: tuple[tuple[str, tuple[str, ...]], ...] = (
-    ("generated", ("selfcal._generated.*", "selfcal._generated_xp.*")),
+    ("generated", ("selfcal._generated.*", "selfcal._generated_xp.*", "selfcal._generated_chain.*")),
     (
         "ground",
         (

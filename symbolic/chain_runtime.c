@@ -1,0 +1,637 @@
+/* The fused chain of selfcal's Monte Carlo (paper sections 3.3, 4, 5): per trial, the
+ * coefficient blocks of A(s) or B(s') (printed above from the SymPy derivation), the row
+ * normalisation (remark 3) and the singular values, for a group of trials at a time.
+ *
+ * Layout. A chain_vd holds one double of SELFCAL_CHAIN_VECTOR trials (a GCC / Clang vector
+ * extension the width of one SIMD register of the target); a group is SELFCAL_CHAIN_UNROLL
+ * such vectors, W trials, whose entry (i, j) is the run M[(i * cols + j) * U + u], u < U.
+ * The U vectors of a group are independent instruction chains, which hide the latency of
+ * the sums, square roots and divisions. Every operation acts lane by lane; no value ever
+ * moves between lanes.
+ *
+ * Singular values. One-sided Jacobi (Hestenes) on the triangular factor of the matrix, the
+ * preconditioned scheme of Drmac and Veselic (SIAM J. Matrix Anal. Appl. 29 (2008) 1322-1342,
+ * LAPACK's xGEJSV): Householder QR with column pivoting A P = Q R, a second (unpivoted) QR
+ * R^T = Q2 R2, then Jacobi rotations on the rows of R2 in cyclic order until every pair is
+ * orthogonal to sqrt(n) eps (LAPACK xGESVJ's criterion); the singular values are the rows'
+ * norms. Jacobi computes each singular value of A = B D (D diagonal, B with unit columns)
+ * with a relative error of about eps * cond(B) (Demmel and Veselic, SIAM J. Matrix Anal.
+ * Appl. 13 (1992) 1204-1245), never worse than a backward-stable bidiagonal SVD's
+ * eps * sigma_1 / sigma_i.
+ *
+ * Bits. No floating-point contraction, no reassociation (compile with -ffp-contract=off and
+ * without -ffast-math): every value is a fixed sequence of correctly rounded IEEE operations
+ * (+ - * / sqrt, frexp, ldexp), so a trial's numbers do not depend on its lane, on the other
+ * trials of its group, on the SIMD width or on the CPU. A group keeps sweeping until all its
+ * lanes are orthogonal; a lane that is already orthogonal gets the identity rotation (cosine
+ * 1, sine 0: x*1 - y*0 and x*0 + y*1 give x and y back), which leaves its values as they were.
+ *
+ * Range. A matrix that is not row-normalised is scaled by a power of two (exact) so that its
+ * largest entry is in [1/2, 1); squared norms then stay normal down to singular values of
+ * about 1e-150 of the largest one (rows of norm 1 are in that range already).
+ */
+
+#define V SELFCAL_CHAIN_VECTOR
+#define U SELFCAL_CHAIN_UNROLL
+#define W (U * V)
+#define MAXC SELFCAL_CHAIN_MAX_COLS
+#define EACH for (u = 0; u < U; ++u)
+
+typedef long long chain_vm __attribute__((vector_size(V * sizeof(double)), aligned(8)));
+
+/* Largest |zeta| whose square is finite; beyond it t = 1 / (2 zeta) to double precision. */
+#define CHAIN_ZETA_BIG 1e150
+
+static chain_vd chain_splat(double x) { return chain_zero + x; }
+
+static chain_vd chain_select(chain_vm mask, chain_vd a, chain_vd b)
+{
+    return (chain_vd)((mask & (chain_vm)a) | (~mask & (chain_vm)b));
+}
+
+static chain_vm chain_sign_bit(void) { return (chain_vm){0} + LLONG_MIN; }
+
+static chain_vd chain_abs(chain_vd a) { return (chain_vd)((chain_vm)a & ~chain_sign_bit()); }
+
+/* +1 or -1 with the sign of a (copysign(1, a)) */
+static chain_vd chain_sign(chain_vd a)
+{
+    return (chain_vd)(((chain_vm)a & chain_sign_bit()) | (chain_vm)chain_splat(1.0));
+}
+
+static chain_vd chain_max(chain_vd a, chain_vd b) { return chain_select(a > b, a, b); }
+
+static chain_vd chain_sqrt(chain_vd a)
+{
+    chain_vd r;
+    int l;
+    for (l = 0; l < V; ++l) {
+        r[l] = sqrt(a[l]);
+    }
+    return r;
+}
+
+static int chain_any(chain_vm mask)
+{
+    long long any = 0;
+    int l;
+    for (l = 0; l < V; ++l) {
+        any |= mask[l];
+    }
+    return any != 0;
+}
+
+/* x - x is 0 exactly for finite x, nan for inf and nan */
+static chain_vm chain_not_finite(chain_vd x) { return (x - x) != chain_zero; }
+
+/* Set the status of the group's lanes whose mask is set (the first code of a lane stays). */
+static void chain_flag(int *restrict status, const chain_vm *restrict mask, int code)
+{
+    int u, l;
+    EACH {
+        for (l = 0; l < V; ++l) {
+            if (mask[u][l] && status[u * V + l] == SELFCAL_CHAIN_OK) {
+                status[u * V + l] = code;
+            }
+        }
+    }
+}
+
+/* Every entry finite; otherwise flag the lane. */
+static void chain_check_finite(const chain_vd *restrict M, int size, int *restrict status)
+{
+    chain_vm bad[U];
+    int i, u;
+    EACH bad[u] = (chain_vm){0};
+    for (i = 0; i < size; ++i) {
+        EACH bad[u] |= chain_not_finite(M[i * U + u]);
+    }
+    chain_flag(status, bad, SELFCAL_CHAIN_NOT_FINITE);
+}
+
+/* Remark 3: every row divided by its largest |entry|, then by its 2-norm (the operations of
+ * selfcal.row_normalize); a row whose largest entry is below DBL_MIN is flagged. */
+static void chain_row_normalize(chain_vd *restrict M, int rows, int cols, int *restrict status)
+{
+    int i, j, u;
+    for (i = 0; i < rows; ++i) {
+        chain_vd *row = M + (size_t)i * cols * U;
+        chain_vd size[U], sum[U], norm[U];
+        chain_vm zero[U];
+        EACH {
+            size[u] = chain_zero;
+            sum[u] = chain_zero;
+        }
+        for (j = 0; j < cols; ++j) {
+            EACH size[u] = chain_max(size[u], chain_abs(row[j * U + u]));
+        }
+        EACH {
+            zero[u] = size[u] < DBL_MIN;
+            size[u] = chain_select(zero[u], chain_splat(1.0), size[u]);
+        }
+        for (j = 0; j < cols; ++j) {
+            EACH {
+                row[j * U + u] = row[j * U + u] / size[u];
+                sum[u] += row[j * U + u] * row[j * U + u];
+            }
+        }
+        EACH norm[u] = chain_select(zero[u], chain_splat(1.0), chain_sqrt(sum[u]));
+        for (j = 0; j < cols; ++j) {
+            EACH row[j * U + u] = row[j * U + u] / norm[u];
+        }
+        chain_flag(status, zero, SELFCAL_CHAIN_ZERO_ROW);
+    }
+}
+
+/* Scale each lane's matrix by 2^-e (exact) so that its largest |entry| is in [1/2, 1); the
+ * factor 2^e that undoes it goes to undo. */
+static void chain_scale(chain_vd *restrict M, int size, chain_vd *restrict undo)
+{
+    chain_vd big[U], factor[U];
+    int i, u, l;
+    EACH big[u] = chain_zero;
+    for (i = 0; i < size; ++i) {
+        EACH big[u] = chain_max(big[u], chain_abs(M[i * U + u]));
+    }
+    EACH {
+        for (l = 0; l < V; ++l) {
+            int e = 0;
+            if (big[u][l] > 0.0 && big[u][l] - big[u][l] == 0.0) {
+                (void)frexp(big[u][l], &e);
+            }
+            e = e > 1000 ? 1000 : (e < -1000 ? -1000 : e);
+            factor[u][l] = ldexp(1.0, -e);
+            undo[u][l] = ldexp(1.0, e);
+        }
+    }
+    for (i = 0; i < size; ++i) {
+        EACH M[i * U + u] = M[i * U + u] * factor[u];
+    }
+}
+
+/* Householder QR of the rows x cols matrix A (rows >= cols, in place), with column pivoting
+ * (largest remaining column first, the first of equal ones) when pivot is set; the
+ * cols x cols factor R, zeros below the diagonal, goes to R. Column norms are summed afresh
+ * at every step (no downdating). */
+static void chain_qr(chain_vd *restrict A, int rows, int cols, int pivot, chain_vd *restrict R)
+{
+    chain_vd norm2[MAXC * U], w[U];
+    int i, j, k, u;
+#define A_(i, j) A[((size_t)(i) * cols + (j)) * U + u]
+    for (k = 0; k < cols; ++k) {
+        const int last = pivot ? cols : k + 1; /* unpivoted: column k's norm only */
+        chain_vd x0[U], norm[U], alpha[U], v0[U], beta[U];
+        for (j = k; j < last; ++j) {
+            chain_vd sum[U];
+            EACH sum[u] = chain_zero;
+            for (i = k; i < rows; ++i) {
+                EACH sum[u] += A_(i, j) * A_(i, j);
+            }
+            EACH norm2[j * U + u] = sum[u];
+        }
+        if (pivot) {
+            chain_vd best[U], where[U];
+            EACH {
+                best[u] = norm2[k * U + u];
+                where[u] = chain_splat((double)k);
+            }
+            for (j = k + 1; j < cols; ++j) {
+                EACH {
+                    const chain_vm larger = norm2[j * U + u] > best[u];
+                    best[u] = chain_select(larger, norm2[j * U + u], best[u]);
+                    where[u] = chain_select(larger, chain_splat((double)j), where[u]);
+                }
+            }
+            for (j = k + 1; j < cols; ++j) {
+                chain_vm swap[U];
+                int any = 0;
+                EACH {
+                    swap[u] = where[u] == (double)j;
+                    any |= chain_any(swap[u]);
+                }
+                if (!any) {
+                    continue;
+                }
+                for (i = 0; i < rows; ++i) {
+                    EACH {
+                        const chain_vd a = A_(i, k), b = A_(i, j);
+                        A_(i, k) = chain_select(swap[u], b, a);
+                        A_(i, j) = chain_select(swap[u], a, b);
+                    }
+                }
+                EACH {
+                    const chain_vd a = norm2[k * U + u], b = norm2[j * U + u];
+                    norm2[k * U + u] = chain_select(swap[u], b, a);
+                    norm2[j * U + u] = chain_select(swap[u], a, b);
+                }
+            }
+        }
+        /* reflector I - v v^T / beta, v = x - alpha e_1, beta = |alpha| (|alpha| + |x_1|) */
+        EACH {
+            x0[u] = A_(k, k);
+            norm[u] = chain_sqrt(norm2[k * U + u]);
+            alpha[u] = chain_zero - (chain_sign(x0[u]) * norm[u]);
+            v0[u] = x0[u] - alpha[u];
+            beta[u] = norm[u] * (norm[u] + chain_abs(x0[u]));
+            beta[u] = chain_select(beta[u] > chain_zero, beta[u], chain_splat(1.0)); /* v = 0 */
+        }
+        for (j = k + 1; j < cols; ++j) {
+            EACH w[u] = v0[u] * A_(k, j);
+            for (i = k + 1; i < rows; ++i) {
+                EACH w[u] += A_(i, k) * A_(i, j);
+            }
+            EACH {
+                w[u] = w[u] / beta[u];
+                A_(k, j) -= w[u] * v0[u];
+            }
+            for (i = k + 1; i < rows; ++i) {
+                EACH A_(i, j) -= w[u] * A_(i, k);
+            }
+        }
+        EACH A_(k, k) = alpha[u];
+    }
+    for (i = 0; i < cols; ++i) {
+        for (j = 0; j < cols; ++j) {
+            EACH R[(i * cols + j) * U + u] = j >= i ? A_(i, j) : chain_zero;
+        }
+    }
+#undef A_
+}
+
+/* One-sided Jacobi on the rows x_j (length n) of an n x n matrix X, in place: sweeps of
+ * rotations in cyclic row order until, in one sweep, no pair (i, j) of any lane has
+ * (x_i . x_j)^2 > n eps^2 |x_i|^2 |x_j|^2; d[j] = |x_j|^2 on return. Returns the sweeps done
+ * (the last one rotates nothing), or SELFCAL_CHAIN_MAX_SWEEPS + 1 when the group did not
+ * converge; rotated says which lanes still rotated in the last sweep. */
+static int chain_jacobi(chain_vd *restrict X, int n, chain_vd *restrict d,
+                        chain_vm *restrict rotated)
+{
+    const double tol2 = DBL_EPSILON * DBL_EPSILON * (double)n;
+    int i, j, k, u, sweep;
+    for (j = 0; j < n; ++j) {
+        chain_vd sum[U];
+        EACH sum[u] = chain_zero;
+        for (k = 0; k < n; ++k) {
+            EACH sum[u] += X[(j * n + k) * U + u] * X[(j * n + k) * U + u];
+        }
+        EACH d[j * U + u] = sum[u];
+    }
+    for (sweep = 1; sweep <= SELFCAL_CHAIN_MAX_SWEEPS; ++sweep) {
+        chain_vm any[U];
+        int again = 0;
+        EACH any[u] = (chain_vm){0};
+        for (i = 0; i < n - 1; ++i) {
+            for (j = i + 1; j < n; ++j) {
+                chain_vd *xi = X + (size_t)i * n * U, *xj = X + (size_t)j * n * U;
+                chain_vd g[U], c[U], s[U], si[U], sj[U];
+                chain_vm rot[U];
+                int some = 0;
+                EACH g[u] = chain_zero;
+                for (k = 0; k < n; ++k) {
+                    EACH g[u] += xi[k * U + u] * xj[k * U + u];
+                }
+                EACH {
+                    rot[u] = g[u] * g[u] > tol2 * d[i * U + u] * d[j * U + u];
+                    some |= chain_any(rot[u]);
+                }
+                if (!some) {
+                    continue;
+                }
+                /* the rotation that zeroes the off-diagonal of [[d_i, g], [g, d_j]] */
+                EACH {
+                    const chain_vd di = d[i * U + u], dj = d[j * U + u];
+                    const chain_vd gs = chain_select(rot[u], g[u], chain_splat(1.0));
+                    const chain_vd zeta = (dj - di) / (2.0 * gs);
+                    const chain_vd az = chain_abs(zeta);
+                    const chain_vd root = chain_sqrt(1.0 + zeta * zeta);
+                    const chain_vd t =
+                        chain_select(az > CHAIN_ZETA_BIG, 0.5 / zeta, chain_sign(zeta) / (az + root));
+                    const chain_vd cosine = 1.0 / chain_sqrt(1.0 + t * t);
+                    s[u] = chain_select(rot[u], cosine * t, chain_zero);
+                    c[u] = chain_select(rot[u], cosine, chain_splat(1.0));
+                    si[u] = chain_zero;
+                    sj[u] = chain_zero;
+                    any[u] |= rot[u];
+                }
+                for (k = 0; k < n; ++k) {
+                    EACH {
+                        const chain_vd a = xi[k * U + u], b = xj[k * U + u];
+                        const chain_vd a1 = c[u] * a - s[u] * b, b1 = s[u] * a + c[u] * b;
+                        xi[k * U + u] = a1;
+                        xj[k * U + u] = b1;
+                        si[u] += a1 * a1;
+                        sj[u] += b1 * b1;
+                    }
+                }
+                EACH {
+                    d[i * U + u] = si[u];
+                    d[j * U + u] = sj[u];
+                }
+            }
+        }
+        EACH {
+            rotated[u] = any[u];
+            again |= chain_any(any[u]);
+        }
+        if (!again) {
+            return sweep;
+        }
+    }
+    return SELFCAL_CHAIN_MAX_SWEEPS + 1;
+}
+
+/* Singular values (descending) of each lane's rows x cols matrix A (rows >= cols, at most
+ * MAXC columns), destroyed, into sv[j * U + u]; A is first scaled by a power of two when
+ * `scale` is set (rows of norm 1 need none). Flags a lane that did not converge. Returns the
+ * sweeps done. */
+static int chain_singular_values(chain_vd *restrict A, int rows, int cols, int scale,
+                                 chain_vd *restrict sv, int *restrict status)
+{
+    chain_vd R[MAXC * MAXC * U], T[MAXC * MAXC * U], X[MAXC * MAXC * U], d[MAXC * U], undo[U];
+    chain_vm rotated[U];
+    int i, j, u, sweeps;
+    if (scale) {
+        chain_scale(A, rows * cols, undo);
+    } else {
+        EACH undo[u] = chain_splat(1.0);
+    }
+    chain_qr(A, rows, cols, 1, R);
+    for (i = 0; i < cols; ++i) {
+        for (j = 0; j < cols; ++j) {
+            EACH T[(i * cols + j) * U + u] = R[(j * cols + i) * U + u];
+        }
+    }
+    chain_qr(T, cols, cols, 0, X);
+    sweeps = chain_jacobi(X, cols, d, rotated);
+    if (sweeps > SELFCAL_CHAIN_MAX_SWEEPS) {
+        chain_flag(status, rotated, SELFCAL_CHAIN_NO_CONVERGENCE);
+    }
+    for (j = 0; j < cols; ++j) {
+        EACH d[j * U + u] = chain_sqrt(d[j * U + u]);
+    }
+    /* descending order: bubble passes of compare-exchanges, lane by lane */
+    for (i = 0; i < cols - 1; ++i) {
+        for (j = cols - 1; j > i; --j) {
+            EACH {
+                const chain_vd a = d[(j - 1) * U + u], b = d[j * U + u];
+                const chain_vm larger = a > b;
+                d[(j - 1) * U + u] = chain_select(larger, a, b);
+                d[j * U + u] = chain_select(larger, b, a);
+            }
+        }
+    }
+    /* undo the scaling: a product with a power of two is exact (or correctly rounded) */
+    for (j = 0; j < cols; ++j) {
+        EACH sv[j * U + u] = d[j * U + u] * undo[u];
+    }
+    return sweeps;
+}
+
+/* What the chains share once the group's matrices are built: the checks, the normalisation,
+ * the singular values of the matrix and of the matrix without column `fixed`, written for
+ * the lanes 0..valid-1 to trial first + l. */
+static void chain_finish(chain_vd *restrict M, chain_vd *restrict work, int rows, int cols,
+                         int normalize, int fixed, size_t first, int valid,
+                         double *restrict sv, double *restrict sv_fixed, int *restrict status,
+                         int *restrict sweeps)
+{
+    chain_vd values[MAXC * U];
+    int i, j, l, u, done = 0;
+    chain_check_finite(M, rows * cols, status);
+    if (normalize) {
+        chain_row_normalize(M, rows, cols, status);
+    }
+    if (sv_fixed != NULL) {
+        for (i = 0; i < rows; ++i) {
+            int c = 0;
+            for (j = 0; j < cols; ++j) {
+                if (j != fixed) {
+                    EACH work[((size_t)i * (cols - 1) + c) * U + u] =
+                        M[((size_t)i * cols + j) * U + u];
+                    ++c;
+                }
+            }
+        }
+        done = chain_singular_values(work, rows, cols - 1, !normalize, values, status);
+        for (l = 0; l < valid; ++l) {
+            for (j = 0; j < cols - 1; ++j) {
+                sv_fixed[(first + l) * (cols - 1) + j] = values[j * U + l / V][l % V];
+            }
+        }
+    }
+    if (sv != NULL) {
+        const int s = chain_singular_values(M, rows, cols, !normalize, values, status);
+        done = s > done ? s : done;
+        for (l = 0; l < valid; ++l) {
+            for (j = 0; j < cols; ++j) {
+                sv[(first + l) * cols + j] = values[j * U + l / V][l % V];
+            }
+        }
+    }
+    if (sweeps != NULL) {
+        for (l = 0; l < valid; ++l) {
+            sweeps[first + l] = done;
+        }
+    }
+}
+
+static int chain_shape_ok(size_t rows, int cols, int fixed, const double *sv_fixed)
+{
+    if (cols < 2 || cols > MAXC || rows < (size_t)cols) {
+        return 0;
+    }
+    return sv_fixed == NULL || (fixed >= 0 && fixed < cols);
+}
+
+static void chain_status_all(size_t n, int *status, int code)
+{
+    size_t t;
+    for (t = 0; t < n; ++t) {
+        status[t] = code;
+    }
+}
+
+/* Trial first + l for lane l; lanes past the end repeat the last trial (real numbers, whose
+ * results are not written). */
+static size_t chain_trial(size_t first, int l, int valid)
+{
+    return first + (size_t)(l < valid ? l : valid - 1);
+}
+
+void selfcal_chain_kruppa(size_t n, size_t m, const double *F, const double *e,
+                          const double *s, int normalize, int fixed,
+                          double pure_translation_tol, double *sv, double *sv_fixed,
+                          int *status)
+{
+    const size_t rows = 6 * m;
+    const int cols = 6;
+    chain_vd *M, *work;
+    size_t start;
+    if (!chain_shape_ok(rows, cols, fixed, sv_fixed)) {
+        chain_status_all(n, status, SELFCAL_CHAIN_BAD_SHAPE);
+        return;
+    }
+    M = (chain_vd *)malloc(rows * cols * U * sizeof(chain_vd));
+    work = (chain_vd *)malloc(rows * cols * U * sizeof(chain_vd));
+    if (M == NULL || work == NULL) {
+        free(M);
+        free(work);
+        chain_status_all(n, status, SELFCAL_CHAIN_NO_MEMORY);
+        return;
+    }
+    for (start = 0; start < n; start += W) {
+        const int valid = n - start < (size_t)W ? (int)(n - start) : W;
+        int lane_status[W];
+        size_t p;
+        int l, q, u;
+        for (l = 0; l < W; ++l) {
+            lane_status[l] = SELFCAL_CHAIN_OK;
+        }
+        for (p = 0; p < m; ++p) {
+            chain_vd Fl[9 * U], el[3 * U], sl[U], block[36];
+            chain_vd fmax[U], emax[U], bmax[U];
+            chain_vm zero[U], bad[U], vanish[U];
+            for (l = 0; l < W; ++l) {
+                const size_t t = chain_trial(start, l, valid) * m + p;
+                u = l / V;
+                for (q = 0; q < 9; ++q) {
+                    Fl[q * U + u][l % V] = F[t * 9 + q];
+                }
+                for (q = 0; q < 3; ++q) {
+                    el[q * U + u][l % V] = e[t * 3 + q];
+                }
+                sl[u][l % V] = s[t];
+            }
+            EACH {
+                chain_kruppa_block(Fl, el, sl, u, block);
+                /* the checks of selfcal.kruppa_matrix, with its operations */
+                fmax[u] = chain_zero;
+                emax[u] = chain_zero;
+                bmax[u] = chain_zero;
+                zero[u] = ~(chain_vm){0};
+                bad[u] = chain_not_finite(sl[u]);
+                for (q = 0; q < 9; ++q) {
+                    zero[u] &= Fl[q * U + u] == chain_zero;
+                    fmax[u] = chain_max(fmax[u], chain_abs(Fl[q * U + u]));
+                    bad[u] |= chain_not_finite(Fl[q * U + u]);
+                }
+                for (q = 0; q < 3; ++q) {
+                    emax[u] = chain_max(emax[u], chain_abs(el[q * U + u]));
+                    bad[u] |= chain_not_finite(el[q * U + u]);
+                }
+                for (q = 0; q < 36; ++q) {
+                    bmax[u] = chain_max(bmax[u], chain_abs(block[q]));
+                    M[(p * 36 + q) * U + u] = block[q];
+                }
+                vanish[u] = bmax[u] <= pure_translation_tol * (fmax[u] * fmax[u] +
+                                                               chain_abs(sl[u]) * (emax[u] * emax[u]));
+            }
+            chain_flag(lane_status, bad, SELFCAL_CHAIN_NOT_FINITE);
+            chain_flag(lane_status, zero, SELFCAL_CHAIN_ZERO_F);
+            chain_flag(lane_status, vanish, SELFCAL_CHAIN_PURE_TRANSLATION);
+        }
+        chain_finish(M, work, (int)rows, cols, normalize, fixed, start, valid, sv, sv_fixed,
+                     lane_status, NULL);
+        for (l = 0; l < valid; ++l) {
+            status[start + l] = lane_status[l];
+        }
+    }
+    free(M);
+    free(work);
+}
+
+void selfcal_chain_quadric(size_t n, size_t m, const double *P, const double *s, int normalize,
+                           int fixed, double *sv, double *sv_fixed, int *status)
+{
+    const size_t rows = 6 * m;
+    const int cols = 10;
+    chain_vd *M, *work;
+    size_t start;
+    if (!chain_shape_ok(rows, cols, fixed, sv_fixed)) {
+        chain_status_all(n, status, SELFCAL_CHAIN_BAD_SHAPE);
+        return;
+    }
+    M = (chain_vd *)malloc(rows * cols * U * sizeof(chain_vd));
+    work = (chain_vd *)malloc(rows * cols * U * sizeof(chain_vd));
+    if (M == NULL || work == NULL) {
+        free(M);
+        free(work);
+        chain_status_all(n, status, SELFCAL_CHAIN_NO_MEMORY);
+        return;
+    }
+    for (start = 0; start < n; start += W) {
+        const int valid = n - start < (size_t)W ? (int)(n - start) : W;
+        int lane_status[W];
+        size_t p;
+        int l, q, u;
+        for (l = 0; l < W; ++l) {
+            lane_status[l] = SELFCAL_CHAIN_OK;
+        }
+        for (p = 0; p < m; ++p) {
+            chain_vd Pl[12 * U], sl[U], block[60];
+            chain_vm bad[U];
+            for (l = 0; l < W; ++l) {
+                const size_t t = chain_trial(start, l, valid) * m + p;
+                u = l / V;
+                for (q = 0; q < 12; ++q) {
+                    Pl[q * U + u][l % V] = P[t * 12 + q];
+                }
+                sl[u][l % V] = s[t];
+            }
+            EACH {
+                bad[u] = chain_not_finite(sl[u]);
+                for (q = 0; q < 12; ++q) {
+                    bad[u] |= chain_not_finite(Pl[q * U + u]);
+                }
+                chain_quadric_block(Pl, sl, u, block);
+                for (q = 0; q < 60; ++q) {
+                    M[(p * 60 + q) * U + u] = block[q];
+                }
+            }
+            chain_flag(lane_status, bad, SELFCAL_CHAIN_NOT_FINITE);
+        }
+        chain_finish(M, work, (int)rows, cols, normalize, fixed, start, valid, sv, sv_fixed,
+                     lane_status, NULL);
+        for (l = 0; l < valid; ++l) {
+            status[start + l] = lane_status[l];
+        }
+    }
+    free(M);
+    free(work);
+}
+
+void selfcal_chain_singular_values(size_t n, size_t rows, int cols, const double *A,
+                                   double *sv, int *status, int *sweeps)
+{
+    chain_vd *M;
+    size_t start, i;
+    if (!chain_shape_ok(rows, cols, 0, NULL)) {
+        chain_status_all(n, status, SELFCAL_CHAIN_BAD_SHAPE);
+        return;
+    }
+    M = (chain_vd *)malloc(rows * cols * U * sizeof(chain_vd));
+    if (M == NULL) {
+        chain_status_all(n, status, SELFCAL_CHAIN_NO_MEMORY);
+        return;
+    }
+    for (start = 0; start < n; start += W) {
+        const int valid = n - start < (size_t)W ? (int)(n - start) : W;
+        int lane_status[W];
+        int l;
+        for (l = 0; l < W; ++l) {
+            const size_t t = chain_trial(start, l, valid);
+            lane_status[l] = SELFCAL_CHAIN_OK;
+            for (i = 0; i < rows * (size_t)cols; ++i) {
+                M[i * U + l / V][l % V] = A[t * rows * cols + i];
+            }
+        }
+        chain_finish(M, NULL, (int)rows, cols, 0, 0, start, valid, sv, NULL, lane_status,
+                     sweeps);
+        for (l = 0; l < valid; ++l) {
+            status[start + l] = lane_status[l];
+        }
+    }
+    free(M);
+}
+
+int selfcal_chain_lanes(void) { return W; }
