@@ -37,6 +37,7 @@ FLOORS: tuple[tuple[str, tuple[str, ...]], ...] = (
             "selfcal._random",
             "selfcal._io",
             "selfcal._figure_ticks",
+            "selfcal._fused",
         ),
     ),
     (
