@@ -1,17 +1,28 @@
 """Batched, chunked, threaded Monte Carlo of both condition numbers (paper sections 4 and 5).
 
-One chunk of trials goes simulate -> generated kernels (:func:`selfcal.kruppa_matrix`,
-:func:`selfcal.quadric_matrix`) -> :func:`selfcal.row_normalize` -> one batched SVD per matrix,
-with no Python loop per trial. Chunks bound the memory and run on a thread pool: numpy's
-elementwise loops and its batched SVD release the GIL.
+One chunk of trials goes simulate -> coefficient matrices -> row normalisation -> singular
+values -> condition numbers, with no Python loop per trial, by one of two backends:
 
-Trial ``j``'s numbers are bitwise those of the reference pipeline on
+* ``"c"``: the fused chain (:mod:`selfcal._fused`, C printed from the SymPy derivation): the
+  blocks, the normalisation and the singular values (preconditioned one-sided Jacobi) per
+  trial, many trials side by side in SIMD lanes;
+* ``"numpy"``: the reference pipeline, the generated kernels (:func:`selfcal.kruppa_matrix`,
+  :func:`selfcal.quadric_matrix`) -> :func:`selfcal.row_normalize` -> one batched LAPACK SVD
+  per matrix.
+
+``"auto"`` (the default, or the ``SELFCAL_BACKEND`` environment variable) takes C where the
+chain builds (a C compiler and cffi), NumPy otherwise. Chunks bound the memory and run on a
+thread pool: the C chain, numpy's elementwise loops and its batched SVD release the GIL.
+
+With ``backend="numpy"``, trial ``j``'s numbers are bitwise those of the reference pipeline on
 ``sim = simulate(n_images, ..., seed, experiment=experiment)``'s trial ``j``,
 ``condition_number(row_normalize(kruppa_matrix(sim.F, sim.e, s)), kind)`` (and
-``quadric_matrix(sim.P, s')`` for B), whatever the chunking and the threads
-(``tests/test_montecarlo.py`` checks both). The matrices, their checks (a pure translation, a
-zero or non-finite row raise a ``ValueError``) and the normalisation are the reference
-functions themselves; the fast path leaves out only work that is redundant here:
+``quadric_matrix(sim.P, s')`` for B); with ``backend="c"`` its blocks are those bits too and
+its singular values agree with LAPACK's to a few ulp of sigma_1 (``tests/test_fused.py``).
+Either way the numbers do not depend on the chunking or the threads
+(``tests/test_montecarlo.py`` checks both). The matrices' checks (a pure translation, a zero
+or non-finite row raise a ``ValueError``) are the reference functions' own; the fast path
+leaves out only work that is redundant here:
 
 * the arguments are validated once, up front (by :func:`selfcal.simulate` on one trial), not
   once per chunk;
@@ -19,7 +30,8 @@ functions themselves; the fast path leaves out only work that is redundant here:
   the absolute dual quadric (unused) and the orthonormality check of the rotations it has just
   built by Rodrigues' formula (``check_rotations``, run twice there, costs about half of the
   simulation);
-* each matrix gets one SVD, shared by the ``plain`` and ``effective`` kinds.
+* each matrix gets one singular value decomposition, shared by the ``plain`` and
+  ``effective`` kinds.
 """
 
 from __future__ import annotations
@@ -34,6 +46,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from selfcal._fused import fused_chain, resolve_backend
+from selfcal._generated_chain import STATUS
 from selfcal._geometry import (
     cross_matrix,
     epipole_from_motion,
@@ -43,7 +57,7 @@ from selfcal._geometry import (
     rotation_from_axis_angle,
 )
 from selfcal._linalg import CONDITION_KINDS, FIXED_COLUMN, row_normalize
-from selfcal._matrices import kruppa_matrix, quadric_matrix
+from selfcal._matrices import PURE_TRANSLATION_TOL, kruppa_matrix, quadric_matrix
 from selfcal._random import BLOCK_TRIALS
 from selfcal._simulate import (
     _draw_plane,
@@ -103,6 +117,8 @@ class _Plan:
     normalize: bool
     kinds: tuple[str, ...]
     methods: tuple[str, ...]
+    #: "c" (the fused chain) or "numpy" (the reference pipeline)
+    backend: str
     #: per-run constants, computed once: K^-1, the Kruppa scale and (for a fixed plane) H
     K_inverse: NDArray[np.float64]
     kruppa_scale: NDArray[np.float64]
@@ -162,46 +178,120 @@ def _ratio(num: NDArray[Any], den: NDArray[Any]) -> NDArray[np.float64]:
     return out
 
 
-def _conditions(M: NDArray[np.float64], kinds: Sequence[str]) -> dict[str, NDArray[np.float64]]:
-    """The requested condition numbers of matrices (T, r, c), one SVD for plain + effective."""
-    cols = M.shape[-1]
+def _conditions_from_singular_values(
+    sv: NDArray[Any] | None, sv_fixed: NDArray[Any] | None, kinds: Sequence[str]
+) -> dict[str, NDArray[np.float64]]:
+    """The requested condition numbers from the descending singular values ``sv`` (T, c) of
+    the matrices and ``sv_fixed`` (T, c - 1) of the matrices without :data:`FIXED_COLUMN`."""
     out: dict[str, NDArray[np.float64]] = {}
-    if "plain" in kinds or "effective" in kinds:
-        sv = np.linalg.svd(M, compute_uv=False)
-        if "plain" in kinds:
-            out["plain"] = _ratio(sv[..., 0], sv[..., -1])
-        if "effective" in kinds:
-            out["effective"] = _ratio(sv[..., 0], sv[..., cols - 2])
+    if "plain" in kinds:
+        assert sv is not None
+        out["plain"] = _ratio(sv[..., 0], sv[..., -1])
+    if "effective" in kinds:
+        assert sv is not None
+        out["effective"] = _ratio(sv[..., 0], sv[..., sv.shape[-1] - 2])
     if "dehomogenised" in kinds:
-        sv = np.linalg.svd(np.delete(M, FIXED_COLUMN, axis=-1), compute_uv=False)
-        out["dehomogenised"] = _ratio(sv[..., 0], sv[..., -1])
+        assert sv_fixed is not None
+        out["dehomogenised"] = _ratio(sv_fixed[..., 0], sv_fixed[..., -1])
     return out
 
 
-def _chunk(plan: _Plan, start: int, stop: int) -> dict[str, NDArray[np.float64]]:
-    data = _motion(plan, start, stop)
+def _conditions(M: NDArray[np.float64], kinds: Sequence[str]) -> dict[str, NDArray[np.float64]]:
+    """The requested condition numbers of matrices (T, r, c), one SVD for plain + effective."""
+    sv: NDArray[Any] | None = None
+    sv_fixed: NDArray[Any] | None = None
+    if "plain" in kinds or "effective" in kinds:
+        sv = np.linalg.svd(M, compute_uv=False)
+    if "dehomogenised" in kinds:
+        sv_fixed = np.linalg.svd(np.delete(M, FIXED_COLUMN, axis=-1), compute_uv=False)
+    return _conditions_from_singular_values(sv, sv_fixed, kinds)
+
+
+def _scales(plan: _Plan, data: dict[str, Any], key: str, start: int) -> Any:
+    """The scales of ``key`` ("s" or "s_quadric"), perturbed when the run has scale noise:
+    pair (1, k) and camera k share the relative error z_k (the same draws)."""
+    s = data[key]
+    if plan.scale_noise > 0:
+        s = perturb_scales(
+            s,
+            plan.scale_noise,
+            seed=plan.seed,
+            experiment=plan.experiment,
+            law=plan.noise_law,  # type: ignore[arg-type]
+            first_trial=start,
+        )
+    return s
+
+
+def _chunk_numpy(plan: _Plan, data: dict[str, Any], start: int) -> dict[str, NDArray[np.float64]]:
+    """The chunk through the reference pipeline (generated kernels, row normalisation,
+    LAPACK's SVD)."""
     out: dict[str, NDArray[np.float64]] = {}
-    noise = dict(seed=plan.seed, experiment=plan.experiment, law=plan.noise_law, first_trial=start)
     if "kruppa" in plan.methods:
-        s = data["s"]
-        if plan.scale_noise > 0:
-            # pair (1, k) and camera k share the relative error z_k: the same perturbation
-            s = perturb_scales(s, plan.scale_noise, **noise)  # type: ignore[arg-type]
-        A = kruppa_matrix(data["F"], data["e"], s)
+        A = kruppa_matrix(data["F"], data["e"], _scales(plan, data, "s", start))
         if plan.normalize:
             A = row_normalize(A)
         for kind, value in _conditions(A, plan.kinds).items():
             out[f"kruppa_{kind}"] = value
     if "quadric" in plan.methods:
-        sq = data["s_quadric"]
-        if plan.scale_noise > 0:
-            sq = perturb_scales(sq, plan.scale_noise, **noise)  # type: ignore[arg-type]
-        B = quadric_matrix(data["P"], sq)
+        B = quadric_matrix(data["P"], _scales(plan, data, "s_quadric", start))
         if plan.normalize:
             B = row_normalize(B)
         for kind, value in _conditions(B, plan.kinds).items():
             out[f"quadric_{kind}"] = value
     return out
+
+
+def _chunk_fused(
+    plan: _Plan, data: dict[str, Any], start: int
+) -> tuple[dict[str, NDArray[np.float64]], NDArray[np.intc]]:
+    """The chunk through the fused chain, and each trial's status (0: computed)."""
+    chain = fused_chain()
+    full = "plain" in plan.kinds or "effective" in plan.kinds
+    fixed = FIXED_COLUMN if "dehomogenised" in plan.kinds else None
+    out: dict[str, NDArray[np.float64]] = {}
+    flagged: NDArray[np.intc] | None = None
+    if "kruppa" in plan.methods:
+        sv, sv_fixed, flagged = chain.kruppa(
+            data["F"],
+            data["e"],
+            _scales(plan, data, "s", start),
+            normalize=plan.normalize,
+            full=full,
+            fixed=fixed,
+            pure_translation_tol=PURE_TRANSLATION_TOL,
+        )
+        for kind, value in _conditions_from_singular_values(sv, sv_fixed, plan.kinds).items():
+            out[f"kruppa_{kind}"] = value
+    if "quadric" in plan.methods:
+        sv, sv_fixed, status = chain.quadric(
+            data["P"],
+            _scales(plan, data, "s_quadric", start),
+            normalize=plan.normalize,
+            full=full,
+            fixed=fixed,
+        )
+        flagged = status if flagged is None else np.where(flagged != 0, flagged, status)
+        for kind, value in _conditions_from_singular_values(sv, sv_fixed, plan.kinds).items():
+            out[f"quadric_{kind}"] = value
+    assert flagged is not None
+    return out, flagged
+
+
+def _chunk(plan: _Plan, start: int, stop: int) -> dict[str, NDArray[np.float64]]:
+    data = _motion(plan, start, stop)
+    if plan.backend == "numpy":
+        return _chunk_numpy(plan, data, start)
+    out, status = _chunk_fused(plan, data, start)
+    if not np.any(status):
+        return out
+    # a degenerate trial: the reference pipeline raises on it, with its own message
+    _chunk_numpy(plan, data, start)
+    j = int(np.flatnonzero(status)[0])
+    raise RuntimeError(
+        f"trial {start + j}: {STATUS[int(status[j])]} in the fused chain, which the NumPy"
+        " chain passes; run with backend='numpy' and report this trial"
+    )
 
 
 _names = distinct_names
@@ -218,6 +308,7 @@ def _plan(
     methods: tuple[str, ...],
     first_trial: int,
     motion: dict[str, Any],
+    backend: str = "numpy",
 ) -> _Plan:
     """The chunks' plan; :func:`selfcal.simulate` on one trial validates the seed and every
     motion parameter (one trial costs nothing)."""
@@ -242,6 +333,7 @@ def _plan(
         normalize=bool(normalize),
         kinds=kinds,
         methods=methods,
+        backend=backend,
         K_inverse=inverse_intrinsics(probe.K),
         kruppa_scale=kruppa_scale_from_intrinsics(probe.K),
         H=None if random_plane else homography_from_plane(probe.K, a, d),
@@ -263,14 +355,18 @@ def monte_carlo(
     chunk_trials: int = DEFAULT_CHUNK_TRIALS,
     workers: int | None = None,
     progress: Progress | None = None,
+    backend: str | None = None,
     **motion: Any,
 ) -> dict[str, Any]:
     """Per-trial condition numbers of the row-normalised A(s) and B(s') (sections 4, 5).
 
     Trial ``j`` of a run is ``simulate(n_images, ..., seed, experiment=experiment)``'s trial
-    ``j``; its numbers are bitwise those of the reference pipeline
+    ``j``. With ``backend="numpy"`` its numbers are bitwise those of the reference pipeline
     ``condition_number(row_normalize(kruppa_matrix(sim.F, sim.e, s)), kind)`` (and
-    ``quadric_matrix(sim.P, s')`` for B), whatever ``chunk_trials`` and ``workers`` are.
+    ``quadric_matrix(sim.P, s')`` for B); with ``backend="c"`` the singular values come from
+    the fused chain's one-sided Jacobi SVD of the same matrices, within a few ulp of
+    ``sigma_1`` of LAPACK's. Either way they do not depend on ``chunk_trials`` or ``workers``,
+    and the same seed gives the same bits on one machine.
 
     Parameters
     ----------
@@ -303,6 +399,10 @@ def monte_carlo(
         Threads over chunks (default: the number of CPUs); results do not depend on it.
     progress : callable(done, total), optional
         Called after each chunk, in trial order.
+    backend : {"auto", "c", "numpy"}, optional
+        The fused C chain, the NumPy reference pipeline, or (``"auto"``) C where a C compiler
+        and cffi let it build, NumPy otherwise. Default: the ``SELFCAL_BACKEND`` environment
+        variable, else ``"auto"``. The one used is ``settings["backend"]``.
     **motion
         Passed to :func:`selfcal.simulate`: any of :data:`MOTION_PARAMETERS` (K, a, d,
         angle_range, translation_scale, translation_law, pairs).
@@ -319,6 +419,8 @@ def monte_carlo(
     ValueError
         On bad arguments (naming what was expected), and on a trial whose matrix has a zero or
         non-finite row (degenerate geometry), naming the trial.
+    selfcal._fused.FusedChainUnavailable
+        For ``backend="c"`` where the chain cannot be built (no C compiler or cffi).
     """
     n_images = positive_int(n_images, "n_images", 3)
     trials = positive_int(trials, "trials", 1)
@@ -350,6 +452,7 @@ def monte_carlo(
         )
     if progress is not None and not callable(progress):
         raise ValueError(f"progress: expected a callable(done, total) but got {progress!r}")
+    backend = resolve_backend(backend)
     plan = _plan(
         n_images,
         seed,
@@ -361,6 +464,7 @@ def monte_carlo(
         methods,
         first_trial,
         motion,
+        backend,
     )
     stop = first_trial + trials
     bounds = [(lo, min(lo + chunk_trials, stop)) for lo in range(first_trial, stop, chunk_trials)]
@@ -403,6 +507,7 @@ def monte_carlo(
         "normalize": bool(normalize),
         "kinds": list(kinds),
         "methods": list(methods),
+        "backend": backend,
         **{k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in motion.items()},
     }
     return out

@@ -1,5 +1,6 @@
-"""selfcal.monte_carlo: bitwise equal to the reference pipeline, independent of chunks,
-threads and how a run is split; keys, settings, progress; bad input and degenerate geometry."""
+"""selfcal.monte_carlo: bitwise equal to the reference pipeline (NumPy backend), within the
+conditioning of it (the fused C chain), independent of chunks, threads and how a run is split
+(both backends); keys, settings, progress; bad input and degenerate geometry."""
 
 from __future__ import annotations
 
@@ -28,10 +29,29 @@ from selfcal._montecarlo import (
     METHODS,
     MOTION_PARAMETERS,
 )
-from tests.strategies import intrinsics, planes
+from selfcal._simulate import image_pairs
+from tests.strategies import LEDGER, intrinsics, planes
 
 KINDS = tuple(CONDITION_KINDS)
 SEEDS = st.integers(0, 2**32 - 1)
+BACKENDS = st.sampled_from(["c", "numpy"])
+EPS = float(np.finfo(np.float64).eps)
+#: The fused chain and the reference pipeline compute each singular value of the same
+#: coefficient matrix to within sqrt(m n) eps sigma_1 of the exact value (m x n matrices;
+#: tests/test_fused.py derives and checks it against mpmath), and their row normalisations
+#: differ by at most sqrt(n) (n / 2 + 3) eps sigma_1 in 2-norm. So every singular value of the
+#: two differs by at most delta sigma_1, delta the sum, and the reciprocal of a condition number
+#: sigma_k / sigma_1 by at most 2 delta / (1 - delta) (Weyl), whatever the conditioning: a
+#: plain condition number at rounding level agrees as 1 / cond, an effective one of 1e6 to a
+#: relative 1e6 delta.
+NORMALISATION_EPS = 3.0
+
+
+def _reciprocal_tolerance(rows: int, cols: int, normalize: bool) -> float:
+    delta = 2 * np.sqrt(rows * cols) * EPS
+    if normalize:
+        delta += np.sqrt(cols) * (cols / 2 + NORMALISATION_EPS) * EPS
+    return 2 * delta / (1 - delta)
 
 
 def reference(
@@ -100,7 +120,14 @@ def test_matches_reference_pipeline_bitwise(
     n_images: int, trials: int, seed: int, first_trial: int, options: dict[str, Any]
 ) -> None:
     got = monte_carlo(
-        n_images, trials, seed, first_trial=first_trial, kinds=KINDS, chunk_trials=16, **options
+        n_images,
+        trials,
+        seed,
+        first_trial=first_trial,
+        kinds=KINDS,
+        chunk_trials=16,
+        backend="numpy",
+        **options,
     )
     want = reference(n_images, trials, seed, first_trial=first_trial, **options)
     assert set(got) == set(want) | {"seed", "settings"}
@@ -110,18 +137,56 @@ def test_matches_reference_pipeline_bitwise(
 
 
 @given(
+    n_images=st.integers(3, 6),
+    trials=st.integers(1, 40),
+    seed=SEEDS,
+    first_trial=st.integers(0, 3000),
+    options=settings(),
+)
+@example(n_images=3, trials=1, seed=0, first_trial=0, options={})
+@example(n_images=6, trials=40, seed=1, first_trial=1010, options={"pairs": "all"})
+def test_fused_chain_matches_reference_pipeline_to_its_conditioning(
+    n_images: int, trials: int, seed: int, first_trial: int, options: dict[str, Any]
+) -> None:
+    got = monte_carlo(
+        n_images, trials, seed, first_trial=first_trial, kinds=KINDS, chunk_trials=16,
+        backend="c", **options,
+    )
+    want = reference(n_images, trials, seed, first_trial=first_trial, **options)
+    assert got["settings"]["backend"] == "c"
+    pairs = len(image_pairs(n_images, options.get("pairs", "first")))
+    normalize = options.get("normalize", True)
+    for key, value in want.items():
+        method, kind = key.split("_")
+        rows = 6 * (pairs if method == "kruppa" else n_images - 1)
+        cols = (6 if method == "kruppa" else 10) - (kind == "dehomogenised")
+        tol = _reciprocal_tolerance(rows, cols, normalize)
+        assert got[key].dtype == np.float64 and got[key].shape == (trials,), key
+        assert np.all(np.isfinite(got[key])) and np.all(got[key] >= 1.0), key
+        difference = np.abs(1.0 / got[key] - 1.0 / value)
+        LEDGER.record("monte_carlo: |1/cond_c - 1/cond_numpy| / tolerance", difference, tol)
+        assert np.all(difference <= tol), key
+
+
+@given(
     n_images=st.integers(3, 5),
     trials=st.integers(1, 300),
     chunk_trials=st.integers(1, 400),
     workers=st.integers(1, 3),
     seed=SEEDS,
+    backend=BACKENDS,
 )
-@example(n_images=3, trials=300, chunk_trials=7, workers=3, seed=5)
+@example(n_images=3, trials=300, chunk_trials=7, workers=3, seed=5, backend="c")
+@example(n_images=3, trials=300, chunk_trials=7, workers=3, seed=5, backend="numpy")
 def test_results_do_not_depend_on_chunks_or_workers(
-    n_images: int, trials: int, chunk_trials: int, workers: int, seed: int
+    n_images: int, trials: int, chunk_trials: int, workers: int, seed: int, backend: str
 ) -> None:
-    one = monte_carlo(n_images, trials, seed, workers=1, chunk_trials=DEFAULT_CHUNK_TRIALS)
-    other = monte_carlo(n_images, trials, seed, workers=workers, chunk_trials=chunk_trials)
+    one = monte_carlo(
+        n_images, trials, seed, workers=1, chunk_trials=DEFAULT_CHUNK_TRIALS, backend=backend
+    )
+    other = monte_carlo(
+        n_images, trials, seed, workers=workers, chunk_trials=chunk_trials, backend=backend
+    )
     assert dumps_json(_jsonable(one)) == dumps_json(_jsonable(other))
 
 
@@ -141,18 +206,30 @@ def _jsonable(result: dict[str, Any]) -> dict[str, Any]:
     return {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in result.items()}
 
 
-def test_same_seed_gives_identical_json_and_another_seed_does_not() -> None:
-    first = dumps_json(_jsonable(monte_carlo(4, 50, 11, scale_noise=0.1, kinds=KINDS)))
-    again = dumps_json(_jsonable(monte_carlo(4, 50, 11, scale_noise=0.1, kinds=KINDS)))
-    other = dumps_json(_jsonable(monte_carlo(4, 50, 12, scale_noise=0.1, kinds=KINDS)))
+@pytest.mark.parametrize("backend", ["c", "numpy"])
+def test_same_seed_gives_identical_json_and_another_seed_does_not(backend: str) -> None:
+    kw: dict[str, Any] = dict(scale_noise=0.1, kinds=KINDS, backend=backend)
+    first = dumps_json(_jsonable(monte_carlo(4, 50, 11, **kw)))
+    again = dumps_json(_jsonable(monte_carlo(4, 50, 11, **kw)))
+    other = dumps_json(_jsonable(monte_carlo(4, 50, 12, **kw)))
     assert first == again
     assert first != other  # control: the seed does reach the numbers
-    assert '"seed": 11' in first
+    assert '"seed": 11' in first and f'"backend": "{backend}"' in first
+
+
+def test_the_backend_reaches_the_numbers() -> None:
+    # control of the agreement test: the two backends are two computations (their plain
+    # condition numbers, ratios of rounding noise, differ)
+    c = monte_carlo(3, 50, 4, backend="c")
+    numpy_ = monte_carlo(3, 50, 4, backend="numpy")
+    assert not np.array_equal(c["quadric_plain"], numpy_["quadric_plain"])
+    assert c["settings"] == {**numpy_["settings"], "backend": "c"}
 
 
 def test_keys_shapes_and_settings() -> None:
     result = monte_carlo(
-        3, 7, 3, methods=("quadric",), kinds=("effective",), angle_range=(0.1, 1.0)
+        3, 7, 3, methods=("quadric",), kinds=("effective",), angle_range=(0.1, 1.0),
+        backend="numpy",
     )
     assert set(result) == {"quadric_effective", "seed", "settings"}
     assert result["quadric_effective"].shape == (7,)
@@ -167,6 +244,7 @@ def test_keys_shapes_and_settings() -> None:
         "normalize": True,
         "kinds": ["effective"],
         "methods": ["quadric"],
+        "backend": "numpy",
         "angle_range": (0.1, 1.0),
     }
     default = monte_carlo(3, 2, 3)
@@ -176,10 +254,11 @@ def test_keys_shapes_and_settings() -> None:
     }
 
 
-def test_one_method_gives_the_same_numbers_as_both() -> None:
-    both = monte_carlo(4, 30, 9, kinds=KINDS)
+@pytest.mark.parametrize("backend", ["c", "numpy"])
+def test_one_method_gives_the_same_numbers_as_both(backend: str) -> None:
+    both = monte_carlo(4, 30, 9, kinds=KINDS, backend=backend)
     for method in METHODS:
-        alone = monte_carlo(4, 30, 9, kinds=KINDS, methods=(method,))
+        alone = monte_carlo(4, 30, 9, kinds=KINDS, methods=(method,), backend=backend)
         for kind in KINDS:
             np.testing.assert_array_equal(alone[f"{method}_{kind}"], both[f"{method}_{kind}"])
 
@@ -211,11 +290,14 @@ def test_progress_reports_every_chunk_in_order() -> None:
     assert calls == [(100, 250), (200, 250), (250, 250)]
 
 
-def test_a_pure_translation_is_reported_not_passed_on() -> None:
+@pytest.mark.parametrize("backend", ["c", "numpy"])
+def test_a_pure_translation_is_reported_not_passed_on(backend: str) -> None:
     # angle 0: F is skew-symmetric and the Kruppa block vanishes; the error must come out of
     # the worker threads, naming the cause
     with pytest.raises(ValueError, match="pure translation"):
-        monte_carlo(3, 300, 1, angle_range=(0.0, 0.0), chunk_trials=50, workers=2)
+        monte_carlo(
+            3, 300, 1, angle_range=(0.0, 0.0), chunk_trials=50, workers=2, backend=backend
+        )
     # control: the quadric side alone has no such degeneracy, and small angles are fine
     assert np.all(
         np.isfinite(
@@ -260,6 +342,7 @@ def test_motion_parameters_are_those_of_simulate() -> None:
         ({"angle_range": (2.0, 1.0)}, "angle_range: expected 0 <= low <= high"),
         ({"pairs": "some"}, "pairs: expected 'first' or 'all'"),
         ({"progress": 3}, "progress: expected a callable"),
+        ({"backend": "fortran"}, r"backend: expected one of \['auto', 'c', 'numpy'\]"),
     ],
 )
 def test_bad_arguments_raise_value_error_naming_them(kwargs: dict[str, Any], match: str) -> None:
