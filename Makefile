@@ -27,6 +27,7 @@ bench: $(STAMP)
 	$(PY) bench/run.py
 	$(PY) bench/precision.py
 	$(PY) bench/kernels.py
+	$(PY) bench/chain.py
 	$(PY) bench/covariance.py
 	$(PY) bench/bundle.py
 	$(PY) bench/audit.py

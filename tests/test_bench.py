@@ -71,3 +71,28 @@ def test_quick_kernel_bench_prints_every_ratio_and_the_c_kernels_do_numpys_work(
         assert row["numpy_over_c"] == pytest.approx(row["numpy_ms"] / row["c_ms"], rel=RATIO_TOL)
         # the one assertion on numbers, not time: the C blocks are the NumPy blocks, bitwise
         assert row["same_values"] is True
+
+
+CHAIN_BENCH = Path(__file__).resolve().parent.parent / "bench" / "chain.py"
+
+
+def test_quick_chain_bench_prints_every_ratio_and_the_chain_does_the_svds_work() -> None:
+    if shutil.which("cc") is None:
+        pytest.skip("no system C compiler `cc` on PATH")
+    pytest.importorskip("cffi", reason="cffi loads the fused chain")
+    done = subprocess.run(
+        [sys.executable, str(CHAIN_BENCH), "--quick"], capture_output=True, text=True, check=True
+    )
+    lines = done.stdout.strip().splitlines()
+    assert len(lines) == 1
+    report = json.loads(lines[0])
+    assert report["quick"] is True and report["trials"] > 0 and report["lanes"] > 0
+    for key in ("chain_s", "svd_s", "chain_1_s", "svd_1_s", "monte_carlo_c_s", "monte_carlo_numpy_s"):
+        assert report[key] > 0, key
+    assert report["chain_over_svd"] == pytest.approx(
+        report["chain_s"] / report["svd_s"], rel=RATIO_TOL
+    )
+    assert set(report["met"]) == {"chain_s", "chain_s_slowest_machine", "chain_over_svd", "agree"}
+    # the one assertion on numbers, not time: the chain's condition numbers are LAPACK's to
+    # their conditioning
+    assert report["met"]["agree"] is True
