@@ -6,7 +6,8 @@ disturbed by other work. Ratios are taken within one run, on the same trials.
 
 (a) ``a``: :func:`selfcal.monte_carlo` end to end (simulate -> kernels -> assemble ->
     row-normalise -> SVD -> plain and effective condition numbers) with its default workers
-    (threads over chunks, all CPUs); ``a1``: the same on one thread.
+    (threads over chunks, all CPUs) and its default backend (``backend`` in the report: the
+    fused C chain where it builds, see bench/chain.py); ``a1``: the same on one thread.
 (b) ``b``: :func:`plain_loop.plain_loop`, the per-trial NumPy loop a user would write, doing the
     same work on the same trials (it takes the same random inputs).
 (c) ``c``: bare ``np.linalg.svd(compute_uv=False)`` on the already-built row-normalised stacks,
@@ -14,7 +15,7 @@ disturbed by other work. Ratios are taken within one run, on the same trials.
     monte_carlo's chunks on a pool of all CPUs, the floor of (a)'s own design.
 
 for 3 and 6 images, each method alone and both together (the work of one monte_carlo call);
-``stages`` splits (a)'s one-thread time into its steps on one chunk. ``b_over_c`` bounds what
+``stages`` splits the NumPy backend's one-thread time into its steps on one chunk. ``b_over_c`` bounds what
 any implementation can gain over (b): (a) does at least (c)'s work, so b / a <= b / c.
 
 First, in a fresh interpreter (started before this process holds any large array), 10^6 trials
@@ -132,7 +133,8 @@ def stages(n_images: int, rounds: int) -> dict[str, float]:
     """(a)'s steps on one chunk, one thread, microseconds per trial."""
     trials = DEFAULT_CHUNK_TRIALS
     plan = _montecarlo._plan(
-        n_images, SEED, EXPERIMENT, 0.0, "std", True, KINDS, ("kruppa", "quadric"), 0, {}
+        n_images, SEED, EXPERIMENT, 0.0, "std", True, KINDS, ("kruppa", "quadric"), 0, {},
+        "numpy",
     )
     times: dict[str, float] = {}
     for _ in range(max(rounds, 5)):
@@ -329,6 +331,7 @@ def main(argv: list[str] | None = None) -> int:
         "quick": bool(args.quick),
         "seed": SEED,
         "workers": os.cpu_count() or 1,
+        "backend": selfcal.monte_carlo(3, 1, SEED)["settings"]["backend"],
         "chunk_trials": DEFAULT_CHUNK_TRIALS,
         "images": images,
         "million_3_images": big,
