@@ -352,9 +352,8 @@ def resolve_backend(backend: str | None) -> str:
     Raises
     ------
     ValueError
-        On a name not in :data:`BACKENDS`.
-    FusedChainUnavailable
-        For ``"c"`` when the chain cannot be built here.
+        On a name not in :data:`BACKENDS`, and for ``"c"`` when the chain cannot be built here
+        (the reason in the message).
     """
     source = "backend"
     if backend is None:
@@ -365,7 +364,13 @@ def resolve_backend(backend: str | None) -> str:
     if backend == "numpy":
         return "numpy"
     if backend == "c":
-        fused_chain()
+        try:
+            fused_chain()
+        except FusedChainUnavailable as error:
+            raise ValueError(
+                f"{source}: expected a backend that runs here but got 'c', whose fused chain"
+                f" cannot be built: {error} (use 'auto' or 'numpy')"
+            ) from error
         return "c"
     try:
         fused_chain()

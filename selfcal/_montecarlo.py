@@ -417,10 +417,9 @@ def monte_carlo(
     Raises
     ------
     ValueError
-        On bad arguments (naming what was expected), and on a trial whose matrix has a zero or
+        On bad arguments (naming what was expected; ``backend="c"`` where the chain cannot be
+        built, no C compiler or cffi, is one), and on a trial whose matrix has a zero or
         non-finite row (degenerate geometry), naming the trial.
-    selfcal._fused.FusedChainUnavailable
-        For ``backend="c"`` where the chain cannot be built (no C compiler or cffi).
     """
     n_images = positive_int(n_images, "n_images", 3)
     trials = positive_int(trials, "trials", 1)

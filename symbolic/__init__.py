@@ -1,6 +1,8 @@
 """Symbolic side of selfcal: the SymPy derivation of both coefficient families and the code
 generators that print it for every target (``selfcal._generated`` for NumPy,
-``selfcal._generated_xp`` for array-API libraries, ``kernels/c`` for C and C++)."""
+``selfcal._generated_xp`` for array-API libraries, ``kernels/c`` for C and C++,
+``selfcal._generated_chain`` for the fused Monte Carlo chain), all through one printing layer
+(``symbolic._printing``)."""
 
 from __future__ import annotations
 

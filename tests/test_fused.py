@@ -17,6 +17,7 @@ from hypothesis import strategies as st
 import selfcal
 from selfcal import _fused
 from selfcal import _generated_chain as chain_source
+from selfcal._cli import main as _cli_main
 from selfcal._fused import (
     BACKEND_ENV,
     CHAIN_FLAGS,
@@ -316,13 +317,19 @@ def test_the_backend_comes_from_the_call_then_the_environment(monkeypatch) -> No
         resolve_backend("cuda")
 
 
-def test_without_a_compiler_auto_takes_numpy_and_c_says_why(monkeypatch, tmp_path) -> None:
+def test_without_a_compiler_auto_takes_numpy_and_c_says_why(monkeypatch, tmp_path, capsys) -> None:
     monkeypatch.setattr(_fused.shutil, "which", lambda name: None)
     with pytest.raises(FusedChainUnavailable, match="no system C compiler"):
         build_chain("baseline", tmp_path)
     monkeypatch.setattr(_fused, "_LOADED", [FusedChainUnavailable("no system C compiler")])
     assert resolve_backend("auto") == "numpy"
     with pytest.raises(FusedChainUnavailable, match="no system C compiler"):
+        fused_chain()
+    with pytest.raises(ValueError, match="backend: expected a backend that runs here .* no"):
         resolve_backend("c")
     result = selfcal.monte_carlo(3, 4, 1, backend="auto")
     assert result["settings"]["backend"] == "numpy"
+    # the command line says so in one line (exit 2, no traceback)
+    monkeypatch.setenv(BACKEND_ENV, "c")
+    assert _cli_main(["experiment", "C1", "--quick", "--quiet"]) == 2
+    assert "cannot be built" in capsys.readouterr().err
