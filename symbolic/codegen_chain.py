@@ -2,8 +2,9 @@
 
 The chain of one Monte Carlo trial after its motion is drawn (paper sections 3.3, 4, 5): the
 coefficient blocks of A(s) and B(s'), the row normalisation (remark 3) and the singular values,
-for many trials at a time in structure-of-arrays lanes (as many trials side by side as the
-target's SIMD registers hold doubles, :data:`LANES`). Two parts:
+for many trials at a time in structure-of-arrays lanes: a group of :data:`UNROLL` vectors of
+:data:`VECTOR` doubles (one SIMD register of the target) holds that many trials side by side.
+Two parts:
 
 * the blocks ``L(F) - s R(e)`` and ``L - s' R(P)``, printed here from the derivation through
   :mod:`symbolic._printing`, with the terms, order and parentheses of every other target (so
