@@ -2,7 +2,7 @@
 
 Per trial (one rig geometry, pixel noise 0.5 px, normalised coordinates): the time of
 :func:`selfcal.calibrate_images` without ``sigma`` (the linear step: eight-point F, epipoles or
-reconstruction, the scale / null-vector alternation, K) and with ``sigma`` (plus the Jacobian of
+reconstruction, the scale-free equations and the linear step, K) and with ``sigma`` (plus the Jacobian of
 the whole chain), each the best of ``rounds`` interleaved repetitions (the machine is shared).
 Prints one JSON line: microseconds per trial and the ratio predictor / linear step per
 (rig, method), against the target :data:`TARGET_RATIO`.

@@ -192,9 +192,10 @@ def markdown(ctx: dict[str, Any]) -> str:
     lines += _verdict_lines(by_id["B2"]) + _verdict_lines(by_id["B5"])
     lines += [
               "Median relative error (RMS of the five parameters over the mean focal length) of the refined"
-              " estimate; in parentheses the failure rate (no positive-definite C) and the share not"
-              " converged (linear: the scale alternation; refined: the least-squares refinement within its evaluation"
-              " cap, the last iterate kept).", ""]
+              " estimate; in parentheses the failure rate (no K: a critical, near-critical or ambiguous"
+              " capture, no solution within the noise, no positive-definite C) and the share not"
+              " converged (linear: the scale-free equations' iteration; refined: the least-squares"
+              " refinement within its evaluation cap, the last iterate kept).", ""]
     for cname, data in runs.items():
         levels = data["meta"]["levels"]
         rows = []

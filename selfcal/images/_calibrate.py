@@ -272,12 +272,12 @@ def calibrate_images(
         linear Kruppa step with the pair scales estimated (paper eq. (1), (2)). ``"quadric"``: a
         projective reconstruction (camera 1 = ``[I | 0]``), the linear dual-quadric step with
         the camera scales estimated and rank 3 enforced afterwards (eq. (3), (4)).
-        ``"quadric_rank3"``: the same reconstruction and alternation, then the final B(s')
-        solved with the rank-3 constraint (:func:`selfcal.calibrate_quadric` with
+        ``"quadric_rank3"``: the same reconstruction and scales, then the final B(s') solved
+        with the rank-3 constraint (:func:`selfcal.calibrate_quadric` with
         ``enforce_rank3=True``), which resolves the two-dimensional null space of a fixating
-        capture; no refinement. Its covariance is that of the final B(s')'s null vector where
-        that null space is one-dimensional; a two-dimensional one (the rank-3 root of a
-        fixating capture) is critical and raises.
+        capture; no refinement. The scales come from the scale-free equations
+        (:mod:`selfcal.images._scales`, several starts, the least residual kept;
+        :mod:`selfcal.images._linear`).
     sigma : float or None
         Standard deviation (px) of independent isotropic pixel noise. None: no covariance.
     refine : bool
@@ -308,10 +308,11 @@ def calibrate_images(
     ------
     ValueError
         Non-finite points, fewer than 8 points or 3 images, a wrong shape, ``sigma < 0``, an
-        unknown method, a conic that is not positive definite (unbatched input), or a critical
-        configuration (the final coefficient matrix has a null space of dimension >= 2);
-        ``bundle`` with ``refine``; with ``bundle`` and unbatched input, a bundle adjustment
-        that did not converge or does not determine K (its reason in the message).
+        unknown method; ``bundle`` with ``refine``; for unbatched input, a trial without a K,
+        saying why (``status``: a critical or near-critical capture with the family's dimension
+        and the nearest motion family, two conics fitting equally well, no conic fitting within
+        the noise, no definite conic), and with ``bundle`` a bundle adjustment that did not
+        converge or does not determine K (its reason in the message).
     """
     if method not in IMAGE_METHODS:
         raise ValueError(f"method: expected one of {IMAGE_METHODS} but got {method!r}")
