@@ -147,18 +147,20 @@ def test_paired_bootstrap_interval_resolves_a_shift() -> None:
     assert side_of_interval(*paired_bootstrap_interval(a, a, med, idx)[1:]) == "tie"
 
 
-def test_bootstrap_skips_resamples_whose_median_is_undefined() -> None:
-    """Few trials, most of them failed (NaN): a resample of failures only has no median; the
-    interval is that of the defined resamples, never NaN (which no JSON report can hold)."""
-    from selfcal.audit._intervals import bootstrap_indices, nan_median, paired_bootstrap_interval
+def test_bootstrap_skips_resamples_whose_difference_is_undefined() -> None:
+    """Few trials, most of them failed (the largest error, +inf): a resample in which both
+    medians are +inf has no difference; the interval is that of the defined resamples, never
+    NaN (which no JSON report can hold), and a failure keeps its trial's pair."""
+    from selfcal.audit._intervals import bootstrap_indices, paired_median_difference
 
     a = np.array([np.nan, np.nan, np.nan, np.nan, 1.0, 2.0])
     b = np.array([np.nan, np.nan, np.nan, np.nan, 2.0, 4.0])
     idx = bootstrap_indices(1, "undefined-median", a.size, 400)
-    est, low, high = paired_bootstrap_interval(a, b, nan_median, idx)
-    assert np.isfinite([est, low, high]).all() and low <= est <= high
+    est, low, high = paired_median_difference(a, b, idx)
+    assert np.isnan(est)  # both medians are failures: no difference
+    assert not np.isnan(low) and not np.isnan(high) and low <= high
     none = np.full(6, np.nan)
-    _, low, high = paired_bootstrap_interval(none, none, nan_median, idx)
+    _, low, high = paired_median_difference(none, none, idx)
     assert (low, high) == (-np.inf, np.inf)  # control: nothing defined, nothing decided
 
 

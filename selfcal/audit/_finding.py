@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-__all__ = ["Finding", "fmt_g", "fmt_pct", "fmt_interval"]
+__all__ = ["Finding", "fmt_g", "fmt_pct", "fmt_rate", "fmt_interval"]
 
 
 @dataclass
@@ -49,6 +49,14 @@ def fmt_g(x: float) -> str:
 def fmt_pct(x: float) -> str:
     """A fraction as a whole percentage, for summaries."""
     return f"{100 * x:.0f} %"
+
+
+def fmt_rate(x: float) -> str:
+    """A rate or a bound on one as a percentage that never rounds to 0: whole percent from 1 %
+    up, two significant digits below ("0.03 %" for 3 in 10,000)."""
+    if x >= 0.01 or x == 0:
+        return fmt_pct(x)
+    return f"{100 * x:.2g} %"
 
 
 def fmt_interval(interval: list[float] | tuple[float, float] | None, digits: int = 2) -> str:

@@ -12,7 +12,13 @@ statistician would, a comparison is decided only where its interval says so:
 - Many cells of one claim are corrected together with Holm's step-down procedure on the score
   tests' p-values; the adjusted decision is shown beside the raw one.
 - Means, spreads and medians carry paired percentile bootstrap intervals (both methods see the
-  same motions), resampled with index draws keyed by (seed, experiment) (selfcal._random).
+  same motions), resampled with index draws keyed by (seed, experiment) (selfcal._random). The
+  percentile bounds are order statistics taken symmetrically (the k-th smallest and the k-th
+  largest resample), so that negating a difference mirrors its interval exactly.
+- A trial without an estimate (a failure) is the largest error, +inf, in every statistic of
+  errors: medians and differences keep every trial, and the pairs stay pairs.
+- Where the trials of a pooled share are not independent (the same geometry at several noise
+  levels), the share's interval resamples whole geometries (:func:`clustered_share_interval`).
 
 Every decision is symmetric in the two methods: swapping the labels and replacing each share by
 one minus itself mirrors the decision exactly (computed on the smaller count and mirrored).
@@ -23,7 +29,6 @@ Bootstrap (1993), ch. 13.
 
 from __future__ import annotations
 
-import warnings
 from collections.abc import Callable, Sequence
 from typing import Any, Literal
 
@@ -38,7 +43,6 @@ __all__ = [
     "FAMILY_LEVEL",
     "MEDIAN_RESAMPLES",
     "bootstrap_interval",
-    "nan_median",
     "Side",
     "wilson_interval",
     "share_test",
@@ -47,12 +51,17 @@ __all__ = [
     "shares_differ",
     "failure_upper_bound",
     "clopper_pearson_interval",
+    "failure_record",
+    "MIRROR_SIDE",
     "holm_adjusted",
     "holm_sides",
     "bootstrap_indices",
+    "percentile_bounds",
+    "errors_with_failures",
     "paired_bootstrap_interval",
+    "paired_median_difference",
+    "clustered_share_interval",
     "side_of_interval",
-    "verdict_from_decisions",
     "bootstrap_z_p_value",
 ]
 
@@ -68,7 +77,9 @@ MEDIAN_RESAMPLES = 1000
 #: Which side of 1/2 a share's interval lies on: "above", "below", or "tie" (it contains 1/2).
 Side = Literal["above", "below", "tie"]
 
-_MIRROR: dict[str, Side] = {"above": "below", "below": "above", "tie": "tie"}
+#: The side of a share or difference once the two methods swap labels.
+MIRROR_SIDE: dict[str, Side] = {"above": "below", "below": "above", "tie": "tie"}
+_MIRROR = MIRROR_SIDE
 
 
 def _check_count(count: int, trials: int) -> None:
@@ -188,6 +199,18 @@ def failure_upper_bound(failures: int, trials: int, confidence: float = CONFIDEN
     return float(stats.beta.ppf(confidence, failures + 1, trials - failures))
 
 
+def failure_record(failures: int, trials: int, confidence: float = CONFIDENCE) -> dict[str, Any]:
+    """JSON record of a cell's failures (trials without an estimate): the count, the trials,
+    the rate and its Wilson interval, printed beside the cell's error statistic."""
+    low, high = wilson_interval(failures, trials, confidence)
+    return {
+        "failures": int(failures),
+        "trials": int(trials),
+        "rate": failures / trials,
+        "interval": [low, high],
+    }
+
+
 def holm_adjusted(p_values: Sequence[float]) -> list[float]:
     """Holm's step-down adjusted p-values (family-wise error control), in the input order."""
     p = np.asarray(p_values, dtype=float)
@@ -228,6 +251,33 @@ def bootstrap_indices(seed: int, experiment: str, trials: int, resamples: int) -
 Statistic = Callable[[NDArray[np.float64]], NDArray[np.float64]]
 
 
+def percentile_bounds(
+    values: NDArray[np.float64], confidence: float = CONFIDENCE
+) -> tuple[float, float]:
+    """Percentile bounds of resampled ``values`` at two-sided ``confidence``, symmetric.
+
+    The bounds are the k-th smallest and the k-th largest value with k = floor((R - 1) alpha / 2)
+    of R values (order statistics, no interpolation: infinite values stay infinite and never
+    make a NaN), so that ``percentile_bounds(-v) == (-high, -low)`` exactly. NaN values (an
+    undefined resample) are left out; (-inf, inf) if none is defined.
+    """
+    v = np.asarray(values, dtype=float).ravel()
+    v = np.sort(v[~np.isnan(v)])
+    if v.size == 0:
+        return -np.inf, np.inf
+    alpha = 1 - confidence
+    if not 0 < alpha < 1:
+        raise ValueError(f"confidence: expected a level in (0, 1) but got {confidence!r}")
+    k = int(np.floor((v.size - 1) * alpha / 2))
+    return float(v[k]), float(v[v.size - 1 - k])
+
+
+def errors_with_failures(errors: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Errors with every failure (NaN, +-inf: no estimate) as +inf, the largest error."""
+    e = np.asarray(errors, dtype=float)
+    return np.where(np.isfinite(e), e, np.inf)
+
+
 def paired_bootstrap_interval(
     a: NDArray[np.float64],
     b: NDArray[np.float64],
@@ -239,6 +289,8 @@ def paired_bootstrap_interval(
 
     ``statistic`` maps an array (..., trials) to (...) (e.g. a median over the last axis); both
     methods are resampled with the same rows of ``idx`` (the same motions and scale errors).
+    A resample whose difference is undefined (NaN: both statistics infinite) has none; the
+    bounds are :func:`percentile_bounds` of the others ((-inf, inf) if none is defined).
     Returns (estimate, low, high).
     """
     a = np.asarray(a, dtype=float)
@@ -247,16 +299,67 @@ def paired_bootstrap_interval(
         raise ValueError(
             f"a, b: expected two 1-d arrays of one length but got {a.shape}, {b.shape}"
         )
-    estimate = float(statistic(b[None, :])[0] - statistic(a[None, :])[0])
-    d = statistic(b[idx]) - statistic(a[idx])
-    # a resample whose statistic is undefined (every value NaN: every trial failed) has no
-    # difference; the interval is that of the defined resamples, and (-inf, inf) if none is
-    d = d[np.isfinite(d)]
-    if d.size == 0:
-        return estimate, -np.inf, np.inf
-    lo, hi = (1 - confidence) / 2, 1 - (1 - confidence) / 2
-    low, high = np.quantile(d, [lo, hi])
-    return estimate, float(low), float(high)
+    with np.errstate(invalid="ignore"):
+        estimate = float(statistic(b[None, :])[0] - statistic(a[None, :])[0])
+        d = statistic(b[idx]) - statistic(a[idx])
+    low, high = percentile_bounds(d, confidence)
+    return estimate, low, high
+
+
+def _median_rows(x: NDArray[np.float64]) -> NDArray[np.float64]:
+    return np.asarray(np.median(x, axis=-1), dtype=float)
+
+
+def paired_median_difference(
+    a: NDArray[np.float64],
+    b: NDArray[np.float64],
+    idx: NDArray[np.intp],
+    confidence: float = CONFIDENCE,
+) -> tuple[float, float, float]:
+    """``median(b) - median(a)`` of paired errors, a failure counted as the largest error.
+
+    Failures (NaN or infinite) become +inf in both arrays (:func:`errors_with_failures`), so a
+    method that fails in more trials has the larger median, every trial stays in, and the pairs
+    stay pairs. A resample in which both medians are +inf has no difference. Returns (estimate,
+    low, high); the estimate is NaN when both medians are +inf, and a bound may be infinite.
+    """
+    return paired_bootstrap_interval(
+        errors_with_failures(a), errors_with_failures(b), _median_rows, idx, confidence
+    )
+
+
+def clustered_share_interval(
+    hits: NDArray[np.float64],
+    rows: NDArray[np.float64],
+    idx: NDArray[np.intp],
+    confidence: float = CONFIDENCE,
+) -> tuple[float, float, float]:
+    """Share ``sum(hits) / sum(rows)`` pooled over clusters, with a cluster bootstrap interval.
+
+    Parameters
+    ----------
+    hits, rows : arrays (clusters,)
+        Per cluster (a geometry, seen at several noise levels), the rows that count and the
+        rows judged. The rows of one cluster are not independent of each other, the clusters
+        are: the interval resamples whole clusters (rows of ``idx``, (resamples, clusters)).
+
+    Returns
+    -------
+    (share, low, high)
+    """
+    h = np.asarray(hits, dtype=float)
+    n = np.asarray(rows, dtype=float)
+    if h.shape != n.shape or h.ndim != 1 or np.any(h < 0) or np.any(h > n):
+        raise ValueError(
+            f"hits, rows: expected two 1-d arrays with 0 <= hits <= rows but got {h.tolist()},"
+            f" {n.tolist()}"
+        )
+    if n.sum() <= 0:
+        raise ValueError("rows: expected at least one judged row but got none")
+    with np.errstate(invalid="ignore", divide="ignore"):
+        shares = h[idx].sum(axis=-1) / n[idx].sum(axis=-1)
+    low, high = percentile_bounds(shares, confidence)
+    return float(h.sum() / n.sum()), low, high
 
 
 def side_of_interval(low: float, high: float, reference: float = 0.0) -> Side:
@@ -268,31 +371,24 @@ def side_of_interval(low: float, high: float, reference: float = 0.0) -> Side:
     return "tie"
 
 
-def nan_median(x: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Median over the last axis, NaN (a failed trial) left out; NaN where every entry is."""
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN rows: NaN, by design
-        return np.asarray(np.nanmedian(x, axis=-1), dtype=float)
-
-
 def bootstrap_interval(
     x: NDArray[np.float64],
     statistic: Statistic,
     idx: NDArray[np.intp],
     confidence: float = CONFIDENCE,
 ) -> tuple[float, float, float]:
-    """Estimate and percentile bootstrap interval of ``statistic`` over the trials ``x``."""
+    """Estimate and percentile bootstrap interval (:func:`percentile_bounds`) of ``statistic``
+    over the trials ``x``; (NaN, NaN) bounds if no resample defines the statistic."""
     x = np.asarray(x, dtype=float)
     if x.ndim != 1:
         raise ValueError(f"x: expected a 1-d array of trials but got shape {x.shape}")
-    estimate = float(statistic(x[None, :])[0])
-    values = statistic(x[idx])
-    values = values[~np.isnan(values)]
-    if values.size == 0:
+    with np.errstate(invalid="ignore", divide="ignore"):
+        estimate = float(statistic(x[None, :])[0])
+        values = np.asarray(statistic(x[idx]), dtype=float)
+    if np.all(np.isnan(values)):
         return estimate, float("nan"), float("nan")
-    lo, hi = (1 - confidence) / 2, 1 - (1 - confidence) / 2
-    low, high = np.quantile(values, [lo, hi])
-    return estimate, float(low), float(high)
+    low, high = percentile_bounds(values, confidence)
+    return estimate, low, high
 
 
 def bootstrap_z_p_value(estimate: float, replicates: NDArray[np.float64]) -> float:
@@ -305,23 +401,3 @@ def bootstrap_z_p_value(estimate: float, replicates: NDArray[np.float64]) -> flo
     if se == 0.0:
         return 1.0 if estimate == 0 else 0.0
     return float(2 * stats.norm.sf(abs(estimate) / se))
-
-
-def verdict_from_decisions(decisions: Sequence[str]) -> str:
-    """A claim's verdict from its meaningful cells' decisions ("shown", "refuted", "tie").
-
-    confirmed: shown in every cell; refuted: shown in none and refuted in some; conditional:
-    shown in some cells and refuted in others; inconclusive: otherwise (the intervals leave the
-    remaining cells undecided); ill-posed: no meaningful cell.
-    """
-    if not decisions:
-        return "ill-posed"
-    shown = sum(d == "shown" for d in decisions)
-    refuted = sum(d == "refuted" for d in decisions)
-    if shown == len(decisions):
-        return "confirmed"
-    if shown and refuted:
-        return "conditional"
-    if refuted:
-        return "refuted"
-    return "inconclusive"
