@@ -15,6 +15,7 @@ from numpy.typing import NDArray
 import selfcal as sc
 from selfcal._validation import EPS
 from selfcal.audit._config import AuditConfig
+from selfcal.audit._decisions import decision_exact, tally, verdict_from_decisions
 from selfcal.audit._finding import Finding, fmt_g
 
 __all__ = ["claim_C11", "claim_C12", "claim_C13", "RANK_GAP", "SCALE_FACTOR", "PRODUCT_TOL"]
@@ -91,7 +92,8 @@ def claim_C11(cfg: AuditConfig, context: dict[str, Any]) -> Finding:
     per_f = sorted({c for r in rows for c in r["constraints_per_F"]})
     first3 = next(r for r in rows if r["n_images"] == 3 and r["pairs"] == "first")
     all3 = next(r for r in rows if r["n_images"] == 3 and r["pairs"] == "all")
-    verdict = "confirmed" if per_f == [2] and max(all3["constraints_total"]) >= 5 else "refuted"
+    decision = decision_exact(per_f == [2] and max(all3["constraints_total"]) >= 5)
+    verdict = verdict_from_decisions([decision])
     summary = (
         f"independent constraints on C per fundamental matrix (scale eliminated): {per_f}; so"
         f" 2 images give 2 < 5 and at least 3 are needed. 3 images with all pairs give"
@@ -108,6 +110,7 @@ def claim_C11(cfg: AuditConfig, context: dict[str, Any]) -> Finding:
             "rows": rows,
             "trials": trials,
             "rank_gap": RANK_GAP,
+            "decisions": tally([decision]),
             "deciding": {
                 "text": (
                     f"Constraints on C per F: {per_f} in all {trials} trials (exact data, rank by an"
@@ -169,7 +172,8 @@ def claim_C12(cfg: AuditConfig, context: dict[str, Any]) -> Finding:
         symbolic["kruppa_identity_holds_for_det_K_exponents"] == [2]
         and symbolic["quadric_projection_is_C_with_s_prime_1"]
     )
-    verdict = "confirmed" if numeric and proved else "refuted"
+    decision = decision_exact(numeric and proved)
+    verdict = verdict_from_decisions([decision])
     summary = (
         f"least-squares scales from exact data: max |s / (1/det(K)^2) - 1| = {fmt_g(max_s)},"
         f" max |s' - 1| = {fmt_g(max_sq)}; the largest error is {fmt_g(worst_s)} (s) and"
@@ -198,6 +202,7 @@ def claim_C12(cfg: AuditConfig, context: dict[str, Any]) -> Finding:
             "largest_error_over_bound_s_quadric": worst_sq,
             "bound_factor_eps": SCALE_FACTOR,
             "symbolic": symbolic,
+            "decisions": tally([decision]),
             "deciding": {
                 "text": (
                     f"Max |s det(K)^2 - 1| = {fmt_g(max_s)}, max |s' - 1| = {fmt_g(max_sq)}: at most"
@@ -232,7 +237,8 @@ def claim_C13(cfg: AuditConfig, context: dict[str, Any]) -> Finding:
     gap = float(np.min(sv[:, 2] / np.maximum(sv[:, 3], np.finfo(float).tiny)))
     rank3 = gap >= RANK_GAP  # sigma_3 / sigma_4 separates signal from rounding in every trial
     printed_rank = context.get("printed_I_rank")
-    verdict = "confirmed" if rank3 and residual <= PRODUCT_TOL else "refuted"
+    decision = decision_exact(bool(rank3 and residual <= PRODUCT_TOL))
+    verdict = verdict_from_decisions([decision])
     summary = (
         f"Omega* = H^-1 diag(1,1,1,0) H^-T with random a, d: max sigma_4/sigma_1 = {fmt_g(rank4_ratio)},"
         f" min sigma_3/sigma_1 = {fmt_g(rank3_ratio)}, min gap sigma_3/sigma_4 = {fmt_g(gap)}"
@@ -256,6 +262,7 @@ def claim_C13(cfg: AuditConfig, context: dict[str, Any]) -> Finding:
             "min_sigma3_over_sigma1": rank3_ratio,
             "max_projection_residual": residual,
             "printed_canonical_rank": printed_rank,
+            "decisions": tally([decision]),
             "deciding": {
                 "text": (
                     f"Min sigma_3/sigma_4 of Omega* = {fmt_g(gap)} (rank 3 if above {RANK_GAP:.0e});"

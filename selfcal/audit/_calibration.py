@@ -1,8 +1,18 @@
 """Linear calibration from the null vector: claim C9 (remark 4).
 
 With scale-factor noise of 2 % and 4 % the SVD null vector gives K close to the truth, with 10 %
-far off. Measured as the median worst parameter error relative to the focal length, and the
-interval of closeness thresholds for which the qualitative claim holds.
+far off. Measured as the median worst parameter error relative to the focal length, a trial
+without a K (C not positive definite) counted as the largest error, so that the medians keep
+every trial and the two methods stay paired.
+
+"Close" and "far" are the paper's words, not numbers: the claim holds for a closeness threshold
+tau (relative to the focal length) when the error at 2 % and 4 % is below tau and the error at
+10 % above it, for both methods. The thresholds are the cells of the verdict: each is decided by
+the "every" test of :mod:`selfcal.audit._decisions` over its six (method, level) medians (raw
+intervals to show it, Bonferroni intervals to refute it), and the cells make the verdict by the
+audit's one table. Some tau always refute the claim (a tau below the error at 2 %), so the
+verdict is conditional where some tau shows it (the report names that window), refuted where
+every tau refutes it, inconclusive otherwise.
 """
 
 from __future__ import annotations
@@ -13,24 +23,35 @@ import numpy as np
 
 import selfcal as sc
 from selfcal.audit._config import AuditConfig
-from selfcal.audit._finding import Finding, fmt_interval, fmt_pct
+from selfcal.audit._decisions import decision_from_subtests, tally, verdict_from_decisions
+from selfcal.audit._finding import Finding, fmt_pct
 from selfcal.audit._intervals import (
     CONFIDENCE,
+    FAMILY_LEVEL,
     MEDIAN_RESAMPLES,
     bootstrap_indices,
     bootstrap_interval,
-    nan_median,
-    paired_bootstrap_interval,
+    errors_with_failures,
+    failure_record,
+    paired_median_difference,
     side_of_interval,
-    wilson_interval,
 )
 
-__all__ = ["claim_C9", "PARAMETERS"]
+__all__ = ["claim_C9", "PARAMETERS", "threshold_cells"]
 
 
 # ---------------------------------------------------------------------- linear calibration
 PARAMETERS = ("fx", "skew", "u", "fy", "v")
 _PARAM_INDEX = {"fx": (0, 0), "skew": (0, 1), "u": (0, 2), "fy": (1, 1), "v": (1, 2)}
+_METHODS = ("kruppa", "quadric")
+
+
+def _finite(v: float) -> float | None:
+    return float(v) if np.isfinite(v) else None
+
+
+def _median(x: np.ndarray) -> np.ndarray:
+    return np.asarray(np.median(x, axis=-1), dtype=float)
 
 
 def _calibration_errors(cfg: AuditConfig, level: float, law: str) -> dict[str, Any]:
@@ -47,19 +68,83 @@ def _calibration_errors(cfg: AuditConfig, level: float, law: str) -> dict[str, A
         ("quadric", B, sc.calibrate_quadric),
     ):
         K, ok = calibrate(M, return_valid=True)
-        errors = {p: np.abs(K[:, i, j] - sim.K[i, j]) for p, (i, j) in _PARAM_INDEX.items()}
+        errors = {
+            p: errors_with_failures(np.where(ok, np.abs(K[:, i, j] - sim.K[i, j]), np.nan))
+            for p, (i, j) in _PARAM_INDEX.items()
+        }
         worst = np.max([errors[p] for p in PARAMETERS], axis=0) / focal
         out[method] = {
-            "failure_rate": float(1 - ok.mean()),
-            "median_error": {
-                p: float(np.median(errors[p][ok])) if ok.any() else None for p in PARAMETERS
-            },
-            "median_worst_relative": float(np.median(worst[ok])) if ok.any() else None,
-            "per_trial": {p: errors[p] for p in PARAMETERS},
+            "failures": failure_record(int(np.sum(~ok)), int(ok.size)),
+            # a failure is the largest error: medians over every trial
+            "median_error": {p: _finite(np.median(errors[p])) for p in PARAMETERS},
+            "median_worst_relative": _finite(np.median(worst)),
+            "per_trial": {p: np.where(ok, errors[p], np.nan) for p in PARAMETERS},
             "valid": ok,
-            "worst": np.where(ok, worst, np.nan),
+            "worst": worst,
         }
     return out
+
+
+def threshold_cells(
+    intervals: dict[tuple[str, float], tuple[tuple[float, float], tuple[float, float]]],
+    close: tuple[float, ...],
+    far: float,
+) -> list[dict[str, Any]]:
+    """The closeness thresholds tau as cells, each decided by the "every" test.
+
+    Parameters
+    ----------
+    intervals : {(method, level): ((low, high), (strict_low, strict_high))}
+        Per method and level, the interval of the median worst error at the raw level and at
+        the Bonferroni level across the six sub-tests of a cell.
+    close : levels where the claim says "close" (error below tau)
+    far : the level where it says "far" (error above tau)
+
+    Returns
+    -------
+    list of dict
+        The tau axis cut at every finite interval end into pieces on which each sub-test's side
+        is constant: ``tau_low``, ``tau_high`` (None: unbounded) and ``decision`` (taken at the
+        piece's middle), in increasing tau.
+    """
+    ends = sorted({v for pair in intervals.values() for bound in pair for v in bound if np.isfinite(v)})
+    if not ends:
+        ends = [0.0]
+    cuts: list[float | None] = [None, *ends, None]
+    cells = []
+    for lo, hi in zip(cuts[:-1], cuts[1:], strict=True):
+        if lo is None and hi is None:
+            tau = 0.0
+        elif lo is None:
+            tau = hi / 2 if hi is not None and hi > 0 else (hi or 0.0) - 1.0
+        elif hi is None:
+            tau = 2 * lo if lo > 0 else lo + 1.0
+        else:
+            tau = (lo + hi) / 2
+        raw, strict = [], []
+        for (_, level), ((low, high), (s_low, s_high)) in sorted(intervals.items()):
+            # each sub-test reads "above" where the claim holds: tau - err for the close levels,
+            # err - tau for the far one
+            if level in close:
+                raw.append(side_of_interval(tau - high, tau - low))
+                strict.append(side_of_interval(tau - s_high, tau - s_low))
+            elif level == far:
+                raw.append(side_of_interval(low - tau, high - tau))
+                strict.append(side_of_interval(s_low - tau, s_high - tau))
+        # the Bonferroni interval contains the raw one, so its side is the raw one or a tie
+        strict = [s if s == r else "tie" for s, r in zip(strict, raw, strict=True)]
+        cells.append(
+            {"tau_low": lo, "tau_high": hi, "decision": decision_from_subtests(raw, strict, "above")}
+        )
+    return cells
+
+
+def _window(cells: list[dict[str, Any]], decision: str) -> list[float | None] | None:
+    """The tau range of the cells with ``decision`` (they are one interval for "shown")."""
+    picked = [c for c in cells if c["decision"] == decision]
+    if not picked:
+        return None
+    return [picked[0]["tau_low"], picked[-1]["tau_high"]]
 
 
 def claim_C9(cfg: AuditConfig, context: dict[str, Any]) -> Finding:
@@ -68,49 +153,54 @@ def claim_C9(cfg: AuditConfig, context: dict[str, Any]) -> Finding:
     raw: dict[str, dict[str, Any]] = {}
     table = []
     idx = bootstrap_indices(cfg.seed, "C9-bootstrap", cfg.trials, MEDIAN_RESAMPLES)
+    close, far = tuple(cfg.calibration_levels[:-1]), cfg.calibration_levels[-1]
+    subtests = len(_METHODS) * len(cfg.calibration_levels)
+    strict_level = 1 - FAMILY_LEVEL / subtests
     differences: list[dict[str, Any]] = []
+    thresholds: dict[str, Any] = {}
     for law in cfg.noise_laws:
+        intervals: dict[tuple[str, float], Any] = {}
         for level in levels:
             res = _calibration_errors(cfg, level, law)
             if level in cfg.calibration_levels:
-                # paired: both methods see the same motions and the same scale errors
-                est, d_low, d_high = paired_bootstrap_interval(
-                    res["quadric"]["worst"], res["kruppa"]["worst"], nan_median, idx
+                # paired: both methods see the same motions and the same scale errors, and a
+                # failure is the largest error of either
+                est, d_low, d_high = paired_median_difference(
+                    res["quadric"]["worst"], res["kruppa"]["worst"], idx
                 )
-                defined = bool(np.isfinite(est) and np.isfinite(d_low) and np.isfinite(d_high))
-                side = side_of_interval(d_low, d_high) if defined else "tie"
+                side = side_of_interval(d_low, d_high)
                 differences.append(
                     {
                         "noise_law": law,
                         "level": level,
-                        "kruppa_minus_quadric": est if defined else None,
-                        "interval": [d_low, d_high] if defined else None,
+                        "kruppa_minus_quadric": _finite(est),
+                        "interval": [_finite(d_low), _finite(d_high)],
                         "lower": {"above": "quadric", "below": "kruppa", "tie": "tie"}[side],
                     }
                 )
-            for method in ("kruppa", "quadric"):
+            for method in _METHODS:
                 key = f"{law}_{method}"
                 curve.setdefault(
                     key, {"level": [], "median_worst_relative": [], "failure_rate": []}
                 )
                 curve[key]["level"].append(level)
                 curve[key]["median_worst_relative"].append(res[method]["median_worst_relative"])
-                curve[key]["failure_rate"].append(res[method]["failure_rate"])
+                curve[key]["failure_rate"].append(res[method]["failures"]["rate"])
                 if level in cfg.calibration_levels:
+                    worst = res[method]["worst"]
+                    _, low, high = bootstrap_interval(worst, _median, idx, CONFIDENCE)
+                    _, s_low, s_high = bootstrap_interval(worst, _median, idx, strict_level)
+                    intervals[(method, level)] = ((low, high), (s_low, s_high))
                     table.append(
                         {
                             "noise_law": law,
                             "level": level,
                             "method": method,
-                            "failure_rate": res[method]["failure_rate"],
+                            "failure_rate": res[method]["failures"]["rate"],
+                            "failures": res[method]["failures"],
                             "median_error_px": res[method]["median_error"],
                             "median_worst_relative": res[method]["median_worst_relative"],
-                            "median_worst_relative_interval": list(
-                                bootstrap_interval(res[method]["worst"], nan_median, idx)[1:]
-                            ),
-                            "failure_interval": list(
-                                wilson_interval(int(np.sum(~res[method]["valid"])), int(cfg.trials))
-                            ),
+                            "median_worst_relative_interval": [_finite(low), _finite(high)],
                         }
                     )
                     if law == "std":
@@ -119,85 +209,77 @@ def claim_C9(cfg: AuditConfig, context: dict[str, Any]) -> Finding:
                             "valid": res[method]["valid"].astype(int),
                             **res[method]["per_trial"],
                         }
+        cells = threshold_cells(intervals, close, far)
+        thresholds[law] = {
+            "cells": cells,
+            "shown_window": _window(cells, "shown"),
+            "decisions": tally(c["decision"] for c in cells),
+        }
     for key, c in curve.items():
         raw[f"C9_curve_{key}"] = c
-    # The claim is qualitative ("close" at 2 % and 4 %, "far off" at 10 %). It holds for a
-    # closeness threshold tau (relative to the focal length) exactly when
-    # err(2 %), err(4 %) <= tau < err(10 %), for both methods: report that interval.
-    low, high = cfg.calibration_levels[:-1], cfg.calibration_levels[-1]
-    intervals = {}
-    for law in cfg.noise_laws:
-        lo, hi = 0.0, np.inf
-        lo_r, hi_r = 0.0, np.inf  # the same with the medians' bootstrap bounds
-        for method in ("kruppa", "quadric"):
-            rows = {r["level"]: r for r in table if r["noise_law"] == law and r["method"] == method}
-            lo = max([lo] + [rows[lv]["median_worst_relative"] for lv in low])
-            hi = min(hi, rows[high]["median_worst_relative"])
-            lo_r = max([lo_r] + [rows[lv]["median_worst_relative_interval"][1] for lv in low])
-            hi_r = min(hi_r, rows[high]["median_worst_relative_interval"][0])
-        intervals[law] = {
-            "tau_low": lo,
-            "tau_high": hi,
-            "non_empty": bool(lo < hi),
-            "tau_low_resolved": lo_r,
-            "tau_high_resolved": hi_r,
-            "non_empty_resolved": bool(lo_r < hi_r),
-        }
-    # the qualitative claim holds for some tau once the medians' intervals separate; with
-    # overlapping intervals the separation is a tie, not a refutation
-    if any(v["non_empty_resolved"] for v in intervals.values()):
-        verdict = "conditional"
-    elif any(v["non_empty"] for v in intervals.values()):
-        verdict = "inconclusive"
-    else:
-        verdict = "refuted"
+    every_cell = [c for law in cfg.noise_laws for c in thresholds[law]["cells"]]
+    verdict = verdict_from_decisions(c["decision"] for c in every_cell)
+    counts = tally(c["decision"] for c in every_cell)
+
+    def pct(v: float | None) -> str:
+        return "no bound" if v is None else f"{100 * v:.1f} %"
+
+    def window(law: str) -> str:
+        w = thresholds[law]["shown_window"]
+        return "no tau" if w is None else f"tau in [{pct(w[0])}, {pct(w[1])})"
+
     std_rows = {(r["method"], r["level"]): r for r in table if r["noise_law"] == "std"}
+
+    def median_text(r: dict[str, Any]) -> str:
+        v, (lo, hi) = r["median_worst_relative"], r["median_worst_relative_interval"]
+        return f"{pct(v) if v is not None else 'no K'} [{pct(lo)}, {pct(hi)}]"
+
     summary = (
-        "median worst parameter error / f [95 % bootstrap interval, %] (failures: C not positive"
-        " definite, with Wilson 95 % intervals) at "
+        "median worst parameter error / f [95 % bootstrap interval] (a trial without a K, C not"
+        " positive definite, counts as the largest error; failures with Wilson 95 % intervals) at "
         + ", ".join(f"{fmt_pct(lv)}" for lv in cfg.calibration_levels)
         + ": "
         + "; ".join(
             f"{m} "
-            + " / ".join(
-                f"{fmt_pct(std_rows[(m, lv)]['median_worst_relative'])}"
-                f" [{100 * std_rows[(m, lv)]['median_worst_relative_interval'][0]:.1f},"
-                f" {100 * std_rows[(m, lv)]['median_worst_relative_interval'][1]:.1f}]"
-                for lv in cfg.calibration_levels
-            )
+            + " / ".join(median_text(std_rows[(m, lv)]) for lv in cfg.calibration_levels)
             + " (failures "
             + " / ".join(
-                f"{fmt_pct(std_rows[(m, lv)]['failure_rate'])}"
-                f" [{fmt_pct(std_rows[(m, lv)]['failure_interval'][0])},"
-                f" {fmt_pct(std_rows[(m, lv)]['failure_interval'][1])}]"
+                f"{std_rows[(m, lv)]['failures']['failures']}/{std_rows[(m, lv)]['failures']['trials']}"
+                f" [{fmt_pct(std_rows[(m, lv)]['failures']['interval'][0])},"
+                f" {fmt_pct(std_rows[(m, lv)]['failures']['interval'][1])}]"
                 for lv in cfg.calibration_levels
             )
             + ")"
-            for m in ("kruppa", "quadric")
+            for m in _METHODS
         )
-        + f"; 'close' vs 'far' separates only for a threshold tau in"
-        f" [{fmt_pct(intervals['std']['tau_low'])}, {fmt_pct(intervals['std']['tau_high'])}) of f (std law;"
-        f" with the medians' {fmt_pct(CONFIDENCE)} bootstrap bounds"
-        f" [{100 * intervals['std']['tau_low_resolved']:.1f} %,"
-        f" {100 * intervals['std']['tau_high_resolved']:.1f} %)"
-        f"{'' if intervals['std']['non_empty_resolved'] else ', empty'})"
+        + "; 'close' vs 'far' is shown (every interval on the claim's side of tau) for "
+        + "; ".join(f"{window(law)} of f ({law} law)" for law in cfg.noise_laws)
+        + f"; over the thresholds tau: shown in {counts['shown']}, refuted in {counts['refuted']},"
+        f" a tie in {counts['tie']} pieces of the tau axis"
         + "; Kruppa minus quadric median at "
         + ", ".join(
-            f"{fmt_pct(d['level'])} {'undefined' if d['kruppa_minus_quadric'] is None else format(d['kruppa_minus_quadric'], '+.3f')} f ({fmt_interval(d['interval'], 3)}, {d['lower'] + ' lower' if d['lower'] != 'tie' else 'a tie'})"
+            f"{fmt_pct(d['level'])} {'undefined' if d['kruppa_minus_quadric'] is None else format(d['kruppa_minus_quadric'], '+.3f')} f"
+            f" ({_difference_interval(d['interval'])}, {d['lower'] + ' lower' if d['lower'] != 'tie' else 'a tie'})"
             for d in differences
             if d["noise_law"] == "std"
         )
     )
-    top = next(d for d in differences if d["noise_law"] == "std" and d["level"] == high)
+    top = next(d for d in differences if d["noise_law"] == "std" and d["level"] == far)
+    std_window = thresholds["std"]["shown_window"] if "std" in thresholds else None
     deciding = {
         "text": (
-            ("A" if intervals["std"]["non_empty_resolved"] else "No")
-            + " threshold separates close from far: median worst error up to"
-            f" {100 * intervals['std']['tau_low_resolved']:.1f} % of f at {fmt_pct(max(low))},"
-            f" at least {100 * intervals['std']['tau_high_resolved']:.1f} % at {fmt_pct(high)}"
-            " (95 % bounds)."
+            (
+                f"A threshold tau separates close from far only for tau in [{pct(std_window[0])},"
+                f" {pct(std_window[1])}) of f (std law, 95 % bounds; a failure counts as the largest"
+                " error)."
+            )
+            if std_window is not None
+            else (
+                "No threshold separates close from far with 95 % bounds (std law; a failure counts"
+                " as the largest error)."
+            )
         ),
-        "threshold_interval": intervals["std"],
+        "shown_window": std_window,
         "kruppa_minus_quadric_at_max_level": top,
     }
     return Finding(
@@ -208,10 +290,18 @@ def claim_C9(cfg: AuditConfig, context: dict[str, Any]) -> Finding:
         summary,
         {
             "table": table,
-            "threshold_interval": intervals,
+            "thresholds": thresholds,
+            "decisions": counts,
             "method_difference": differences,
             "curves": curve,
             "deciding": deciding,
         },
         raw,
     )
+
+
+def _difference_interval(interval: list[float | None]) -> str:
+    low, high = ("-inf" if interval[0] is None else f"{interval[0]:.4g}",
+                 "inf" if interval[1] is None else f"{interval[1]:.4g}")
+    return f"95 % CI {low} to {high}"
+

@@ -25,6 +25,7 @@ import selfcal as sc
 from selfcal._io import write_json_atomic
 from selfcal._motions import FAMILIES, MOTIONS
 from selfcal.audit._critical_images import IMAGE_FAMILIES, image_curves
+from selfcal.audit._decisions import decision_exact, tally, verdict_from_decisions
 from selfcal.exact import CRITICAL_METHODS, criticality_exact, simulation_from_family_exact
 
 __all__ = ["CRITICAL_SIZES", "critical_data", "critical_finding", "run_critical"]
@@ -215,7 +216,8 @@ def critical_finding(data: dict[str, Any], figures: list[str]) -> dict[str, Any]
         v: sorted(set(_families_where(table, v)) - set(_families_where(table, "quadric_rank3")))
         for v in _KRUPPA_VARIANTS
     }
-    verdict = "confirmed" if all(subset.values()) and all(more.values()) else "refuted"
+    decision = decision_exact(all(subset.values()) and all(more.values()))
+    verdict = verdict_from_decisions([decision])
     always = {m: _families_where(table, m) for m in CRITICAL_METHODS}
     dims = {
         (r["motion"], r["method"]): r["solution_dim"]
@@ -253,6 +255,7 @@ def critical_finding(data: dict[str, Any], figures: list[str]) -> dict[str, Any]
         "verdict": verdict,
         "summary": summary,
         "evidence": {
+            "decisions": tally([decision]),
             "deciding": {
                 "text": (
                     f"Exact ranks: all {len(rank3)} configurations critical for the rank-3 dual"

@@ -2,6 +2,10 @@
 
 "a and d may be any numbers": the quadric's coefficient matrix B(s') is computed in the frame of
 H = [[K^-1, 0], [a^T, d]] for several (a, d), on the same motions, and compared with the paper's.
+A claim of no effect: each (frame, kind) cell of the quadric is decided by the equivalence test
+of :mod:`selfcal.audit._decisions` on the median relative change of cond(B) against the margin
+:data:`~selfcal.audit._remarks.MATERIAL_CHANGE` (shown when its interval lies below the margin,
+refuted when above, a tie otherwise: failing to find a change shows nothing).
 """
 
 from __future__ import annotations
@@ -11,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from selfcal.audit._config import KINDS, PLANES, AuditConfig
+from selfcal.audit._decisions import decision_from_effect, tally, verdict_from_decisions
 from selfcal.audit._finding import Finding, fmt_g, fmt_interval, fmt_pct
 from selfcal.audit._intervals import (
     MEDIAN_RESAMPLES,
@@ -70,17 +75,26 @@ def claim_C10(cfg: AuditConfig, context: dict[str, Any]) -> Finding:
                     }
                 )
     quadric = [c for c in cells if c["method"] == "quadric" and c["meaningful"]]
+    for c in cells:
+        low, high = c["median_relative_change_interval"]
+        c["decision"] = (
+            decision_from_effect(low, high, MATERIAL_CHANGE, "no effect")
+            if c["method"] == "quadric" and c["meaningful"]
+            else None
+        )
     # a material change: the median change's bootstrap interval lies above MATERIAL_CHANGE
-    affected = [c for c in quadric if c["median_relative_change_interval"][0] > MATERIAL_CHANGE]
+    affected = [c for c in quadric if c["decision"] == "refuted"]
     moved = [c for c in quadric if c["share_moves"]]
-    verdict = "ill-posed" if not quadric else ("refuted" if affected else "confirmed")
+    counts = tally(c["decision"] for c in quadric)
+    verdict = verdict_from_decisions(c["decision"] for c in quadric)
     summary = (
         "A does not involve a, d (Kruppa changes: "
         + fmt_g(max(c["median_relative_change"] for c in cells if c["method"] == "kruppa"))
         + "); the quadric condition number changes materially (> "
         + fmt_pct(MATERIAL_CHANGE)
         + f", lower 95 % bootstrap bound of the median) in {len(affected)} of {len(quadric)}"
-        " (frame, kind) cells, and the share of trials with cond(B) > cond(A) moves (disjoint"
+        f" (frame, kind) cells and stays within it (upper bound; equivalence) in"
+        f" {counts['shown']}, and the share of trials with cond(B) > cond(A) moves (disjoint"
         f" Wilson intervals) in {len(moved)}: "
         + "; ".join(
             f"{c['plane']} {c['kind']} {fmt_pct(c['fraction_quadric_larger_paper_plane'])}"
@@ -105,6 +119,12 @@ def claim_C10(cfg: AuditConfig, context: dict[str, Any]) -> Finding:
         "",
         verdict,
         summary,
-        {"planes": PLANES, "cells": cells, "deciding": deciding},
+        {
+            "planes": PLANES,
+            "cells": cells,
+            "margin": MATERIAL_CHANGE,
+            "decisions": counts,
+            "deciding": deciding,
+        },
         raw,
     )

@@ -16,12 +16,13 @@ from numpy.typing import NDArray
 
 from selfcal._random import trial_draws
 from selfcal.audit._config import KINDS, AuditConfig
+from selfcal.audit._decisions import decision_from_subtests, tally, verdict_from_decisions
 from selfcal.audit._finding import Finding, fmt_pct
 from selfcal.audit._intervals import (
     FAMILY_LEVEL,
     bootstrap_z_p_value,
     holm_adjusted,
-    verdict_from_decisions,
+    percentile_bounds,
 )
 from selfcal.audit._sweeps import (
     at_rounding_level,
@@ -47,34 +48,34 @@ def _resolved(
     bootstrap interval excludes 0 (both methods see the same motions and scale errors), and the
     p-values of the differences from their bootstrap standard errors (for Holm's correction)."""
     qa, qb = a[idx], b[idx]
-    lo, hi = (1 - BOOTSTRAP_LEVEL) / 2, 1 - (1 - BOOTSTRAP_LEVEL) / 2
     out: dict[str, Any] = {}
     for name, stat in (
         ("mean", lambda x: x.mean(axis=-1)),
         ("std", lambda x: x.std(axis=-1, ddof=1)),
     ):
         d = stat(qb) - stat(qa)
-        low, high = np.quantile(d, [lo, hi])
+        low, high = percentile_bounds(d, BOOTSTRAP_LEVEL)
         out[name] = 1 if low > 0 else (-1 if high < 0 else 0)
         out[f"p_{name}"] = bootstrap_z_p_value(float(stat(b) - stat(a)), d)
     return out
 
 
+_SIDE_OF_SIGN = {1: "above", -1: "below", 0: "tie"}
+
+
 def _decide(s: dict[str, list[Any]]) -> dict[str, Any]:
-    """A cell's decision: "shown" if every level's mean and spread intervals lie above 0 (an
-    intersection of tests: no correction needed), "refuted" if some level has A significantly
-    larger after Holm's correction across the cell's levels and both statistics, else "tie"."""
+    """A cell's decision by the "every" test (selfcal.audit._decisions): "shown" if every
+    level's mean and spread intervals lie above 0 (an intersection of tests: no correction
+    needed), "refuted" if some level has A significantly larger after Holm's correction across
+    the cell's levels and both statistics, else "tie"."""
     signs = list(s["mean_resolved"]) + list(s["std_resolved"])
     adjusted = holm_adjusted(list(s["p_mean"]) + list(s["p_std"]))
     holm = [g if q < FAMILY_LEVEL else 0 for g, q in zip(signs, adjusted, strict=True)]
     levels = len(s["mean_resolved"])
     mean_h, std_h = np.array(holm[:levels]), np.array(holm[levels:])
-    if all(g > 0 for g in signs):
-        decision = "shown"
-    elif any(g < 0 for g in holm):
-        decision = "refuted"
-    else:
-        decision = "tie"
+    decision = decision_from_subtests(
+        [_SIDE_OF_SIGN[g] for g in signs], [_SIDE_OF_SIGN[g] for g in holm], "above"
+    )
     return {
         "levels_mean_holm_quadric_larger": int(np.sum(mean_h > 0)),
         "levels_mean_holm_kruppa_larger": int(np.sum(mean_h < 0)),
@@ -207,8 +208,8 @@ def _claim_noise(cfg: AuditConfig, cid: str, counts: tuple[int, ...]) -> Finding
         for law, runs in sweep["default_runs"].items():
             confirm[f"{n} images, {law} law"] = runs
     meaningful = [c for c in cells if c["meaningful"]]
-    verdict = verdict_from_decisions([c["decision"] for c in meaningful])
-    tally = {d: sum(c["decision"] == d for c in meaningful) for d in ("shown", "refuted", "tie")}
+    verdict = verdict_from_decisions(c["decision"] for c in meaningful)
+    decided = tally(c["decision"] for c in meaningful)
     default = [c for c in cells if c["setting"]["factor"] == "default" and c["noise_law"] == "std"]
     parts = [
         f"n={c['n_images']} {c['kind']}: mean {c['levels_mean_quadric_larger']}/{c['levels']},"
@@ -223,13 +224,13 @@ def _claim_noise(cfg: AuditConfig, cid: str, counts: tuple[int, ...]) -> Finding
     summary = (
         f"{' and '.join(map(str, counts))} images, noisy scales: 'mean and spread of cond(B) exceed"
         f" those of cond(A) at every level' is shown (every level's paired {fmt_pct(BOOTSTRAP_LEVEL)}"
-        f" bootstrap interval above 0) in {tally['shown']}, refuted (A larger at some level after"
-        f" Holm across the cell's levels) in {tally['refuted']} and a tie in {tally['tie']} of"
+        f" bootstrap interval above 0) in {decided['shown']}, refuted (A larger at some level after"
+        f" Holm across the cell's levels) in {decided['refuted']} and a tie in {decided['tie']} of"
         f" {len(meaningful)} meaningful (setting, noise law, kind) cells (point estimates: holds in"
         f" {sum(c['holds'] for c in meaningful)}); at the paper's setting (std law) B larger in "
         + "; ".join(parts)
     )
-    evidence["decisions"] = tally
+    evidence["decisions"] = decided
 
     def names(decision: str) -> str:
         picked = [c for c in default if c["meaningful"] and c["decision"] == decision]
@@ -241,7 +242,7 @@ def _claim_noise(cfg: AuditConfig, cid: str, counts: tuple[int, ...]) -> Finding
             f" for {names('refuted')} (paired {fmt_pct(BOOTSTRAP_LEVEL)} bootstrap; Holm across"
             " levels)."
         ),
-        "decisions": tally,
+        "decisions": decided,
     }
     title = {
         "C2": "3 images, noisy scales: mean and variance of cond(B) exceed those of cond(A)",

@@ -1,9 +1,11 @@
 """The orderings at exact scale factors: claims C1 (section 4 (1), figure 1) and C3 (section 5 (1)).
 
 "cond(B) > cond(A) in every trial" for 3 images (C1) and for 4 and 5 images (C3), judged per
-(setting, kind) cell over every open choice of the paper, at exact scale factors. Each cell's
-share carries its Wilson interval, its majority (raw and after Holm's correction across the
-claim's cells) and the upper bound on the failure rate its count supports.
+(setting, kind) cell over every open choice of the paper, at exact scale factors. A cell is
+shown when cond(B) > cond(A) in every trial and refuted by a trial with cond(B) < cond(A) (the
+"every" test of :mod:`selfcal.audit._decisions`); the cells make the verdict by the audit's one
+table. Each cell's share also carries its Wilson interval, its majority (raw and after Holm's
+correction across the claim's cells) and the upper bound on the failure rate its count supports.
 """
 
 from __future__ import annotations
@@ -13,7 +15,8 @@ from typing import Any
 import numpy as np
 
 from selfcal.audit._config import KINDS, AuditConfig
-from selfcal.audit._finding import Finding, fmt_interval, fmt_pct
+from selfcal.audit._decisions import decision_every_trial, tally, verdict_from_decisions
+from selfcal.audit._finding import Finding, fmt_interval, fmt_pct, fmt_rate
 from selfcal.audit._intervals import (
     CONFIDENCE,
     failure_upper_bound,
@@ -26,7 +29,6 @@ from selfcal.audit._sweeps import (
     run_point,
     run_points,
     settings_grid,
-    verdict_from_cells,
 )
 
 __all__ = ["claim_C1", "claim_C3", "MAJORITY"]
@@ -51,9 +53,20 @@ def _ordering_sweep(cfg: AuditConfig, experiment: str, n_images: int) -> dict[st
             }
         for kind in KINDS:
             cell = ordering_cell(result, kind)
-            cell.update(setting=setting.to_json(), holds=cell["quadric_larger"] == cell["trials"])
+            cell.update(
+                setting=setting.to_json(),
+                holds=cell["quadric_larger"] == cell["trials"],
+                decision=every_trial_decision(cell),
+            )
             cells.append(cell)
     return {"cells": cells, "raw_default": raw_default, "default_run": default_run}
+
+
+def every_trial_decision(cell: dict[str, Any]) -> str:
+    """A cell of "cond(B) > cond(A) in every trial": shown when it holds in every trial, refuted
+    by a trial with cond(B) < cond(A) (exact orderings: the certified recomputation confirms
+    them), a tie when the only exceptions are equal values."""
+    return decision_every_trial(cell["quadric_larger"], cell["kruppa_larger"], cell["trials"])
 
 
 def _add_intervals(cells: list[dict[str, Any]]) -> dict[str, Any]:
@@ -86,8 +99,8 @@ def _add_intervals(cells: list[dict[str, Any]]) -> dict[str, Any]:
 def _ordering_summary(
     cells: list[dict[str, Any]], n_text: str, tallies: dict[str, Any]
 ) -> tuple[str, str, dict[str, Any]]:
-    verdict = verdict_from_cells(cells)
     meaningful = [c for c in cells if c["meaningful"]]
+    verdict = verdict_from_decisions(c["decision"] for c in meaningful)
     held = [c for c in meaningful if c["holds"]]
     default = [c for c in cells if c["setting"]["factor"] == "default"]
     several = len({c["n_images"] for c in cells}) > 1
@@ -109,7 +122,7 @@ def _ordering_summary(
         f"{n_text}, exact scales: 'cond(B) > cond(A) in every trial' holds in {len(held)} of"
         f" {len(meaningful)} meaningful (setting, kind) cells"
         + (
-            f" (each supports a failure rate below {fmt_pct(bound)} at {fmt_pct(CONFIDENCE)},"
+            f" (each supports a failure rate below {fmt_rate(bound)} at {fmt_pct(CONFIDENCE)},"
             " no less)"
             if bound is not None
             else ""
@@ -155,6 +168,7 @@ def _claim_ordering(cfg: AuditConfig, cid: str, counts: tuple[int, ...]) -> Find
     verdict, summary, deciding = _ordering_summary(all_cells, n_text, tallies)
     evidence["rounding_floor_cond"] = ROUNDING_FLOOR_COND
     evidence["majorities"] = tallies
+    evidence["decisions"] = tally(c["decision"] for c in all_cells if c["meaningful"])
     evidence["deciding"] = deciding
     title = {
         "C1": "3 images, exact scales: cond(B) > cond(A) in every trial",

@@ -3,6 +3,11 @@
 C5: from 3 to 6 images both condition numbers fall, most from 3 to 4. C6 (remark 1): the size of
 the translation affects the quadric condition number, not the Kruppa one. C7 (remark 2): both
 depend on the rotation angle. C8 (remark 3): row normalisation lowers the condition number.
+
+Every cell is decided by a test of :mod:`selfcal.audit._decisions` and the cells make the
+verdict by its one table. "No effect" (C6's Kruppa half) is shown only by an equivalence test
+against :data:`MATERIAL_CHANGE`; "depends on the angle" (C7) is measured between the sweep's end
+points, fixed before the data are seen, against the factor :data:`DEPENDENCE_FACTOR`.
 """
 
 from __future__ import annotations
@@ -14,7 +19,14 @@ from scipy import stats
 
 from selfcal._validation import EPS
 from selfcal.audit._config import KINDS, AuditConfig
-from selfcal.audit._finding import Finding, fmt_g, fmt_interval, fmt_pct
+from selfcal.audit._decisions import (
+    decision_every_trial,
+    decision_from_effect,
+    decision_from_subtests,
+    tally,
+    verdict_from_decisions,
+)
+from selfcal.audit._finding import Finding, fmt_g, fmt_interval, fmt_pct, fmt_rate
 from selfcal.audit._intervals import (
     CONFIDENCE,
     FAMILY_LEVEL,
@@ -23,14 +35,13 @@ from selfcal.audit._intervals import (
     bootstrap_interval,
     failure_upper_bound,
     holm_adjusted,
-    verdict_from_decisions,
+    percentile_bounds,
 )
 from selfcal.audit._sweeps import (
     Setting,
     at_rounding_level,
     run_point,
     run_points,
-    verdict_from_cells,
 )
 
 __all__ = [
@@ -46,12 +57,15 @@ __all__ = [
 
 
 #: A relative change of a condition number above 50 % is called an effect ("affects the
-#: condition number"); the measured changes are either at rounding level or far above this.
+#: condition number"), one below it none (the margin of the equivalence test); the measured
+#: changes are either at rounding level or far above this.
 MATERIAL_CHANGE = 0.5
 
-#: "Depends on the angle": the medians over angle bins differ by at least this factor ...
+#: "Depends on the angle": the medians at the sweep's end points differ by more than this
+#: factor (the margin of the effect test on the log ratio) ...
 DEPENDENCE_FACTOR = 2.0
-#: ... and a Kruskal-Wallis test rejects equal distributions at this level.
+#: ... beside the omnibus Kruskal-Wallis test over every angle, reported at this level (Holm
+#: across the cells).
 DEPENDENCE_P = 1e-3
 
 #: Invariance under a change that leaves the row-normalised matrix mathematically the same: the
@@ -65,9 +79,10 @@ def _fall_intervals(values: list[Any], idx: Any) -> dict[str, Any]:
     """Paired bootstrap intervals of the falls med(n) / med(n+1) and of the first fall over
     each later one; the motions of image k are the same for every n, so trials pair.
 
-    "shown": every interval (level :data:`CONFIDENCE`) on the claim's side (an intersection of
-    tests, no correction); "refuted": some interval on the other side at the Bonferroni level
-    across the cell's comparisons; "tie" otherwise.
+    The "every" test of :mod:`selfcal.audit._decisions`: "shown" when every interval (level
+    :data:`CONFIDENCE`) lies on the claim's side (an intersection of tests, no correction);
+    "refuted" when some interval lies on the other side at the Bonferroni level across the
+    cell's comparisons; "tie" otherwise. A comparison with an undefined resample is a tie.
     """
     with np.errstate(all="ignore"):
         log_med = np.stack([np.log(np.median(np.asarray(v)[idx], axis=1)) for v in values])
@@ -75,20 +90,17 @@ def _fall_intervals(values: list[Any], idx: Any) -> dict[str, Any]:
         firsts = falls[0] - falls[1:]  # > 0: the first fall is the biggest
     comparisons = np.concatenate([falls, firsts])
     m = comparisons.shape[0]
+    finite = np.all(np.isfinite(comparisons), axis=1)
+    raw = np.array([percentile_bounds(row, CONFIDENCE) for row in comparisons])
+    strict = np.array([percentile_bounds(row, 1 - FAMILY_LEVEL / m) for row in comparisons])
 
-    def bounds(level: float) -> Any:
-        q = (1 - level) / 2
-        return np.nanquantile(comparisons, [q, 1 - q], axis=1).T
+    def sides(bounds: Any) -> list[str]:
+        return [
+            "tie" if not ok else ("above" if lo > 0 else ("below" if hi < 0 else "tie"))
+            for (lo, hi), ok in zip(bounds, finite, strict=True)
+        ]
 
-    raw = bounds(CONFIDENCE)
-    strict = bounds(1 - FAMILY_LEVEL / m)
-    finite = bool(np.all(np.isfinite(comparisons)))
-    if finite and np.all(raw[:, 0] > 0):
-        decision = "shown"
-    elif finite and np.any(strict[:, 1] < 0):
-        decision = "refuted"
-    else:
-        decision = "tie"
+    decision = decision_from_subtests(sides(raw), sides(strict), "above")
     steps = falls.shape[0]
     return {
         "fall_ratio_interval": np.exp(raw[:steps]).tolist(),
@@ -150,7 +162,7 @@ def claim_C5(cfg: AuditConfig, context: dict[str, Any]) -> Finding:
                         **{f"n{n}": results[n][f"{method}_{kind}"] for n in cfg.image_counts},
                     }
     meaningful = [c for c in cells if c["meaningful"]]
-    verdict = verdict_from_decisions([c["decision"] for c in meaningful])
+    verdict = verdict_from_decisions(c["decision"] for c in meaningful)
     default = [c for c in cells if c["setting"]["factor"] == "default" and c["meaningful"]]
     parts = [
         f"{c['method']} {c['kind']}: medians "
@@ -164,12 +176,12 @@ def claim_C5(cfg: AuditConfig, context: dict[str, Any]) -> Finding:
         + f": {c['decision']})"
         for c in default
     ]
-    tally = {d: sum(c["decision"] == d for c in meaningful) for d in ("shown", "refuted", "tie")}
+    decided = tally(c["decision"] for c in meaningful)
     summary = (
         f"monotone fall with the biggest step 3->4 and a flattening tail is shown (every"
         f" {fmt_pct(CONFIDENCE)} paired bootstrap interval of the median ratios on the claim's"
-        f" side) in {tally['shown']}, refuted (an interval on the other side at the cell's"
-        f" Bonferroni level) in {tally['refuted']} and a tie in {tally['tie']} of"
+        f" side) in {decided['shown']}, refuted (an interval on the other side at the cell's"
+        f" Bonferroni level) in {decided['refuted']} and a tie in {decided['tie']} of"
         f" {len(meaningful)} meaningful cells (point estimates: holds in"
         f" {sum(c['holds'] for c in meaningful)}); at the paper's setting " + "; ".join(parts)
     )
@@ -180,7 +192,7 @@ def claim_C5(cfg: AuditConfig, context: dict[str, Any]) -> Finding:
             f" meaningful (method, kind) cells show the fall with intervals;"
             f" {sum(c['decision'] == 'refuted' for c in default)} refute it."
         ),
-        "decisions": tally,
+        "decisions": decided,
         "example": {k: first[k] for k in ("method", "kind", "fall_ratio", "fall_ratio_interval")}
         if first
         else None,
@@ -191,7 +203,7 @@ def claim_C5(cfg: AuditConfig, context: dict[str, Any]) -> Finding:
         "",
         verdict,
         summary,
-        {"cells": cells, "decisions": tally, "deciding": deciding},
+        {"cells": cells, "decisions": decided, "deciding": deciding},
         raw,
     )
 
@@ -235,33 +247,35 @@ def claim_C6(cfg: AuditConfig, context: dict[str, Any]) -> Finding:
     meaningful = [c for c in cells if c["meaningful"]]
     kruppa = [c for c in meaningful if c["method"] == "kruppa"]
     quadric = [c for c in meaningful if c["method"] == "quadric"]
-    kruppa_invariant = all(c["trials_invariant"] == c["trials"] for c in kruppa)
-    # "affects": the median change's interval lies above the material change
-    quadric_affected = all(
-        c["median_max_relative_change_interval"][0] > MATERIAL_CHANGE for c in quadric
-    )
-    if not meaningful:
-        verdict = "ill-posed"
-    elif kruppa_invariant and quadric_affected:
-        verdict = "confirmed"
-    elif not kruppa_invariant and not quadric_affected:
-        verdict = "refuted"
-    else:
-        verdict = "conditional"
+    # Kruppa: "no effect" (the median change's interval below the margin, TOST); the quadric:
+    # "effect" (its interval above the margin); each against MATERIAL_CHANGE
+    for c in cells:
+        low, high = c["median_max_relative_change_interval"]
+        c["claim"] = "no effect" if c["method"] == "kruppa" else "effect"
+        c["decision"] = (
+            decision_from_effect(low, high, MATERIAL_CHANGE, c["claim"]) if c["meaningful"] else None
+        )
+    counts = tally(c["decision"] for c in meaningful)
+    verdict = verdict_from_decisions(c["decision"] for c in meaningful)
     summary = (
         f"translation scale {fmt_g(scales[0])} to {fmt_g(scales[-1])}: Kruppa "
         + ", ".join(
             f"{c['kind']} invariant in {c['trials_invariant']}/{c['trials']} trials"
-            f" (failure rate < {fmt_pct(c['failure_upper_bound'])} at {fmt_pct(CONFIDENCE)};"
-            f" max change {fmt_g(c['max_relative_change'])})"
+            f" (failure rate < {fmt_rate(c['failure_upper_bound'])} at {fmt_pct(CONFIDENCE)};"
+            f" max change {fmt_g(c['max_relative_change'])}; median change 95 % CI"
+            f" {fmt_g(c['median_max_relative_change_interval'][0])} to"
+            f" {fmt_g(c['median_max_relative_change_interval'][1])} against the margin"
+            f" {fmt_pct(MATERIAL_CHANGE)}: {c['decision']})"
             for c in kruppa
         )
         + "; quadric "
         + ", ".join(
             f"{c['kind']} median max change x{fmt_g(1 + c['median_max_relative_change'])}"
-            f" ({fmt_interval([1 + v for v in c['median_max_relative_change_interval']])})"
+            f" ({fmt_interval([1 + v for v in c['median_max_relative_change_interval']])}"
+            f" against x{fmt_g(1 + MATERIAL_CHANGE)}: {c['decision']})"
             for c in quadric
         )
+        + f"; equivalence (no effect) and effect both against the margin {fmt_pct(MATERIAL_CHANGE)}"
     )
     return Finding(
         "C6",
@@ -273,12 +287,14 @@ def claim_C6(cfg: AuditConfig, context: dict[str, Any]) -> Finding:
             "scales": scales,
             "cells": cells,
             "invariance_factor": INVARIANCE_FACTOR,
+            "margin": MATERIAL_CHANGE,
+            "decisions": counts,
             "deciding": {
                 "text": (
                     "Kruppa invariant in "
                     + ", ".join(
                         f"{c['trials_invariant']}/{c['trials']} ({c['kind']}, failure rate <"
-                        f" {fmt_pct(c['failure_upper_bound'])})"
+                        f" {fmt_rate(c['failure_upper_bound'])})"
                         for c in kruppa
                     )
                     + " trials; quadric median change at least x"
@@ -298,10 +314,16 @@ def claim_C6(cfg: AuditConfig, context: dict[str, Any]) -> Finding:
 
 # --------------------------------------------------------------------------- rotation angle
 def claim_C7(cfg: AuditConfig, context: dict[str, Any]) -> Finding:
+    """Dependence on the rotation angle, per (method, kind): the paired ratio of the medians at
+    the sweep's end points (its first and last angle at which the kind is not at rounding
+    level: a rule fixed before the data, not the angles of the largest and smallest median),
+    decided against the factor :data:`DEPENDENCE_FACTOR` by the effect test; the omnibus
+    Kruskal-Wallis test over every such angle (Holm across the cells) is reported beside it."""
     angles = list(cfg.angle_grid_deg)
     points = [run_point(cfg, "C7", None, angle_range=(np.radians(a), np.radians(a))) for a in angles]
     results = dict(zip(angles, run_points(points), strict=True))
     idx = bootstrap_indices(cfg.seed, "C7-bootstrap", cfg.trials, MEDIAN_RESAMPLES)
+    margin = float(np.log(DEPENDENCE_FACTOR))
     cells = []
     raw: dict[str, dict[str, Any]] = {"C7_vs_angle": {"angle_deg": angles}}
     for method in ("kruppa", "quadric"):
@@ -313,58 +335,59 @@ def claim_C7(cfg: AuditConfig, context: dict[str, Any]) -> Finding:
             # an angle at which most trials are at rounding level is a degenerate motion
             # (rank loss), reported as such and left out of the dependence test
             ok = [at_rounding_level(g) < 0.5 for g in groups]
-            kept = [g for g, keep in zip(groups, ok, strict=True) if keep]
-            p = float(stats.kruskal(*kept).pvalue) if len(kept) >= 2 else 1.0
-            kept_med = med[np.array(ok)]
-            factor = float(kept_med.max() / kept_med.min()) if len(kept) >= 2 else 1.0
-            factor_interval = [1.0, 1.0]
+            kept = [a for a, keep in zip(angles, ok, strict=True) if keep]
+            cell: dict[str, Any] = {
+                "method": method,
+                "kind": kind,
+                "median": med.tolist(),
+                "degenerate_angles_deg": [a for a, keep in zip(angles, ok, strict=True) if not keep],
+                "meaningful": len(kept) >= 2,
+                "end_points_deg": None,
+                "end_point_ratio": None,
+                "end_point_ratio_interval": None,
+                "kruskal_p": 1.0,
+                "decision": None,
+            }
             if len(kept) >= 2:
-                # the angles of the largest and smallest median, their ratio resampled over
-                # the paired trials (every angle sees the same axes and translations)
-                hi_g = kept[int(np.argmax(kept_med))]
-                lo_g = kept[int(np.argmin(kept_med))]
+                first, last = results[kept[0]][f"{method}_{kind}"], results[kept[-1]][f"{method}_{kind}"]
+                # paired over the trials: every angle sees the same axes and translations
                 with np.errstate(all="ignore"):
-                    ratios = np.median(hi_g[idx], axis=1) / np.median(lo_g[idx], axis=1)
-                q = (1 - CONFIDENCE) / 2
-                factor_interval = np.quantile(ratios, [q, 1 - q]).tolist()
-            cells.append(
-                {
-                    "method": method,
-                    "kind": kind,
-                    "median": med.tolist(),
-                    "degenerate_angles_deg": [
-                        a for a, keep in zip(angles, ok, strict=True) if not keep
-                    ],
-                    "max_over_min_median": factor,
-                    "kruskal_p": p,
-                    "holds": factor >= DEPENDENCE_FACTOR and p < DEPENDENCE_P,
-                    "max_over_min_median_interval": factor_interval,
-                    "meaningful": len(kept) >= 2,
-                }
-            )
+                    logs = np.log(np.median(last[idx], axis=1) / np.median(first[idx], axis=1))
+                lo, hi = percentile_bounds(logs, CONFIDENCE)
+                estimate = float(np.log(np.median(last) / np.median(first)))
+                cell.update(
+                    end_points_deg=[kept[0], kept[-1]],
+                    end_point_ratio=float(np.exp(estimate)),
+                    end_point_ratio_interval=[float(np.exp(lo)), float(np.exp(hi))],
+                    kruskal_p=float(stats.kruskal(*[results[a][f"{method}_{kind}"] for a in kept]).pvalue),
+                    decision=decision_from_effect(lo, hi, margin, "effect"),
+                )
+            cells.append(cell)
             raw["C7_vs_angle"][f"{method}_{kind}_median"] = med.tolist()
             raw["C7_vs_angle"][f"{method}_{kind}_q1"] = q1
             raw["C7_vs_angle"][f"{method}_{kind}_q3"] = q3
     meaningful = [c for c in cells if c["meaningful"]]
-    # Holm across the meaningful cells at the family level DEPENDENCE_P; "shown" needs the
-    # factor's interval above DEPENDENCE_FACTOR too, "refuted" its interval below it
     adjusted = holm_adjusted([c["kruskal_p"] for c in meaningful])
     for c, q in zip(meaningful, adjusted, strict=True):
-        lo, hi = c["max_over_min_median_interval"]
         c["kruskal_p_holm"] = q
-        c["decision"] = (
-            "shown"
-            if lo >= DEPENDENCE_FACTOR and q < DEPENDENCE_P
-            else ("refuted" if hi < DEPENDENCE_FACTOR else "tie")
+    verdict = verdict_from_decisions(c["decision"] for c in meaningful)
+    counts = tally(c["decision"] for c in meaningful)
+
+    def ratio(c: dict[str, Any]) -> str:
+        lo, hi = c["end_point_ratio_interval"]
+        a, b = c["end_points_deg"]
+        return f"x{fmt_g(c['end_point_ratio'])} [{fmt_g(lo)}, {fmt_g(hi)}] from {fmt_g(a)} to {fmt_g(b)} deg"
+
+    summary = (
+        f"angle {fmt_g(angles[0])} to {fmt_g(angles[-1])} deg, median at the sweep's last angle over"
+        f" its first (fixed before the data; paired {fmt_pct(CONFIDENCE)} bootstrap), an effect"
+        f" when beyond x{fmt_g(DEPENDENCE_FACTOR)} either way, none when within: "
+        + "; ".join(
+            f"{c['method']} {c['kind']} {ratio(c)} ({c['decision']}; Kruskal-Wallis over every"
+            f" angle p = {c['kruskal_p']:.2g}, Holm {c['kruskal_p_holm']:.2g})"
+            + (f", rank loss at {c['degenerate_angles_deg']} deg" if c["degenerate_angles_deg"] else "")
+            for c in meaningful
         )
-    verdict = verdict_from_decisions([c["decision"] for c in meaningful])
-    summary = f"angle {fmt_g(angles[0])} to {fmt_g(angles[-1])} deg: " + "; ".join(
-        f"{c['method']} {c['kind']} medians vary x{fmt_g(c['max_over_min_median'])}"
-        f" (95 % CI x{fmt_g(c['max_over_min_median_interval'][0])} to"
-        f" x{fmt_g(c['max_over_min_median_interval'][1])}; Kruskal-Wallis p = {c['kruskal_p']:.2g},"
-        f" Holm {c['kruskal_p_holm']:.2g}: {c['decision']})"
-        + (f", rank loss at {c['degenerate_angles_deg']} deg" if c["degenerate_angles_deg"] else "")
-        for c in meaningful
     )
     return Finding(
         "C7",
@@ -377,14 +400,15 @@ def claim_C7(cfg: AuditConfig, context: dict[str, Any]) -> Finding:
             "cells": cells,
             "dependence_factor": DEPENDENCE_FACTOR,
             "dependence_p": DEPENDENCE_P,
+            "decisions": counts,
             "deciding": {
                 "text": "; ".join(
-                    f"{c['method']} {c['kind']} x{fmt_g(c['max_over_min_median'])}"
-                    f" [{fmt_g(c['max_over_min_median_interval'][0])},"
-                    f" {fmt_g(c['max_over_min_median_interval'][1])}]: {c['decision']}"
+                    f"{c['method']} {c['kind']} x{fmt_g(c['end_point_ratio'])}"
+                    f" [{fmt_g(c['end_point_ratio_interval'][0])},"
+                    f" {fmt_g(c['end_point_ratio_interval'][1])}]: {c['decision']}"
                     for c in meaningful
                 )
-                + f" (threshold x{fmt_g(DEPENDENCE_FACTOR)}).",
+                + f" (end points; margin x{fmt_g(DEPENDENCE_FACTOR)}).",
             },
         },
         raw,
@@ -421,17 +445,18 @@ def claim_C8(cfg: AuditConfig, context: dict[str, Any]) -> Finding:
                         ),
                         "median_ratio_normalised_over_raw": float(np.median(a / b)),
                         "holds": lower == a.size,
+                        "decision": decision_every_trial(lower, int(np.sum(a > b)), int(a.size)),
                         "meaningful": max(at_rounding_level(a), at_rounding_level(b)) < 0.5,
                     }
                 )
                 raw.setdefault(f"C8_noise{noise:g}", {"trial": np.arange(cfg.trials)})
                 raw[f"C8_noise{noise:g}"][f"{method}_{kind}_normalised"] = a
                 raw[f"C8_noise{noise:g}"][f"{method}_{kind}_raw"] = b
-    verdict = verdict_from_cells(cells)
     meaningful = [c for c in cells if c["meaningful"]]
+    verdict = verdict_from_decisions(c["decision"] for c in meaningful)
     summary = "row normalisation lowers cond in " + "; ".join(
         f"{c['method']} {c['kind']} (noise {c['scale_noise']:g}): {c['trials_lower']}/{c['trials']}"
-        f" trials (failure rate < {fmt_pct(c['failure_upper_bound'])}), median ratio {fmt_g(c['median_ratio_normalised_over_raw'])}"
+        f" trials (failure rate < {fmt_rate(c['failure_upper_bound'])}), median ratio {fmt_g(c['median_ratio_normalised_over_raw'])}"
         for c in meaningful
     )
     return Finding(
@@ -442,12 +467,14 @@ def claim_C8(cfg: AuditConfig, context: dict[str, Any]) -> Finding:
         summary,
         {
             "cells": cells,
+            "decisions": tally(c["decision"] for c in meaningful),
             "deciding": {
                 "text": (
                     f"Normalised rows give the lower condition number in"
                     f" {sum(c['trials_lower'] for c in meaningful)} of"
-                    f" {sum(c['trials'] for c in meaningful)} (cell, trial) pairs; each 100/100 cell"
-                    f" bounds the failure rate below {fmt_pct(failure_upper_bound(0, cfg.trials))}."
+                    f" {sum(c['trials'] for c in meaningful)} (cell, trial) pairs; each"
+                    f" {cfg.trials}/{cfg.trials} cell bounds the failure rate below"
+                    f" {fmt_rate(failure_upper_bound(0, cfg.trials))}."
                 ),
             },
         },

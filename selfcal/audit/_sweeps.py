@@ -30,7 +30,6 @@ __all__ = [
     "run_points",
     "ordering_cell",
     "at_rounding_level",
-    "verdict_from_cells",
     "execution",
     "local_workers",
 ]
@@ -193,6 +192,7 @@ def ordering_cell(result: dict[str, Any], kind: str) -> dict[str, Any]:
         "kind": kind,
         "trials": trials,
         "quadric_larger": larger,
+        "kruppa_larger": int(np.sum(b < a)),
         "fraction_quadric_larger": larger / trials,
         "median_kruppa": float(np.median(a)),
         "median_quadric": float(np.median(b)),
@@ -202,16 +202,3 @@ def ordering_cell(result: dict[str, Any], kind: str) -> dict[str, Any]:
         # a kind whose sigma_min is rounding noise in most trials measures nothing
         "meaningful": bool(max(noise_a, noise_b) < 0.5),
     }
-
-
-def verdict_from_cells(cells: list[dict[str, Any]]) -> str:
-    """confirmed / refuted / conditional over the meaningful cells; ill-posed if none is."""
-    meaningful = [c for c in cells if c["meaningful"]]
-    if not meaningful:
-        return "ill-posed"
-    holds = [bool(c["holds"]) for c in meaningful]
-    if all(holds):
-        return "confirmed"
-    if not any(holds):
-        return "refuted"
-    return "conditional"

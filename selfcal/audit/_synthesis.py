@@ -1,8 +1,9 @@
 """The paper's conclusion: claim C14 (abstract, section 6).
 
 "The absolute-conic (Kruppa) method is more robust than the absolute-quadric one": judged from
-the findings C1-C4 and C9 already measured, and from whether the lower condition number survives
-changes of gauge that leave the geometry fixed.
+the findings C1 and C9 already measured by the audit's one table (:mod:`selfcal.audit._decisions`),
+and from whether the lower condition number survives changes of gauge that leave the geometry
+fixed (if it does not, the question is ill-posed).
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from selfcal.audit._config import KINDS, AuditConfig
+from selfcal.audit._decisions import decision_from_side, tally, verdict_from_decisions
 from selfcal.audit._finding import Finding, fmt_interval, fmt_pct
 from selfcal.audit._intervals import (
     CONFIDENCE,
@@ -76,7 +78,22 @@ def _cell_text(c: dict[str, Any]) -> str:
 
 
 # ------------------------------------------------------------------------------ conclusion
+_NAME = {"kruppa": "Kruppa", "quadric": "the quadric"}
+_CALIBRATION_DECISION = {"kruppa": "shown", "quadric": "refuted", "tie": "tie"}
+
+
+def _difference_text(d: dict[str, Any]) -> str:
+    low, high = d["interval"]
+    value = "undefined" if d["kruppa_minus_quadric"] is None else format(d["kruppa_minus_quadric"], "+.3f")
+    bounds = f"{'-inf' if low is None else format(low, '.4g')} to {'inf' if high is None else format(high, '.4g')}"
+    return f"{value} f (95 % CI {bounds})"
+
+
 def claim_C14(cfg: AuditConfig, context: dict[str, Any]) -> Finding:
+    """The conclusion by the audit's one table: per kind, every gauge-equivalent exact-scale cell
+    of C1 (Kruppa's cond lower in most trials: shown; the quadric's: refuted; Wilson), and the
+    linear calibration at the top noise level of C9 (the paired median error difference). Cells
+    that differ by the gauge alone and decide a kind both ways make the question ill-posed."""
     findings: dict[str, Finding] = context["findings"]
     # Per kind, who has the lower condition number at exact scales, 3 images, across the
     # gauge-equivalent settings (translation unit, frame): same geometry, so an intrinsic
@@ -84,20 +101,25 @@ def claim_C14(cfg: AuditConfig, context: dict[str, Any]) -> Finding:
     cells = findings["C1"].evidence["per_image_count"][str(cfg.images)] if "C1" in findings else []
     gauge = [c for c in cells if c["meaningful"] and c["setting"]["factor"] in GAUGE_FACTORS]
     by_kind: dict[str, dict[str, Any]] = {}
+    decisions: list[str] = []
     for kind in KINDS:
         kc = [c for c in gauge if c["kind"] == kind]
         if not kc:
             continue
         comparison = gauge_comparison([(c["quadric_larger"], c["trials"]) for c in kc])
+        kind_decisions = [decision_from_side(side, "above") for side in comparison["sides"]]
+        decisions += kind_decisions
         paper = next(c for c in kc if c["setting"]["factor"] == "default")
         by_kind[kind] = {
             **comparison,
             "cells": len(kc),
+            "decisions": tally(kind_decisions),
             "paper": share_record(paper["quadric_larger"], paper["trials"]),
             "smallest_cell": _cell_text(kc[comparison["smallest"]]),
             "largest_cell": _cell_text(kc[comparison["largest"]]),
             "paper_cell": _cell_text(paper),
         }
+    gauge_counts = tally(decisions)
     calib = findings["C9"].evidence if "C9" in findings else {}
     top = max(cfg.calibration_levels)
     at10 = {
@@ -105,24 +127,14 @@ def claim_C14(cfg: AuditConfig, context: dict[str, Any]) -> Finding:
         for r in calib.get("table", [])
         if r["noise_law"] == "std" and r["level"] == top
     }
-    difference = next((d for d in calib.get("method_difference", []) if d["level"] == top), None)
+    calibration = [d for d in calib.get("method_difference", []) if d["level"] == top]
+    decisions += [_CALIBRATION_DECISION[d["lower"]] for d in calibration]
+    difference = next((d for d in calibration if d["noise_law"] == "std"), None)
     verdicts = {cid: findings[cid].verdict for cid in ("C1", "C2", "C3", "C4") if cid in findings}
     hands = sorted(k for k, v in by_kind.items() if v["changes_hands"])
     moves = sorted(k for k, v in by_kind.items() if v["share_moves"])
-    lowers = {v["lower"] for v in by_kind.values()}
-    calibration_lower = difference["lower"] if difference else "tie"
-    if not by_kind:
-        verdict = "inconclusive"
-    elif hands:
-        verdict = "ill-posed"
-    elif lowers == {"kruppa"} and not moves and calibration_lower != "quadric":
-        verdict = "confirmed"
-    elif lowers == {"quadric"} and calibration_lower != "kruppa":
-        verdict = "refuted"
-    else:
-        verdict = "conditional"
-    # the one sentence that carries the verdict
-    name = {"kruppa": "Kruppa", "quadric": "the quadric"}
+    counts = tally(decisions)
+    verdict = verdict_from_decisions(decisions, split_by_gauge=bool(hands)) if by_kind else "inconclusive"
     if hands:
         k = hands[0]
         reason = (
@@ -130,86 +142,67 @@ def claim_C14(cfg: AuditConfig, context: dict[str, Any]) -> Finding:
             f" kind: {by_kind[k]['smallest_cell']} against {by_kind[k]['largest_cell']}"
         )
     elif by_kind:
-        decided = sorted(lowers - {"tie"})
-        ties = [k for k, v in by_kind.items() if v["paper"]["side"] == "tie"]
-        wins = [k for k, v in by_kind.items() if v["paper"]["side"] != "tie"]
-        parts = []
-        for k in wins[:1]:
-            parts.append(
-                f"{name[_LOWER[by_kind[k]['paper']['side']]]}'s condition number is lower for"
-                f" the {k} kind ({by_kind[k]['paper_cell']})"
-            )
-        for k in ties[:1]:
-            parts.append(
-                f"the {k} kind is a tie ({by_kind[k]['paper_cell']})"
-                + (
-                    f" whose share moves to {by_kind[k]['largest_cell']} with the gauge alone"
-                    if by_kind[k]["share_moves"]
-                    else ""
-                )
-            )
-        other = {"kruppa": "the quadric", "quadric": "Kruppa"}
         reason = (
-            f"no change of gauge hands the lower condition number to {other[decided[0]]}"
-            f" (no gauge cell's interval lies {'below' if decided[0] == 'kruppa' else 'above'}"
-            " 1/2): "
-            if len(decided) == 1
-            else "no gauge cell decides either way: "
-        ) + ", but ".join(parts)
+            f"over the gauge-equivalent exact-scale cells Kruppa's condition number is lower in"
+            f" {gauge_counts['shown']}, the quadric's in {gauge_counts['refuted']} and neither in"
+            f" {gauge_counts['tie']} of {sum(gauge_counts.values())} (per kind: "
+            + "; ".join(
+                f"{k} {v['decisions']['shown']}/{v['decisions']['refuted']}/{v['decisions']['tie']},"
+                f" paper's setting {v['paper_cell']}"
+                + (f", share moving to {v['largest_cell']}" if v["share_moves"] else "")
+                for k, v in by_kind.items()
+            )
+            + ")"
+        )
     else:
         reason = "no meaningful exact-scale cell to compare"
     if difference:
         reason += (
             f"; the linear calibration at {fmt_pct(top)} scale noise"
             + (
-                f" favours {name[difference['lower']]}"
+                f" favours {_NAME[difference['lower']]}"
                 if difference["lower"] != "tie"
                 else " is a tie"
             )
-            + f": median worst error {fmt_pct(at10['kruppa']['median_worst_relative'])} (Kruppa)"
-            f" against {fmt_pct(at10['quadric']['median_worst_relative'])} (quadric), difference"
-            f" {'undefined' if difference['kruppa_minus_quadric'] is None else format(difference['kruppa_minus_quadric'], '+.3f')}"
-            f" f ({fmt_interval(difference['interval'], 4)})"
+            + ": median worst error "
+            + " against ".join(
+                f"{'no K' if at10[m]['median_worst_relative'] is None else fmt_pct(at10[m]['median_worst_relative'])}"
+                f" ({_NAME[m]})"
+                for m in ("kruppa", "quadric")
+                if m in at10
+            )
+            + f", difference {_difference_text(difference)} (a failure counts as the largest error)"
         )
     summary = (
         f"C1-C4: {', '.join(f'{k} {v}' for k, v in verdicts.items())}; "
         + reason
-        + f" (Wilson {fmt_pct(CONFIDENCE)} intervals for shares, a paired bootstrap for the"
-        " median difference; ties are ties)"
+        + f"; cells shown (Kruppa better) {counts['shown']}, refuted {counts['refuted']}, tie"
+        f" {counts['tie']} (Wilson {fmt_pct(CONFIDENCE)} intervals for shares, a paired bootstrap"
+        " for the median difference; ties are ties)"
     )
-    tied = [k for k, v in by_kind.items() if v["paper"]["side"] == "tie"]
-    candidates = hands or tied or moves or list(by_kind)
-    deciding_kind = candidates[0] if candidates else None
-    deciding: dict[str, Any] = {"text": "no meaningful cell", "kind": deciding_kind}
-    if deciding_kind is not None:
-        v = by_kind[deciding_kind]
-        paper_k, paper_n = v["paper"]["count"], v["paper"]["trials"]
-        # the gauge cell farthest from the paper's share: where the gauge alone moves it to
-        kc = [c for c in gauge if c["kind"] == deciding_kind]
-        extremes = [kc[v["smallest"]], kc[v["largest"]]]
-        paper_share = v["paper"]["share"]
-        far_cell = max(extremes, key=lambda c: abs(c["quadric_larger"] / c["trials"] - paper_share))
-        far = _cell_text(far_cell)
-        if v["changes_hands"]:
-            text = (
-                f"{deciding_kind.capitalize()} kind: the lower condition number changes hands under"
-                f" the gauge, {v['smallest_cell']} against {v['largest_cell']}."
-            )
-        else:
-            sided = "the quadric" if v["lower"] == "kruppa" else "Kruppa"
-            text = (
-                f"No gauge cell favours {sided}; {deciding_kind}: a tie at the paper's setting,"
-                f" {paper_k}/{paper_n} ({fmt_interval(v['paper']['interval'])}), but {far}."
-                if v["paper"]["side"] == "tie" and v["share_moves"]
-                else f"{deciding_kind.capitalize()} kind: {v['paper_cell']}, stable under the gauge."
-            )
-        deciding = {
-            "text": text,
-            "kind": deciding_kind,
-            "paper": v["paper"],
-            "changes_hands": v["changes_hands"],
-            "share_moves": v["share_moves"],
-        }
+    if hands:
+        k = hands[0]
+        text = (
+            f"{k.capitalize()} kind: the lower condition number changes hands under the gauge,"
+            f" {by_kind[k]['smallest_cell']} against {by_kind[k]['largest_cell']}."
+        )
+    else:
+        calib_text = (
+            f"; linear calibration at {fmt_pct(top)}: "
+            + ("a tie" if difference["lower"] == "tie" else f"{_NAME[difference['lower']]} errs less")
+            if difference
+            else ""
+        )
+        text = (
+            f"Kruppa's cond lower in {gauge_counts['shown']} gauge cells, the quadric's in"
+            f" {gauge_counts['refuted']}, neither in {gauge_counts['tie']}{calib_text}."
+        )
+    deciding: dict[str, Any] = {
+        "text": text,
+        "kind": hands[0] if hands else None,
+        "decisions": counts,
+        "changes_hands": bool(hands),
+    }
     return Finding(
         "C14",
         "Kruppa is more robust than the absolute dual quadric",
@@ -220,6 +213,8 @@ def claim_C14(cfg: AuditConfig, context: dict[str, Any]) -> Finding:
             "gauge_comparison_by_kind": by_kind,
             "changing_hands_kinds": hands,
             "gauge_dependent_kinds": moves,
+            "split_by_gauge": bool(hands),
+            "decisions": counts,
             "claim_verdicts": verdicts,
             "calibration_at_max_level": at10,
             "calibration_difference_at_max_level": difference,
