@@ -219,10 +219,10 @@ def invariance_table(data: dict[str, Any]) -> dict[str, Any]:
         ``cells[measure][gauge]`` = ``{"invariant": bool, "fold_min": float, "fold_max": float,
         "median_fold_min": float, "median_fold_max": float}`` (fold = value / value at the
         paper's option; the median over trials, its min and max over the options), and
-        ``share[kind/scales][gauge]`` = ``{"min", "max", "by_option", "interval_by_option",
-        "side_by_option", "flips"}``: the share of trials with cond(B) > cond(A) over the
-        gauge's options, with Wilson intervals; flips = two options whose intervals lie on
-        opposite sides of 1/2.
+        ``share[kind/scales][gauge]`` = ``{"min", "max", "trials", "count_by_option",
+        "by_option", "interval_by_option", "side_by_option", "flips"}``: the share of trials
+        with cond(B) > cond(A) over the gauge's options, with Wilson intervals; flips = two
+        options whose intervals lie on opposite sides of 1/2.
     """
     values = data["values"]
     cells: dict[str, dict[str, Any]] = {}
@@ -268,6 +268,10 @@ def invariance_table(data: dict[str, Any]) -> dict[str, Any]:
                 share[key][gauge] = {
                     "min": min(shares),
                     "max": max(shares),
+                    "trials": int(larger[0].size),
+                    "count_by_option": dict(
+                        zip(data["options"][gauge], [int(np.sum(b)) for b in larger], strict=True)
+                    ),
                     "by_option": dict(zip(data["options"][gauge], shares, strict=True)),
                     "interval_by_option": dict(
                         zip(data["options"][gauge], [r["interval"] for r in records], strict=True)

@@ -155,11 +155,14 @@ def run_beyond(out_dir: Path, seed: int, quick: bool, progress: Progress | None 
                 + "); the paper's per-trial comparison cond(A) < cond(B) names the"
                 f" trial's more accurate method in {fmt(e2['paper_comparison_names_winner'], 2)} of {e2['trials_compared']} trials"
                 + (
-                    f" ({INTERVAL_CONFIDENCE:.0%} Wilson interval {fmt(e2['paper_comparison_record']['interval'][0], 2)}"
+                    f" of {e2['paper_comparison_record']['geometries']} geometries, each at every noise level"
+                    f" ({INTERVAL_CONFIDENCE:.0%} interval resampling the geometries"
+                    f" {fmt(e2['paper_comparison_record']['interval'][0], 2)}"
                     f"-{fmt(e2['paper_comparison_record']['interval'][1], 2)}: {e2['paper_comparison_record']['side']} 1/2)."
                     if e2["paper_comparison_record"]
                     else "."
                 )
+                + " A failure counts as the largest error; each cell's failures are in the table below."
             ),
             "evidence": {**e2, "per_level": summaries},
             "figures": [figures["error"]],
@@ -170,8 +173,13 @@ def run_beyond(out_dir: Path, seed: int, quick: bool, progress: Progress | None 
             "verdict": v3,
             "summary": (
                 f"Kruppa's condition numbers are invariant under {', '.join(b3_kruppa) or 'no gauge'} and change under the"
-                f" others; the quadric's are invariant under {', '.join(b3_quadric) or 'no gauge'}; the majority"
-                f" cond(B) > cond(A) changes side under {len(e3['flips'])} (kind, gauge) combinations: {', '.join(e3['flips']) or 'none'}."
+                f" others; the quadric's are invariant under {', '.join(b3_quadric) or 'no gauge'}; per (kind, scales)"
+                f" the comparison is unchanged by every gauge in {e3['decisions']['shown']}, moved by some gauge"
+                f" (Bonferroni across the gauges) in {e3['decisions']['refuted']}, undecided in {e3['decisions']['tie']}"
+                f" of {len(e3['comparison_cells'])}: "
+                + "; ".join(f"{k} moved by {', '.join(c['moved_by']) or 'none'}" for k, c in e3["comparison_cells"].items())
+                + f"; the majority cond(B) > cond(A) changes side under {len(e3['flips'])} (kind, gauge)"
+                f" combinations: {', '.join(e3['flips']) or 'none'}."
             ),
             "evidence": {**e3, "settings": gdata["settings"]},
             "figures": [],

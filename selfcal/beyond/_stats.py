@@ -38,7 +38,7 @@ def _pooled_rank_correlation(xs: list[NDArray[Any]], ys: list[NDArray[Any]]) -> 
 
 
 def stratified_spearman(
-    x: Any, y: Any, strata: Any, *, seed: int, key: str
+    x: Any, y: Any, strata: Any, *, seed: int, key: str, clusters: Any = None
 ) -> dict[str, float | int | None]:
     """Spearman's rho of x and y computed within strata and pooled, with a bootstrap CI.
 
@@ -47,6 +47,11 @@ def stratified_spearman(
     statistic is the Pearson correlation of the centred within-stratum ranks. +inf values
     (failures) rank last. The bootstrap resamples trials within each stratum
     (:data:`BOOTSTRAP_RESAMPLES` times, generator keyed by (seed, "beyond-bootstrap", key)).
+
+    ``clusters`` (optional, one id per row): rows that share an id are one geometry seen in
+    several strata (the same rig at every noise level). The bootstrap then resamples the
+    geometries, and each resampled geometry brings its row of every stratum, so the interval
+    accounts for the dependence between the strata. Every stratum must hold each id once.
 
     Returns
     -------
@@ -69,10 +74,26 @@ def stratified_spearman(
     rho = float(_pooled_rank_correlation([x[g] for g in groups], [y[g] for g in groups]))
     g = generator_for(seed, "beyond-bootstrap", key, 0, 0)
     bx, by = [], []
-    for idx in groups:
-        pick = idx[g.integers(0, idx.size, size=(BOOTSTRAP_RESAMPLES, idx.size))]
-        bx.append(x[pick])
-        by.append(y[pick])
+    if clusters is not None:
+        ids = np.asarray(clusters)
+        if ids.shape != x.shape:
+            raise ValueError(f"clusters: expected shape {x.shape} but got {ids.shape}")
+        # each stratum's rows in the order of its cluster ids: one row per geometry
+        groups = [idx[np.argsort(ids[idx], kind="stable")] for idx in groups]
+        first = np.sort(ids[groups[0]])
+        if any(not np.array_equal(np.sort(ids[idx]), first) for idx in groups) or np.unique(
+            first
+        ).size != first.size:
+            raise ValueError("clusters: expected every stratum to hold each cluster id once")
+        pick = g.integers(0, first.size, size=(BOOTSTRAP_RESAMPLES, first.size))
+        for idx in groups:
+            bx.append(x[idx[pick]])
+            by.append(y[idx[pick]])
+    else:
+        for idx in groups:
+            pick = idx[g.integers(0, idx.size, size=(BOOTSTRAP_RESAMPLES, idx.size))]
+            bx.append(x[pick])
+            by.append(y[pick])
     boot = _pooled_rank_correlation(bx, by)
     boot = boot[np.isfinite(boot)]
     alpha = (1 - CONFIDENCE) / 2
