@@ -54,11 +54,17 @@ def test_the_noise_of_a_geometry_does_not_depend_on_the_chunk() -> None:
     assert not np.array_equal(part, other_seed)
 
 
-def test_ratio_interval_is_chi_square() -> None:
-    lo, hi = ac.ratio_interval(1.0, ac.VALIDATION_DRAWS)
-    # observed RMS over 1000 draws: relative standard error 1 / sqrt(2000) ~ 0.022
-    assert lo < 1.0 < hi
-    assert hi - lo == pytest.approx(2 * 1.96 / np.sqrt(2 * ac.VALIDATION_DRAWS), rel=0.05)
+def test_every_draw_is_kept_and_a_failure_is_counted() -> None:
+    """A cell keeps every draw's error (None: no estimate) for the report's intervals and counts
+    the failures; the RMS and the ratio are those of the draws with an estimate."""
+    err = np.array([1.0, -1.0, np.nan, 3.0, np.inf])
+    out = ac.rms_comparison(2.0, err)
+    assert (out["draws"], out["failed_draws"], out["valid_draws"]) == (5, 2, 3)
+    assert out["errors_fx"] == [1.0, -1.0, None, 3.0, None]
+    assert out["observed_rms_fx"] == pytest.approx(np.sqrt(11 / 3))
+    assert out["ratio"] == pytest.approx(2.0 / np.sqrt(11 / 3))
+    none = ac.rms_comparison(None, np.full(3, np.nan))
+    assert none["ratio"] is None and none["observed_rms_fx"] is None and none["failed_draws"] == 3
 
 
 def test_zero_noise_misses_are_told_apart_by_size() -> None:

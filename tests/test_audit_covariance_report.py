@@ -7,10 +7,13 @@ from functools import cache
 from pathlib import Path
 from typing import Any
 
-import pytest
+import numpy as np
 
 from selfcal.audit import _covariance as ac
 from selfcal.audit import _covariance_report as cr
+from selfcal.audit._decisions import VERDICTS
+
+DRAWS = 40
 
 
 @cache
@@ -19,22 +22,30 @@ def _quick() -> tuple[dict[str, Any], dict[str, Any]]:
     return data, cr.covariance_findings(data)
 
 
-def _geometry(kruppa: tuple[float, float], quadric: tuple[float, float], g: int) -> dict[str, Any]:
-    """A ranking row: (predicted, observed) of each method."""
-    row: dict[str, Any] = {"rig": "other", "geometry": g, "aim_spread": 0.1 * g, "draws": 10}
-    for m, (p, o) in (("kruppa", kruppa), ("quadric", quadric)):
+def _errors(rms: float, failures: int = 0, draws: int = DRAWS) -> list[float | None]:
+    """Draws of RMS ``rms`` exactly (+-rms alternating), the last ``failures`` without an estimate."""
+    e: list[float | None] = [rms if i % 2 else -rms for i in range(draws)]
+    for i in range(failures):
+        e[draws - 1 - i] = None
+    return e
+
+
+def _geometry(kruppa: tuple[float | None, float], quadric: tuple[float | None, float], g: int,
+              failures: tuple[int, int] = (0, 0)) -> dict[str, Any]:
+    """A ranking row: (predicted, observed RMS) of each method."""
+    row: dict[str, Any] = {"rig": "other", "geometry": g, "aim_spread": 0.1 * g, "draws": DRAWS}
+    for (m, (p, o)), f in zip((("kruppa", kruppa), ("quadric", quadric)), failures, strict=True):
         row[f"predicted_{m}_normalised"] = row[f"predicted_{m}_pixels"] = p
         row[f"observed_{m}"] = o
-        ratio = p / o
-        row.update({f"ratio_{m}": ratio, f"ratio_low_{m}": ratio * 0.9, f"ratio_high_{m}": ratio * 1.1,
-                    f"within_band_{m}": 0.8 <= ratio <= 1.25, f"valid_draws_{m}": 10,
+        row.update({f"errors_fx_{m}": _errors(o, f), f"failed_draws_{m}": f, f"draws_{m}": DRAWS,
+                    f"valid_draws_{m}": DRAWS - f, f"ratio_{m}": None if p is None else p / o,
                     f"zero_noise_error_{m}": 0.0, f"zero_noise_{m}": "exact"})
     return row
 
 
 def _data(rows: list[dict[str, Any]]) -> dict[str, Any]:
-    return {"size": {"rigs": ["other"], "validation_draws": 10, "geometries": len(rows),
-                     "ranking_draws": 10}, "seed": 1, "cells": [], "geometries": rows,
+    return {"size": {"rigs": ["other"], "validation_draws": DRAWS, "geometries": len(rows),
+                     "ranking_draws": DRAWS}, "seed": 1, "cells": [], "geometries": rows,
             "ranking_sigma": 0.5}
 
 
@@ -42,42 +53,74 @@ def test_quick_stage_produces_b7_of_the_finding_shape() -> None:
     data, summary = _quick()
     b7 = summary["B7"]
     assert set(b7) == {"id", "title", "statement", "verdict", "summary", "evidence", "figures"}
-    assert b7["id"] == "B7"
-    assert b7["verdict"] in ("confirmed", "conditional", "refuted", "inconclusive")
-    assert summary["c14_verdict"] in ("confirmed", "conditional", "refuted", "inconclusive")
+    assert b7["id"] == "B7" and b7["statement"].startswith("Per geometry")
+    assert b7["verdict"] in VERDICTS and summary["c14_verdict"] in VERDICTS
     json.dumps({"data": data, "summary": summary}, allow_nan=False)
 
 
-def test_every_share_carries_its_interval_and_the_report_reads_the_data() -> None:
+def test_every_cell_reports_its_failures_and_the_report_reads_the_data() -> None:
     data, summary = _quick()
     a = summary["agreement"]
     assert a["low"] <= a["share"] <= a["high"]
     for row in summary["c14"].values():
         if row["share"] is not None:
             assert row["low"] <= row["share"] <= row["high"]
-    for row in summary["spread"].values():
-        if row["judged"]:
-            assert row["low"] <= row["within"] / row["judged"] <= row["high"]
+    for cell, raw in zip(summary["validation"]["cells"], data["cells"], strict=True):
+        f = cell["failures"]
+        assert (f["failures"], f["trials"]) == (raw["failed_draws"], raw["draws"])
+        assert f["interval"][0] <= f["rate"] <= f["interval"][1]
+        assert raw["valid_draws"] + raw["failed_draws"] == raw["draws"] == len(raw["errors_fx"])
     for row in summary["zero_noise"].values():
         if row["judged"]:
             assert row["far_low"] <= row["far"] / row["judged"] <= row["far_high"]
     text = cr.covariance_markdown(summary, data, "rho 0.47")
-    assert f"{a['agree']} of {a['trials']} geometries" in text
+    assert f"Point estimates agree in {a['agree']} of {a['trials']} geometries" in text
     assert "B1's condition-number rho: rho 0.47" in text
     assert text.strip().splitlines()[-1].startswith("**C14 re-judged")
     for c in data["cells"]:
         assert f"| {c['rig']} | {c['aim_spread']:.2f} | {c['method']} | {c['sigma']} |" in text
 
 
-def test_agreement_counts_geometries_whose_orderings_match() -> None:
-    rows = [
-        _geometry((1.0, 1.0), (2.0, 2.0), 0),  # both say Kruppa: agree
-        _geometry((1.0, 3.0), (2.0, 2.0), 1),  # predicted Kruppa, observed quadric: disagree
-        _geometry((3.0, 3.0), (2.0, 2.1), 2),  # both say quadric: agree
-    ]
+def test_a_rig_shows_b7_when_every_geometry_names_the_better_method() -> None:
+    rows = [_geometry((1.0, 1.0), (2.0, 2.0), 0),  # predicted Kruppa, observed Kruppa
+            _geometry((3.0, 3.0), (2.0, 2.0), 1)]  # predicted quadric, observed quadric
     summary = cr.covariance_findings(_data(rows))
+    rig = summary["agreement"]["by_rig"]["other"]
+    assert (rig["better_named"], rig["worse_named"], rig["unresolved"]) == (2, 0, 0)
+    assert summary["B7"]["verdict"] == "confirmed"
+    # control: one geometry whose prediction names the worse method refutes the rig
+    rows.append(_geometry((1.0, 3.0), (2.0, 2.0), 2))
+    summary = cr.covariance_findings(_data(rows))
+    assert summary["agreement"]["by_rig"]["other"]["worse_named"] == 1
+    assert summary["B7"]["verdict"] == "refuted"
     assert summary["agreement"]["agree"] == 2 and summary["agreement"]["trials"] == 3
-    assert summary["c14"]["other_normalised"]["kruppa_lower"] == 2
+
+
+def test_a_failure_is_the_largest_error_of_the_method_that_fails() -> None:
+    """Kruppa is predicted better and is better on its draws with an estimate, but fails in 10
+    of 40: counted as the largest error, its RMS is the larger, so the geometry names the worse
+    method (dropping the failures would have called it the better)."""
+    rows = [_geometry((1.0, 1.0), (2.0, 2.0), 0, failures=(10, 0))]
+    rig = cr.covariance_findings(_data(rows))["agreement"]["by_rig"]["other"]
+    assert rig["worse_named"] == 1 and rig["better_named"] == 0
+    clean = cr.covariance_findings(_data([_geometry((1.0, 1.0), (2.0, 2.0), 0)]))
+    assert clean["agreement"]["by_rig"]["other"]["better_named"] == 1  # control
+
+
+def test_first_order_fits_by_an_equivalence_test_on_the_bootstrap_interval() -> None:
+    rng = np.random.default_rng(0)
+    e = rng.standard_normal(2000).tolist()
+    fits = cr.ratio_record(1.0, e, 1, "t/fits")
+    assert fits["decision"] == "shown" and fits["low"] < 1.0 < fits["high"]
+    assert cr.ratio_record(2.0, e, 1, "t/misses")["decision"] == "refuted"
+    # 30 draws cannot tell 1.15 from the band's edge 1.25: neither shown nor refuted
+    assert cr.ratio_record(1.15, e[:30], 1, "t/few")["decision"] == "tie"
+    # five failures in 2000 make the RMS infinite (largest error): first order misses it,
+    # while the robust spread, to which a few failures are the largest deviations, still fits
+    failed: list[float | None] = [*e[:-5], None, None, None, None, None]
+    assert cr.ratio_record(1.0, failed, 1, "t/failed")["decision"] == "refuted"
+    assert cr.ratio_record(1.0, failed, 1, "t/failed", "robust")["decision"] == "shown"
+    assert cr.ratio_record(None, e, 1, "t/none")["decision"] is None
 
 
 def test_a_share_whose_interval_holds_one_half_is_a_tie_and_a_clear_one_is_not() -> None:
@@ -85,9 +128,10 @@ def test_a_share_whose_interval_holds_one_half_is_a_tie_and_a_clear_one_is_not()
            for g in range(10)]
     assert cr.covariance_findings(_data(tie))["c14_verdict"] == "inconclusive"
     kruppa = [_geometry((1.0, 1.0), (2.0, 2.0), g) for g in range(20)]
-    found = cr.covariance_findings(_data(kruppa))
-    assert found["c14_verdict"] == "confirmed"  # control: 20 of 20 is no tie
-    assert found["B7"]["verdict"] == "confirmed"
+    assert cr.covariance_findings(_data(kruppa))["c14_verdict"] == "confirmed"  # control
+    quadric = [_geometry((None, 1.0), (2.0, 2.0), g) for g in range(20)]
+    # a route without a prediction is the worse: the quadric is lower in every geometry
+    assert cr.covariance_findings(_data(quadric))["c14_verdict"] == "refuted"
 
 
 def test_a_miss_at_zero_noise_is_counted_and_named() -> None:
@@ -98,7 +142,7 @@ def test_a_miss_at_zero_noise_is_counted_and_named() -> None:
     z = summary["zero_noise"]["other_kruppa"]
     assert (z["exact"], z["short"], z["far"], z["judged"], z["largest_far_miss"]) == (1, 1, 1, 3, 383.0)
     assert z["far_low"] <= 1 / 3 <= z["far_high"]
-    text = cr._breakdown(_data(rows), summary["spread"], summary["zero_noise"])
+    text = cr._breakdown(_data(rows), summary["validation"], summary["spread"], summary["zero_noise"])
     assert "other, kruppa: 1 exact, 1 short, 1 on another fixed point (largest miss 383.0 px)" in text
 
 
@@ -107,13 +151,6 @@ def test_rho_meets_its_target_only_when_the_ranking_holds() -> None:
     bad = [_geometry((1.0 + g, 8.0 - g), (2.0, 2.0), g) for g in range(8)]
     assert cr.covariance_findings(_data(good))["ranking"]["other_kruppa"]["meets_target"] is True
     assert cr.covariance_findings(_data(bad))["ranking"]["other_kruppa"]["meets_target"] is False
-
-
-def test_intervals_are_exact_binomial() -> None:
-    assert cr.clopper_pearson(0, 0) == (None, None)
-    low, high = cr.clopper_pearson(5, 10)
-    assert low == pytest.approx(0.187, abs=1e-3) and high == pytest.approx(0.813, abs=1e-3)
-    assert cr.clopper_pearson(10, 10)[1] == 1.0
 
 
 def test_stage_writes_the_data_and_the_figure(tmp_path: Path) -> None:
@@ -141,11 +178,20 @@ def test_the_two_starts_are_one_estimator_only_where_they_reach_one_minimum() ->
     shared = [800.0 + d for d in (-2.0, 1.0, 2.5, -1.5)]
     data["ml"] = [_ml_record("kruppa", [*shared, 900.0, None]),
                   _ml_record("quadric", [*shared, 801.0, 799.0])]
-    ml = cr.covariance_findings(data)["ml"]["other"]
+    summary = cr.covariance_findings(data)
+    ml = summary["ml"]["other"]
     assert ml["same_minimum"]["same"] == 4 and ml["same_minimum"]["both_converged"] == 5
-    assert ml["starts"]["kruppa"]["valid_draws"] == 5 and ml["starts"]["quadric"]["valid_draws"] == 6
+    assert ml["same_minimum"]["draws"] == 6
+    assert ml["starts"]["kruppa"]["converged"] == 5 and ml["starts"]["quadric"]["converged"] == 6
+    assert ml["starts"]["kruppa"]["failures"]["failures"] == 1
     assert ml["prediction_rel_difference"] == 0.0
     assert ml["excess_kruppa"]["median"] == 2.0 and ml["excess_quadric"]["median"] == 4.0
-    text = cr.covariance_markdown(cr.covariance_findings(data), data)
-    assert "the same minimum (fx within a relative 1e-06) in 4 of 5 draws" in text
-    assert text.strip().splitlines()[-1].endswith("4 of 5 draws.")
+    total = summary["same_minimum_total"]
+    assert total["fewest_converged"] == {"rig": "other", "start": "kruppa", "converged": 5, "draws": 6}
+    text = cr.covariance_markdown(summary, data)
+    assert "in 4 of the 5 draws where both converged, of 6" in text
+    # every denominator is stated: the draws where both converged, of all draws, and the fewest
+    assert text.strip().splitlines()[-1].endswith(
+        "4 of the 5 draws in which both adjustments converged (of 6 draws; the fewest converged"
+        " from the kruppa start on the other rig, 5 of 6)."
+    )

@@ -30,12 +30,10 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.stats import chi2
 
 from selfcal._images import calibrate_images
 from selfcal._random import trial_draws
 from selfcal.beyond._scene import OTHER_RIG, PAPER_RIG, RigConfig, Scene, scene_from_config
-from selfcal.beyond._stats import CONFIDENCE
 
 __all__ = [
     "COVARIANCE_SIZES",
@@ -46,7 +44,6 @@ __all__ = [
     "covariance_merge",
     "covariance_part",
     "covariance_parts",
-    "ratio_interval",
     "rms_comparison",
     "zero_noise_class",
 ]
@@ -54,14 +51,14 @@ __all__ = [
 #: Pixel noise levels of the validation (px).
 SIGMAS = (0.1, 0.25, 0.5, 1.0)
 
-#: A cell agrees with first order when the ratio predicted / observed RMS error of fx is
-#: consistent with this band (first order within 25 %), judged on the ratio's interval (the
-#: observed RMS over R draws has relative standard error ~1 / sqrt(2 R); the interval is
-#: chi-square based), so a cell is not failed for its sampling noise alone.
+#: First order fits a cell when the ratio predicted / observed RMS error of fx lies in this band
+#: (first order within 25 %, symmetric in the log), judged by an equivalence test on the
+#: ratio's bootstrap interval over the draws (selfcal.audit._covariance_report), so a cell is
+#: neither passed nor failed for its sampling noise alone.
 RATIO_BAND = (0.8, 1.25)
 
-#: Noise draws per validation cell: the ratio's 95 % interval is then about +-4.4 %, narrow
-#: next to the band's 25 %.
+#: Noise draws per validation cell: for Gaussian errors the ratio's 95 % interval is then about
+#: +-4.4 %, narrow next to the band's 25 %.
 VALIDATION_DRAWS = 1000
 
 #: The noise level of the ranking, B7 and the C14 re-judgement (px).
@@ -109,15 +106,6 @@ RIGS: dict[str, RigConfig] = {"paper": PAPER_RIG, "other": OTHER_RIG}
 Part = tuple[str, str, float]
 
 
-def ratio_interval(ratio: float, draws: int) -> tuple[float, float]:
-    """Interval of predicted / observed RMS: observed^2 * R / true^2 ~ chi^2(R) under a
-    Gaussian first-order error, so the ratio's interval is ratio * sqrt(chi2 quantiles / R)."""
-    alpha = 1 - CONFIDENCE
-    lo = ratio * np.sqrt(chi2.ppf(alpha / 2, draws) / draws)
-    hi = ratio * np.sqrt(chi2.ppf(1 - alpha / 2, draws) / draws)
-    return float(lo), float(hi)
-
-
 def _size(quick: bool) -> dict[str, Any]:
     return COVARIANCE_SIZES["quick" if quick else "default"]
 
@@ -149,17 +137,9 @@ def _noise(scene: Scene, seed: int, experiment: str, geometries: range, draws: i
     return z.reshape(len(geometries), draws, n, N, 2)
 
 
-#: Relative standard error of the normalised median absolute deviation (1.4826 MAD) of R
-#: Gaussian draws is MAD_RELATIVE_SE / sqrt(R): its asymptotic variance is 1.36 sigma^2 / R
-#: (efficiency 37 %; Rousseeuw and Croux, JASA 1993).
-MAD_RELATIVE_SE = 1.166
-
 #: 1 / Phi^-1(3/4): the median absolute deviation of a Gaussian times this is its standard
 #: deviation.
 MAD_TO_SIGMA = 1.482602218505602
-
-#: Normal quantile of the two-sided :data:`CONFIDENCE` interval of the robust spread.
-_Z = 1.959963984540054
 
 #: The linear step is exact at zero noise when its fx is within this relative distance of the
 #: truth: exact routes give rounding times conditioning (measured at the default seed: below
@@ -216,47 +196,35 @@ def _opt(v: float) -> float | None:
 
 
 def rms_comparison(predicted: float | None, err: NDArray[np.float64]) -> dict[str, Any]:
-    """A predicted std of fx against the RMS of its Monte Carlo errors ``err`` (NaN: a draw
-    without an estimate, left out): the ratio with its chi-square interval, whether that is
-    consistent with :data:`RATIO_BAND`, the median error and the draws counted. None where
-    undefined."""
-    e = err[np.isfinite(err)]
+    """A predicted std of fx against the Monte Carlo errors ``err`` (NaN: a draw without an
+    estimate): the draws and the failed ones, every draw's error (None for a failure: the
+    intervals and decisions, which count a failure as the largest error, are taken from them in
+    :mod:`selfcal.audit._covariance_report`), and the RMS, ratio and median error of the draws
+    with an estimate. None where undefined."""
+    failed = ~np.isfinite(err)
+    e = err[~failed]
     valid = int(e.size)
     rms = float(np.sqrt(np.mean(e**2))) if valid else None
     o = rms if rms else None
     ratio = predicted / o if predicted is not None and o is not None else None
-    low: float | None = None
-    high: float | None = None
-    within: bool | None = None
-    if ratio is not None:
-        low, high = ratio_interval(ratio, valid)
-        within = bool(high >= RATIO_BAND[0] and low <= RATIO_BAND[1])
     median = float(np.median(e)) if valid else None
-    return {"observed_rms_fx": o, "ratio": ratio, "ratio_low": low, "ratio_high": high,
-            "within_band": within, "median_error": median, "valid_draws": valid}
+    return {"observed_rms_fx": o, "ratio": ratio, "median_error": median, "valid_draws": valid,
+            "draws": int(err.size), "failed_draws": int(failed.sum()),
+            "errors_fx": [None if bad else float(v) for v, bad in zip(err, failed, strict=True)]}
 
 
 def _cell(pred: float, err: NDArray[np.float64], fx0: float, fx_true: float) -> dict[str, Any]:
     """One prediction against its Monte Carlo errors: the RMS (bias included,
     :func:`rms_comparison`) and the robust spread :data:`MAD_TO_SIGMA` x MAD around the median
-    (the first-order spread; normal interval from :data:`MAD_RELATIVE_SE`), and the linear
-    step's error at zero noise. None where undefined."""
+    of the draws with an estimate (the first-order spread), and the linear step's error at zero
+    noise. None where undefined."""
     p = _opt(pred)
     out = rms_comparison(p, err)
     e = err[np.isfinite(err)]
-    median, valid = out["median_error"], out["valid_draws"]
+    median = out["median_error"]
     mad = float(MAD_TO_SIGMA * np.median(np.abs(e - median))) if median is not None else None
     robust = p / mad if p is not None and mad else None
-    half = _Z * MAD_RELATIVE_SE / np.sqrt(max(valid, 1))
-    r_low = robust / (1 + half) if robust else None
-    # fewer than ~6 valid draws: the spread's interval reaches zero, the ratio's has no top
-    r_high = robust / (1 - half) if robust and half < 1 else None
-    r_within = (
-        None if r_low is None
-        else bool((r_high is None or r_high >= RATIO_BAND[0]) and r_low <= RATIO_BAND[1])
-    )
     return {**out, "predicted_rms_fx": p, "robust_spread": mad, "robust_ratio": robust,
-            "robust_low": r_low, "robust_high": r_high, "robust_within": r_within,
             "zero_noise_error": _opt(fx0 - fx_true), "zero_noise": zero_noise_class(fx0, fx_true)}
 
 

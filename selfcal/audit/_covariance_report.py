@@ -1,13 +1,26 @@
 """Finding B7, the re-judgement of C14 and their report section, from the data of
 :mod:`selfcal.audit._covariance` (the first-order covariance of K against Monte Carlo).
 
-Everything here reads the data and computes no calibration: the validation share over the cells
-up to :data:`VALIDATION_MAX_SIGMA` (exact binomial interval), Spearman's rho of predicted against
-observed error per (rig, method) with its bootstrap interval (beside B1's condition-number rho),
-the share of geometries in which the method predicted to be better is the one observed to be
-better (B7), the share in which Kruppa's predicted error is lower (C14, per rig and image
-coordinates; an interval holding 1/2 is a tie), and where first order breaks down against the
-spread of the camera aims (small: near a fixating capture, critical for Kruppa, B6).
+Everything here reads the data and computes no calibration. A draw without an estimate (a
+failure) is the largest error (+inf) in every statistic that decides something, as everywhere
+in the audit, and each cell reports its failures with a Wilson interval beside its error
+statistic. Intervals over the noise draws are percentile bootstrap intervals (no Gaussian
+assumption on the errors), resampled with index draws keyed by (seed, cell).
+
+- Validation (does first order predict the error?): each (rig, method, sigma) cell is decided by
+  the equivalence test of :mod:`selfcal.audit._decisions` on the bootstrap interval of the ratio
+  predicted / observed against :data:`~selfcal.audit._covariance.RATIO_BAND`, for the RMS error
+  and for the robust spread. The cells of one rig share its one geometry and one set of
+  standard-normal draws rescaled across sigma: they are not independent samples, so their counts
+  carry no interval; they combine by the decision table, which assumes no independence.
+- B7 (per geometry, the method predicted to be better is the one observed to be better): a cell
+  per rig, decided by the "every" test over the rig's geometries (each a paired bootstrap interval
+  of the observed RMS difference; the Bonferroni level across the rig's geometries to refute).
+- C14 re-judged: per (rig, coordinates), the share of geometries in which Kruppa's predicted error
+  is lower (geometries are independent draws: a Wilson interval), decided by its side of 1/2.
+- Spearman's rho of predicted against observed error per (rig, method) with its bootstrap
+  interval (beside B1's condition-number rho), and where first order breaks down against the
+  spread of the camera aims (small: near a fixating capture, critical for Kruppa, B6).
 """
 
 from __future__ import annotations
@@ -26,57 +39,125 @@ from selfcal.audit._covariance import (
     RATIO_BAND,
     SAME_MINIMUM_TOL,
     ZERO_NOISE_TOL,
-    rms_comparison,
 )
-from selfcal.audit._intervals import clopper_pearson_interval
+from selfcal.audit._decisions import (
+    decision_from_effect,
+    decision_from_side,
+    decision_from_subtests,
+    tally,
+    verdict_from_decisions,
+    verdict_from_tally,
+)
+from selfcal.audit._intervals import (
+    FAMILY_LEVEL,
+    MEDIAN_RESAMPLES,
+    bootstrap_indices,
+    errors_with_failures,
+    failure_record,
+    percentile_bounds,
+    share_record,
+    side_of_interval,
+)
 from selfcal.beyond._stats import BOOTSTRAP_RESAMPLES, CONFIDENCE, stratified_spearman
 
 __all__ = [
     "VALIDATION_MAX_SIGMA",
-    "VALIDATION_SHARE",
     "covariance_findings",
     "covariance_markdown",
     "covariance_stage",
     "plot_covariance",
+    "ratio_record",
 ]
 
-#: The validation is claimed for sigma up to this level (px), in at least this share of cells.
+#: The validation is judged for sigma up to this level (px).
 VALIDATION_MAX_SIGMA = 0.5
-VALIDATION_SHARE = 0.9
-
-#: B7 is confirmed when the lower end of the interval of the agreement share reaches this value
-#: (the prediction picks the better method in 4 of 5 geometries at least); conditional when it
-#: only beats a coin (0.5).
-AGREEMENT_TARGET = 0.8
 
 #: Spearman's rho the predictor is asked to reach per (rig, method) across geometries.
 RHO_TARGET = 0.8
 
+#: The equivalence margin of the ratio predicted / observed, on the log scale: the band
+#: (0.8, 1.25) is symmetric there (0.8 x 1.25 = 1).
+LOG_BAND = float(np.log(RATIO_BAND[1]))
+assert abs(np.log(RATIO_BAND[0]) + LOG_BAND) < 1e-12, "RATIO_BAND must be symmetric in the log"
+
 FIGURE = "covariance_ratio.png"
 
 
-def clopper_pearson(k: int, n: int) -> tuple[float | None, float | None]:
-    """Exact binomial interval of a share k / n at :data:`CONFIDENCE`; None for no trials."""
-    return (None, None) if n == 0 else clopper_pearson_interval(k, n, CONFIDENCE)
+def _draws(values: list[float | None]) -> NDArray[np.float64]:
+    """Per-draw errors with a failure (None) as +inf, the largest error."""
+    return errors_with_failures(np.array([np.nan if v is None else v for v in values], dtype=float))
 
 
-def _validation(cells: list[dict[str, Any]]) -> dict[str, Any]:
-    judged = [c for c in cells if c["sigma"] <= VALIDATION_MAX_SIGMA and c["within_band"] is not None]
-    k = sum(bool(c["within_band"]) for c in judged)
-    low, high = clopper_pearson(k, len(judged))
-    robust = [c for c in cells if c["sigma"] <= VALIDATION_MAX_SIGMA and c["robust_within"] is not None]
-    k_robust = sum(bool(c["robust_within"]) for c in robust)
-    r_low, r_high = clopper_pearson(k_robust, len(robust))
+def _rms(e: NDArray[np.float64]) -> NDArray[np.float64]:
+    with np.errstate(over="ignore"):
+        return np.asarray(np.sqrt(np.mean(e**2, axis=-1)), dtype=float)
+
+
+def _robust_spread(e: NDArray[np.float64]) -> NDArray[np.float64]:
+    """MAD_TO_SIGMA x the median absolute deviation from the median over the last axis; +inf
+    (a failure) deviates the most, and a median that is a failure makes the spread +inf."""
+    with np.errstate(invalid="ignore"):
+        med = np.median(e, axis=-1, keepdims=True)
+        mad = MAD_TO_SIGMA * np.median(np.abs(e - med), axis=-1)
+    return np.asarray(np.where(np.isnan(mad), np.inf, mad), dtype=float)
+
+
+_SPREADS = {"rms": _rms, "robust": _robust_spread}
+
+
+def _opt(v: float) -> float | None:
+    return float(v) if np.isfinite(v) else None
+
+
+def ratio_record(
+    predicted: float | None, errors: list[float | None], seed: int, key: str, spread: str = "rms"
+) -> dict[str, Any]:
+    """predicted / observed spread (``"rms"`` or ``"robust"``) of a cell's draws, a failure the
+    largest error, with its percentile bootstrap interval over the draws and the equivalence
+    decision against :data:`RATIO_BAND` ("shown": first order fits). None where undefined (no
+    prediction: the chain has no derivative)."""
+    if predicted is None or not errors:
+        return {"ratio": None, "low": None, "high": None, "decision": None}
+    e = _draws(errors)
+    idx = bootstrap_indices(seed, f"covariance/{key}/{spread}", e.size, MEDIAN_RESAMPLES)
+    stat = _SPREADS[spread]
+    with np.errstate(divide="ignore"):
+        estimate = predicted / float(stat(e[None])[0])
+        ratios = predicted / stat(e[idx])
+        low, high = percentile_bounds(ratios, CONFIDENCE)
+        decision = decision_from_effect(np.log(low), np.log(high), LOG_BAND, "no effect")
+    return {"ratio": _opt(estimate), "low": _opt(low), "high": _opt(high), "decision": decision}
+
+
+def _validation(cells: list[dict[str, Any]], seed: int) -> dict[str, Any]:
+    out_cells = []
+    for c in cells:
+        key = f"validation/{c['rig']}/{c['method']}/{c['sigma']:g}"
+        out_cells.append(
+            {
+                "rig": c["rig"], "method": c["method"], "sigma": c["sigma"],
+                "failures": failure_record(c["failed_draws"], c["draws"]),
+                "rms": ratio_record(c["predicted_rms_fx"], c["errors_fx"], seed, key, "rms"),
+                "robust": ratio_record(c["predicted_rms_fx"], c["errors_fx"], seed, key, "robust"),
+            }
+        )
+    judged = [c for c in out_cells if c["sigma"] <= VALIDATION_MAX_SIGMA and c["rms"]["decision"]]
+    rms = tally(c["rms"]["decision"] for c in judged)
+    robust = tally(c["robust"]["decision"] for c in judged)
     return {
-        "robust_judged": len(robust), "robust_within": k_robust,
-        "robust_share": k_robust / len(robust) if robust else None,
-        "robust_low": r_low, "robust_high": r_high,
-        "cells_judged": len(judged), "cells_within": k, "share": k / len(judged) if judged else None,
-        "share_low": low, "share_high": high,
-        "holds": bool(judged) and k / len(judged) >= VALIDATION_SHARE,
-        "undefined_cells": sum(1 for c in cells if c["within_band"] is None),
-        "outside": [{key: c[key] for key in ("rig", "method", "sigma", "ratio")}
-                    for c in cells if c["within_band"] is False],
+        "cells": out_cells,
+        "cells_judged": len(judged),
+        "geometries": len({c["rig"] for c in judged}),
+        "rms": rms,
+        "robust": robust,
+        "rms_verdict": verdict_from_tally(rms),
+        "robust_verdict": verdict_from_tally(robust),
+        "undefined_cells": sum(1 for c in out_cells if c["rms"]["decision"] is None),
+        "outside": [
+            {"rig": c["rig"], "method": c["method"], "sigma": c["sigma"], "ratio": c["rms"]["ratio"]}
+            for c in out_cells
+            if c["rms"]["decision"] == "refuted"
+        ],
     }
 
 
@@ -98,19 +179,35 @@ def _ranking(data: dict[str, Any], seed: int) -> dict[str, Any]:
     return out
 
 
-def _spread(data: dict[str, Any]) -> dict[str, Any]:
-    """Per (rig, method), at the ranking noise level: the geometries whose ratio is consistent
-    with the band, and the median aim spread of those inside and outside it."""
+def _geometry_ratios(data: dict[str, Any], seed: int) -> dict[str, dict[str, Any]]:
+    """Per ranking geometry and method: the RMS ratio record and the failures."""
+    out: dict[str, dict[str, Any]] = {}
+    for r in data["geometries"]:
+        for method in METHODS:
+            key = f"ranking/{r['rig']}/{r['geometry']}/{method}"
+            predicted = r[f"predicted_{method}_normalised"]
+            out[key] = {
+                **ratio_record(predicted, r[f"errors_fx_{method}"], seed, key),
+                "failures": failure_record(r[f"failed_draws_{method}"], r[f"draws_{method}"]),
+            }
+    return out
+
+
+def _spread(data: dict[str, Any], ratios: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    """Per (rig, method), at the ranking noise level: the geometries in which first order fits
+    the RMS (equivalence), misses it, or neither, and the median aim spread of those that fit
+    and of those that miss."""
     out: dict[str, Any] = {}
     for rig in data["size"]["rigs"]:
         rows = [r for r in data["geometries"] if r["rig"] == rig]
         for method in METHODS:
-            judged = [r for r in rows if r[f"within_band_{method}"] is not None]
-            inside = [r["aim_spread"] for r in judged if r[f"within_band_{method}"]]
-            outside = [r["aim_spread"] for r in judged if not r[f"within_band_{method}"]]
-            low, high = clopper_pearson(len(inside), len(judged))
+            decided = [(r["aim_spread"], ratios[f"ranking/{rig}/{r['geometry']}/{method}"]["decision"])
+                       for r in rows]
+            decided = [(a, d) for a, d in decided if d is not None]
+            inside = [a for a, d in decided if d == "shown"]
+            outside = [a for a, d in decided if d == "refuted"]
             out[f"{rig}_{method}"] = {
-                "within": len(inside), "judged": len(judged), "low": low, "high": high,
+                **tally(d for _, d in decided), "judged": len(decided),
                 "median_spread_within": float(np.median(inside)) if inside else None,
                 "median_spread_outside": float(np.median(outside)) if outside else None,
             }
@@ -120,7 +217,8 @@ def _spread(data: dict[str, Any]) -> dict[str, Any]:
 def _zero_noise(data: dict[str, Any]) -> dict[str, Any]:
     """Per (rig, method), over the ranking geometries: how the linear step ends at zero noise
     (exact, stopped short, another fixed point; :func:`selfcal.audit._covariance.zero_noise_class`)
-    and the largest miss of fx (px) of those on another fixed point."""
+    with the Wilson interval of the share on another fixed point, and the largest miss of fx
+    (px) of those."""
     out: dict[str, Any] = {}
     for rig in data["size"]["rigs"]:
         rows = [r for r in data["geometries"] if r["rig"] == rig]
@@ -128,16 +226,18 @@ def _zero_noise(data: dict[str, Any]) -> dict[str, Any]:
             judged = [r for r in rows if r[f"zero_noise_{method}"] is not None]
             far = [abs(r[f"zero_noise_error_{method}"]) for r in judged if r[f"zero_noise_{method}"] == "far"]
             count = {c: sum(r[f"zero_noise_{method}"] == c for r in judged) for c in ("exact", "short", "far")}
-            low, high = clopper_pearson(count["far"], len(judged))
+            low, high = share_record(count["far"], len(judged))["interval"] if judged else (None, None)
             out[f"{rig}_{method}"] = {**count, "judged": len(judged), "far_low": low, "far_high": high,
                                       "largest_far_miss": max(far) if far else None}
     return out
 
 
 def _ml(data: dict[str, Any]) -> dict[str, Any]:
-    """Per rig: the bundle adjustments from either linear K (converged share, RMS error of fx
-    against the ML prediction, robust spread), whether the two starts reach the same minimum,
-    and how far the linear steps are from the ML std across the ranking geometries."""
+    """Per rig: the bundle adjustments from either linear K (converged draws with their Wilson
+    interval, the RMS error of fx against the ML prediction, a draw without a converged
+    adjustment the largest error), whether the two starts reach the same minimum (of the draws
+    where both converged, of all draws), and how far the linear steps are from the ML std
+    across the ranking geometries."""
     out: dict[str, Any] = {}
     for rig in data["size"]["rigs"]:
         records = {r["start"]: r for r in data.get("ml", []) if r["rig"] == rig}
@@ -147,18 +247,28 @@ def _ml(data: dict[str, Any]) -> dict[str, Any]:
         for start, r in records.items():
             fx = np.array([np.nan if v is None else v for v in r["fx"]], dtype=float)
             err = fx - r["fx_true"]
-            cell = _ml_cell(r["predicted_ml_std_fx"], err)
-            low, high = clopper_pearson(cell["valid_draws"], r["draws"])
-            entry["starts"][start] = {**cell, "draws": r["draws"], "converged_low": low,
-                                      "converged_high": high, "aim_spread": r["aim_spread"]}
+            errors = [None if not np.isfinite(v) else float(v) for v in err]
+            e = err[np.isfinite(err)]
+            converged = int(e.size)
+            entry["starts"][start] = {
+                "predicted_ml_std_fx": r["predicted_ml_std_fx"],
+                "draws": r["draws"],
+                "converged": converged,
+                "failures": failure_record(r["draws"] - converged, r["draws"]),
+                "observed_rms_fx": float(np.sqrt(np.mean(e**2))) if converged else None,
+                "median_error": float(np.median(e)) if converged else None,
+                "rms": ratio_record(r["predicted_ml_std_fx"], errors, data["seed"], f"ml/{rig}/{start}"),
+                "aim_spread": r["aim_spread"],
+            }
         if set(records) == set(METHODS):
             a = np.array([np.nan if v is None else v for v in records["kruppa"]["fx"]], dtype=float)
             b = np.array([np.nan if v is None else v for v in records["quadric"]["fx"]], dtype=float)
             both = np.isfinite(a) & np.isfinite(b)
             same = int(np.sum(np.abs(a[both] - b[both]) <= SAME_MINIMUM_TOL * records["kruppa"]["fx_true"]))
-            low, high = clopper_pearson(same, int(both.sum()))
+            interval = share_record(same, int(both.sum()))["interval"] if both.any() else [None, None]
             pk, pq = records["kruppa"]["predicted_ml_std_fx"], records["quadric"]["predicted_ml_std_fx"]
-            entry["same_minimum"] = {"same": same, "both_converged": int(both.sum()), "low": low, "high": high}
+            entry["same_minimum"] = {"same": same, "both_converged": int(both.sum()), "draws": int(a.size),
+                                     "low": interval[0], "high": interval[1]}
             entry["prediction_rel_difference"] = (
                 abs(pk - pq) / pq if pk is not None and pq is not None and pq else None
             )
@@ -173,22 +283,73 @@ def _ml(data: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def _ml_cell(predicted: float | None, err: NDArray[np.float64]) -> dict[str, Any]:
-    return {"predicted_ml_std_fx": predicted, **rms_comparison(predicted, err)}
+def _predicted(value: float | None) -> float:
+    """A predicted error, a route without one (no derivative) the largest."""
+    return np.inf if value is None else float(value)
 
 
 def _agreement(data: dict[str, Any]) -> dict[str, Any]:
-    agree = total = 0
-    for r in data["geometries"]:
-        p = (r["predicted_kruppa_normalised"], r["predicted_quadric_normalised"])
-        o = (r["observed_kruppa"], r["observed_quadric"])
-        if None in p or None in o or p[0] == p[1] or o[0] == o[1]:
-            continue
-        total += 1
-        agree += (p[0] < p[1]) == (o[0] < o[1])
-    low, high = clopper_pearson(agree, total)
-    return {"agree": agree, "trials": total, "share": agree / total if total else None,
-            "low": low, "high": high}
+    """B7 per rig by the "every" test over its geometries: the observed RMS difference
+    quadric - Kruppa (paired over the draws, a failure the largest error; a percentile bootstrap
+    interval at the raw level and at the Bonferroni level across the rig's geometries) on the
+    side the predicted errors name. A geometry where neither route has a prediction names no
+    method and is counted apart."""
+    seed = data["seed"]
+    by_rig: dict[str, Any] = {}
+    agree = judged_total = 0
+    for rig in data["size"]["rigs"]:
+        rows = [r for r in data["geometries"] if r["rig"] == rig]
+        named = [r for r in rows
+                 if _predicted(r["predicted_kruppa_normalised"]) != _predicted(r["predicted_quadric_normalised"])]
+        strict = 1 - FAMILY_LEVEL / max(len(named), 1)
+        raw, corrected, geometries = [], [], []
+        for r in named:
+            claim = "above" if _predicted(r["predicted_quadric_normalised"]) > _predicted(
+                r["predicted_kruppa_normalised"]) else "below"
+            ek, eq = _draws(r["errors_fx_kruppa"]), _draws(r["errors_fx_quadric"])
+            idx = bootstrap_indices(seed, f"covariance/agreement/{rig}/{r['geometry']}", ek.size,
+                                    MEDIAN_RESAMPLES)
+            with np.errstate(invalid="ignore"):
+                estimate = float(_rms(eq[None])[0] - _rms(ek[None])[0])
+                d = _rms(eq[idx]) - _rms(ek[idx])
+            low, high = percentile_bounds(d, CONFIDENCE)
+            s_low, s_high = percentile_bounds(d, strict)
+
+            def relative(side: str, claim: str = claim) -> str:
+                return "tie" if side == "tie" else ("above" if side == claim else "below")
+
+            side = relative(side_of_interval(low, high))
+            s_side = relative(side_of_interval(s_low, s_high))
+            raw.append(side)
+            corrected.append(s_side if s_side == side else "tie")
+            point = "above" if estimate > 0 else ("below" if estimate < 0 else "tie")
+            agree += point == claim
+            judged_total += 1
+            geometries.append({"geometry": r["geometry"], "named": "kruppa" if claim == "above" else "quadric",
+                               "difference": _opt(estimate), "low": _opt(low), "high": _opt(high),
+                               "side": side})
+        by_rig[rig] = {
+            "geometries": len(rows),
+            "named": len(named),
+            "no_prediction": len(rows) - len(named),
+            "better_named": raw.count("above"),
+            "worse_named": corrected.count("below"),
+            "worse_named_raw": raw.count("below"),
+            "unresolved": len(named) - raw.count("above") - corrected.count("below"),
+            "decision": decision_from_subtests(raw, corrected, "above") if named else None,
+            "per_geometry": geometries,
+        }
+    decisions = [v["decision"] for v in by_rig.values() if v["decision"] is not None]
+    record = share_record(agree, judged_total) if judged_total else None
+    return {
+        "by_rig": by_rig,
+        "decisions": tally(decisions),
+        "agree": agree,
+        "trials": judged_total,
+        "share": record["share"] if record else None,
+        "low": record["interval"][0] if record else None,
+        "high": record["interval"][1] if record else None,
+    }
 
 
 def _c14(data: dict[str, Any]) -> dict[str, Any]:
@@ -204,119 +365,144 @@ def _c14(data: dict[str, Any]) -> dict[str, Any]:
                     continue
                 n += 1
                 # a route without a derivative (no fixed point, no definite conic) is the worse
-                k += (b is None) or (a is not None and a < b)
-            low, high = clopper_pearson(k, n)
-            out[f"{rig}_{coords}"] = {"kruppa_lower": k, "trials": n, "share": k / n if n else None,
-                                      "low": low, "high": high, "undefined": undefined}
+                k += _predicted(a) < _predicted(b)
+            record = share_record(k, n) if n else None
+            out[f"{rig}_{coords}"] = {
+                "kruppa_lower": k, "trials": n, "share": record["share"] if record else None,
+                "low": record["interval"][0] if record else None,
+                "high": record["interval"][1] if record else None,
+                "decision": decision_from_side(record["side"], "above") if record else None,
+                "undefined": undefined,
+            }
     return out
 
 
-def _verdict_of_share(low: float | None, high: float | None) -> str:
-    if low is None or high is None:
-        return "inconclusive"
-    if low >= AGREEMENT_TARGET:
-        return "confirmed"
-    if low > 0.5:
-        return "conditional"
-    return "inconclusive" if high > 0.5 else "refuted"
-
-
 def _c14_verdict(c14: dict[str, Any]) -> str:
-    shares = [v for v in c14.values() if v["share"] is not None]
-    kruppa_better = [v for v in shares if v["low"] > 0.5]
-    quadric_better = [v for v in shares if v["high"] < 0.5]
-    if shares and len(kruppa_better) == len(shares):
-        return "confirmed"
-    if shares and len(quadric_better) == len(shares):
-        return "refuted"
-    if kruppa_better or quadric_better:
-        return "conditional"
-    return "inconclusive"
+    return verdict_from_decisions(v["decision"] for v in c14.values() if v["decision"] is not None)
+
+
+STATEMENT = (
+    "Per geometry, the method with the lower predicted error (first-order covariance of fx, in"
+    " pixels) is the one with the lower observed error (RMS of fx over the noise draws, a failure"
+    " the largest error)."
+)
 
 
 def covariance_findings(data: dict[str, Any]) -> dict[str, Any]:
     """The summaries, B7 and the C14 re-judgement from the merged data."""
-    validation = _validation(data["cells"])
-    ranking = _ranking(data, data["seed"])
+    seed = data["seed"]
+    validation = _validation(data["cells"], seed)
+    ranking = _ranking(data, seed)
     agreement = _agreement(data)
-    spread = _spread(data)
+    ratios = _geometry_ratios(data, seed)
+    spread = _spread(data, ratios)
     zero_noise = _zero_noise(data)
     ml = _ml(data)
     same = [e["same_minimum"] for e in ml.values() if e.get("same_minimum")]
-    same_total = (
-        {"same": sum(m["same"] for m in same), "both_converged": sum(m["both_converged"] for m in same)}
-        if same else None
-    )
+    same_total = None
+    if same:
+        starts = [(rig, start, s) for rig, e in ml.items() for start, s in e["starts"].items()]
+        fewest = min(starts, key=lambda t: (t[2]["converged"] / t[2]["draws"], t[0], t[1]))
+        same_total = {
+            "same": sum(m["same"] for m in same),
+            "both_converged": sum(m["both_converged"] for m in same),
+            "draws": sum(m["draws"] for m in same),
+            "fewest_converged": {"rig": fewest[0], "start": fewest[1],
+                                 "converged": fewest[2]["converged"], "draws": fewest[2]["draws"]},
+        }
     c14 = _c14(data)
     c14_verdict = _c14_verdict(c14)
-    verdict = _verdict_of_share(agreement["low"], agreement["high"])
+    verdict = verdict_from_tally(agreement["decisions"])
+    per_rig = "; ".join(
+        f"{rig}: better named in {v['better_named']}, worse in {v['worse_named']} (Bonferroni),"
+        f" unresolved in {v['unresolved']} of {v['named']} geometries"
+        + (f" ({v['no_prediction']} without a prediction)" if v["no_prediction"] else "")
+        + f": {v['decision']}"
+        for rig, v in agreement["by_rig"].items()
+    )
     b7 = {
         "id": "B7",
         "title": "The predicted error picks the better method",
-        "statement": (
-            "Per trial, the method with the lower predicted error (first-order covariance of fx,"
-            " in pixels) is the one with the lower observed error."
-        ),
+        "statement": STATEMENT,
         "verdict": verdict,
         "summary": (
-            f"agreement in {agreement['agree']} of {agreement['trials']} geometries"
-            + (f" (share {agreement['share']:.2f}, {CONFIDENCE:.0%} CI [{agreement['low']:.2f},"
+            f"per rig, by each geometry's paired bootstrap interval of the observed RMS difference: {per_rig}"
+            + (f"; point estimates agree in {agreement['agree']} of {agreement['trials']} geometries"
+               f" (share {agreement['share']:.2f}, Wilson {CONFIDENCE:.0%} CI [{agreement['low']:.2f},"
                f" {agreement['high']:.2f}])" if agreement["share"] is not None else "")
-            + f"; first order within {RATIO_BAND} in {validation['cells_within']} of"
-            f" {validation['cells_judged']} cells up to {VALIDATION_MAX_SIGMA} px"
+            + f"; first order fits the RMS (ratio within {RATIO_BAND}, equivalence) in"
+            f" {validation['rms']['shown']}, misses it in {validation['rms']['refuted']}, undecided in"
+            f" {validation['rms']['tie']} of {validation['cells_judged']} validation cells up to"
+            f" {VALIDATION_MAX_SIGMA} px ({_count(validation['geometries'], 'geometry', 'geometries')},"
+            " one set of draws per rig rescaled across sigma: counts without an interval)"
         ),
         "evidence": {"deciding": {"text": _deciding_text(agreement, validation)},
+                     "decisions": agreement["decisions"],
                      "agreement": agreement, "validation": validation, "ranking": ranking,
-                     "spread": spread, "zero_noise": zero_noise, "ml": ml,
+                     "geometry_ratios": ratios, "spread": spread, "zero_noise": zero_noise, "ml": ml,
                      "same_minimum_total": same_total, "c14": c14, "c14_verdict": c14_verdict,
-                     "size": data["size"], "bootstrap_resamples": BOOTSTRAP_RESAMPLES},
+                     "size": data["size"], "bootstrap_resamples": MEDIAN_RESAMPLES},
         "figures": [f"figures/{FIGURE}"],
     }
     return {"B7": b7, "c14": c14, "c14_verdict": c14_verdict, "validation": validation,
-            "ranking": ranking, "agreement": agreement, "spread": spread,
+            "ranking": ranking, "agreement": agreement, "geometry_ratios": ratios, "spread": spread,
             "zero_noise": zero_noise, "ml": ml, "same_minimum_total": same_total}
 
 
 def _deciding_text(agreement: dict[str, Any], validation: dict[str, Any]) -> str:
     """B7's sentence for the report's bottom line (at most 30 words)."""
-    share = (
-        f" ({CONFIDENCE:.0%} CI {agreement['low']:.2f}-{agreement['high']:.2f})"
-        if agreement["share"] is not None
-        else ""
-    )
+    rigs = agreement["by_rig"].values()
+    better = sum(v["better_named"] for v in rigs)
+    worse = sum(v["worse_named"] for v in rigs)
+    named = sum(v["named"] for v in rigs)
+    n = validation["cells_judged"]
     return (
-        f"The lower predicted error picks the better method in {agreement['agree']} of"
-        f" {agreement['trials']} geometries{share}; first order fits the RMS in"
-        f" {validation['cells_within']}/{validation['cells_judged']} cells, the spread in"
-        f" {validation['robust_within']}/{validation['robust_judged']}."
+        f"Prediction names the better method in {better} geometries, the worse in {worse}, neither"
+        f" in {named - better - worse} of {named}; first order fits the RMS in"
+        f" {validation['rms']['shown']}/{n} cells, the spread in {validation['robust']['shown']}/{n}."
     )
+
+
+def _count(n: int, one: str, many: str) -> str:
+    return f"{n} {one if n == 1 else many}"
 
 
 def _fmt(v: float | None, digits: int = 2) -> str:
     return "n/a" if v is None else f"{v:.{digits}f}"
 
 
-def _breakdown(data: dict[str, Any], spread: dict[str, Any], zero_noise: dict[str, Any]) -> str:
-    """Where first order breaks down: the validation cells whose ratio interval misses the
-    band, by method and noise level; then, across geometries, against the aim spread."""
-    outside = [c for c in data["cells"] if c["within_band"] is False]
+def _pct(v: float | None) -> str:
+    return "n/a" if v is None else f"{100 * v:.0f}%"
+
+
+def _failures(f: dict[str, Any]) -> str:
+    return f"{f['failures']}/{f['trials']} [{_pct(f['interval'][0])}, {_pct(f['interval'][1])}]"
+
+
+def _breakdown(data: dict[str, Any], validation: dict[str, Any], spread: dict[str, Any],
+               zero_noise: dict[str, Any]) -> str:
+    """Where first order breaks down: the validation cells whose ratio misses the band, by
+    method and noise level; then, across geometries, against the aim spread."""
+    outside = [c for c in validation["cells"] if c["rms"]["decision"] == "refuted"]
     parts = []
     for method in METHODS:
         hit = [c for c in outside if c["method"] == method]
         if hit:
-            where = ", ".join(f"{c['rig']} at {c['sigma']} px (ratio {_fmt(c['ratio'])})" for c in hit)
+            where = ", ".join(f"{c['rig']} at {c['sigma']} px (ratio {_fmt(c['rms']['ratio'])})" for c in hit)
             parts.append(f"{method}: {where}")
     first = (
-        "In the validation every cell with a prediction is consistent with the band."
+        "In the validation no cell's ratio lies outside the band."
         if not outside else
-        "In the validation the ratio misses the band for " + "; ".join(parts) + "."
+        "In the validation the ratio lies outside the band (its interval wholly outside) for "
+        + "; ".join(parts) + "."
     )
     rows = []
     for key, s in spread.items():
         rows.append(
-            f"{key.replace('_', ', ')}: {s['within']} of {s['judged']} geometries in the band"
-            f" (median aim spread {_fmt(s['median_spread_within'])} inside,"
-            f" {_fmt(s['median_spread_outside'])} outside)"
+            f"{key.replace('_', ', ')}: first order fits in {s['shown']}, misses in {s['refuted']},"
+            f" neither in {s['tie']} of {s['judged']} geometries (median aim spread"
+            f" {_fmt(s['median_spread_within'])} where it fits, {_fmt(s['median_spread_outside'])}"
+            " where it misses)"
         )
     zero = [
         f"{key.replace('_', ', ')}: {z['exact']} exact, {z['short']} short, {z['far']} on another"
@@ -339,6 +525,7 @@ def covariance_markdown(summary: dict[str, Any], data: dict[str, Any], b1_rho: s
     """The report section (every number from ``summary`` and ``data``)."""
     v, a, c14 = summary["validation"], summary["agreement"], summary["c14"]
     size = data["size"]
+    by_cell = {(c["rig"], c["method"], c["sigma"]): c for c in v["cells"]}
     lines = [
         '<a id="b7"></a>',
         "",
@@ -347,38 +534,45 @@ def covariance_markdown(summary: dict[str, Any], data: dict[str, Any], b1_rho: s
         f"**B7** ({summary['B7']['verdict']}): {summary['B7']['statement']} {summary['B7']['summary']}.",
         "",
         f"Validation: the rig's first geometry, {size['validation_draws']} noise draws per (rig,"
-        f" method, sigma). Ranking: {size['geometries']} geometries per rig, {size['ranking_draws']}"
-        f" draws each at {data['ranking_sigma']} px. Shares carry exact binomial (Clopper-Pearson)"
-        f" {CONFIDENCE:.0%} intervals, ratios chi-square intervals, rho a bootstrap interval"
-        f" ({BOOTSTRAP_RESAMPLES} resamples).",
+        f" method, sigma), the same standard-normal draws at every sigma. Ranking:"
+        f" {size['geometries']} geometries per rig, {size['ranking_draws']} draws each at"
+        f" {data['ranking_sigma']} px. A draw without an estimate (a failure) is the largest error"
+        f" in every ratio and decision; failures carry Wilson {CONFIDENCE:.0%} intervals, ratios"
+        f" percentile bootstrap intervals over the draws ({MEDIAN_RESAMPLES} resamples), rho a"
+        f" bootstrap interval ({BOOTSTRAP_RESAMPLES} resamples), shares of geometries (independent"
+        " draws) Wilson intervals.",
         "",
-        f"First order against Monte Carlo: the ratio predicted / observed RMS error of fx is"
-        f" consistent with {RATIO_BAND} in {v['cells_within']} of {v['cells_judged']} cells up to"
-        f" {VALIDATION_MAX_SIGMA} px (share {_fmt(v['share'])}, CI [{_fmt(v['share_low'])},"
-        f" {_fmt(v['share_high'])}]; the target is {VALIDATION_SHARE:.0%}:"
-        f" {'met' if v['holds'] else 'not met'}); {v['undefined_cells']} cells have no prediction"
-        " (the chain has no derivative there).",
+        f"First order against Monte Carlo: the ratio predicted / observed RMS error of fx lies in"
+        f" {RATIO_BAND} (equivalence: its interval inside the band) in {v['rms']['shown']}, outside"
+        f" it in {v['rms']['refuted']} and neither in {v['rms']['tie']} of {v['cells_judged']} cells"
+        f" up to {VALIDATION_MAX_SIGMA} px ({v['rms_verdict']} by the decision table). The cells come"
+        f" from {_count(v['geometries'], 'geometry', 'geometries')}, each with one set of draws"
+        " rescaled across sigma, not independent samples: the counts carry no interval. {v['undefined_cells']} cells have no"
+        " prediction (the chain has no derivative there).",
         "",
         f"The RMS error counts the bias as well as the spread. Against the robust spread of the"
-        f" errors ({MAD_TO_SIGMA:.4f} times their median absolute deviation from the median, the Gaussian"
-        f" standard deviation where the errors are Gaussian), the first-order prediction is"
-        f" consistent with {RATIO_BAND} in {v['robust_within']} of {v['robust_judged']} cells up"
-        f" to {VALIDATION_MAX_SIGMA} px (share {_fmt(v['robust_share'])}, CI"
-        f" [{_fmt(v['robust_low'])}, {_fmt(v['robust_high'])}]).",
+        f" errors ({MAD_TO_SIGMA:.4f} times their median absolute deviation from the median, the"
+        f" Gaussian standard deviation where the errors are Gaussian; a failure deviates the most),"
+        f" the first-order prediction lies in the band in {v['robust']['shown']}, outside it in"
+        f" {v['robust']['refuted']} and neither in {v['robust']['tie']} of {v['cells_judged']} cells"
+        f" ({v['robust_verdict']}).",
         "",
-        _breakdown(data, summary["spread"], summary["zero_noise"]),
+        _breakdown(data, v, summary["spread"], summary["zero_noise"]),
         "",
-        "| rig | aim spread | method | sigma (px) | predicted | observed RMS | ratio | CI |"
-        " median error | robust spread | ratio | CI | error at zero noise |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| rig | aim spread | method | sigma (px) | predicted | observed RMS (draws with an estimate) |"
+        " failures [CI] | ratio | CI | fits | median error | robust spread | ratio | CI | fits |"
+        " error at zero noise |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for c in data["cells"]:
+        j = by_cell[(c["rig"], c["method"], c["sigma"])]
         lines.append(
             f"| {c['rig']} | {c['aim_spread']:.2f} | {c['method']} | {c['sigma']} |"
-            f" {_fmt(c['predicted_rms_fx'])} | {_fmt(c['observed_rms_fx'])} | {_fmt(c['ratio'])} |"
-            f" [{_fmt(c['ratio_low'])}, {_fmt(c['ratio_high'])}] | {_fmt(c['median_error'])} |"
-            f" {_fmt(c['robust_spread'])} | {_fmt(c['robust_ratio'])} |"
-            f" [{_fmt(c['robust_low'])}, {_fmt(c['robust_high'])}] | {_fmt(c['zero_noise_error'])} |"
+            f" {_fmt(c['predicted_rms_fx'])} | {_fmt(c['observed_rms_fx'])} | {_failures(j['failures'])} |"
+            f" {_fmt(j['rms']['ratio'])} | [{_fmt(j['rms']['low'])}, {_fmt(j['rms']['high'])}] |"
+            f" {j['rms']['decision'] or 'n/a'} | {_fmt(c['median_error'])} | {_fmt(c['robust_spread'])} |"
+            f" {_fmt(j['robust']['ratio'])} | [{_fmt(j['robust']['low'])}, {_fmt(j['robust']['high'])}] |"
+            f" {j['robust']['decision'] or 'n/a'} | {_fmt(c['zero_noise_error'])} |"
         )
     if figure:
         lines += ["", f"![predicted / observed RMS of fx against the aim spread]({figure})"]
@@ -391,33 +585,51 @@ def covariance_markdown(summary: dict[str, Any], data: dict[str, Any], b1_rho: s
         lines.append(f"| {key} | {_fmt(r['rho'])} | [{_fmt(r['low'])}, {_fmt(r['high'])}] | {r['n']} | {met} |")
     lines += [
         "",
-        f"**B7 ({summary['B7']['verdict']}).** The method predicted to calibrate better is the one"
-        f" observed to calibrate better in {a['agree']} of {a['trials']} geometries"
-        f" (CI [{_fmt(a['low'])}, {_fmt(a['high'])}]).",
+        f"**B7 ({summary['B7']['verdict']}).** Per rig, each geometry's observed RMS difference"
+        " (paired over its draws) against the method its predicted errors name: the better one"
+        " (interval on that side), the worse one (on the other side at the Bonferroni level across"
+        " the rig's geometries), or unresolved; a rig shows the statement when every geometry names"
+        f" the better method and refutes it when one names the worse. Point estimates agree in"
+        f" {a['agree']} of {a['trials']} geometries (CI [{_fmt(a['low'])}, {_fmt(a['high'])}]).",
+        "",
+        "| rig | geometries | better named | worse named | unresolved | no prediction | decision |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for rig, r in a["by_rig"].items():
+        lines.append(
+            f"| {rig} | {r['geometries']} | {r['better_named']} | {r['worse_named']} |"
+            f" {r['unresolved']} | {r['no_prediction']} | {r['decision'] or 'n/a'} |"
+        )
+    lines += [
         "",
         "C14 by the predicted error: share of geometries in which Kruppa's predicted error of fx"
-        " is lower than the dual quadric's (an interval holding 1/2 is a tie).",
+        " is lower than the dual quadric's (a route without a prediction the worse; an interval"
+        " holding 1/2 is a tie).",
         "",
-        "| rig, coordinates | Kruppa lower | share | CI |",
-        "|---|---|---|---|",
+        "| rig, coordinates | Kruppa lower | share | CI | decision |",
+        "|---|---|---|---|---|",
     ]
     for key, r in c14.items():
         lines.append(f"| {key} | {r['kruppa_lower']} of {r['trials']} | {_fmt(r['share'])} |"
-                     f" [{_fmt(r['low'])}, {_fmt(r['high'])}] |")
+                     f" [{_fmt(r['low'])}, {_fmt(r['high'])}] | {r['decision'] or 'n/a'} |")
     lines += _ml_markdown(summary["ml"], data)
     verdict = summary["c14_verdict"]
     sentence = {
         "confirmed": "by the predicted error in pixels, Kruppa calibrates better in every rig and coordinate system measured.",
         "refuted": "by the predicted error in pixels, the dual quadric calibrates better in every rig and coordinate system measured.",
         "conditional": "by the predicted error in pixels, which method calibrates better depends on the rig and the coordinates (table above).",
-        "inconclusive": "by the predicted error in pixels, neither method is better by more than the sampling uncertainty.",
+        "inconclusive": "by the predicted error in pixels, neither method is better by more than the sampling uncertainty in every rig and coordinate system (table above).",
+        "ill-posed": "no rig and coordinate system has a prediction to compare.",
     }[verdict]
     total = summary["same_minimum_total"]
     if total:
+        fewest = total["fewest_converged"]
         sentence += (
             " By the maximum-likelihood covariance, which no gauge moves, the two are one estimator"
-            f" where the adjustment from either reaches the same minimum: {total['same']}"
-            f" of {total['both_converged']} draws."
+            f" where the adjustment from either reaches the same minimum: {total['same']} of the"
+            f" {total['both_converged']} draws in which both adjustments converged (of"
+            f" {total['draws']} draws; the fewest converged from the {fewest['start']} start on the"
+            f" {fewest['rig']} rig, {fewest['converged']} of {fewest['draws']})."
         )
     lines += ["", f"**C14 re-judged ({verdict}):** {sentence}", ""]
     return "\n".join(lines)
@@ -435,18 +647,20 @@ def _ml_markdown(ml: dict[str, Any], data: dict[str, Any]) -> list[str]:
         " which depends on the pixel data alone, not on the projective frame, the image"
         " normalisation or the linear step that starts it (tests/test_bundle.py). On the rig's"
         " first geometry at"
-        f" {data['ranking_sigma']} px, every draw adjusted from either linear step's K:",
+        f" {data['ranking_sigma']} px, every draw adjusted from either linear step's K (a draw whose"
+        " adjustment did not converge counts as the largest error in the ratio):",
         "",
-        "| rig | start | adjusted (a start, then convergence) | CI | predicted (ML) | observed RMS | ratio | CI | median error |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| rig | start | converged (a start, then convergence) | failures [CI] | predicted (ML) |"
+        " observed RMS (converged draws) | ratio | CI | fits | median error |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for rig, entry in ml.items():
         for start, c in entry["starts"].items():
             lines.append(
-                f"| {rig} | {start} | {c['valid_draws']} of {c['draws']} |"
-                f" [{_fmt(c['converged_low'])}, {_fmt(c['converged_high'])}] |"
-                f" {_fmt(c['predicted_ml_std_fx'])} | {_fmt(c['observed_rms_fx'])} | {_fmt(c['ratio'])} |"
-                f" [{_fmt(c['ratio_low'])}, {_fmt(c['ratio_high'])}] | {_fmt(c['median_error'])} |"
+                f"| {rig} | {start} | {c['converged']} of {c['draws']} | {_failures(c['failures'])} |"
+                f" {_fmt(c['predicted_ml_std_fx'])} | {_fmt(c['observed_rms_fx'])} | {_fmt(c['rms']['ratio'])} |"
+                f" [{_fmt(c['rms']['low'])}, {_fmt(c['rms']['high'])}] | {c['rms']['decision'] or 'n/a'} |"
+                f" {_fmt(c['median_error'])} |"
             )
     parts = []
     for rig, entry in ml.items():
@@ -458,11 +672,13 @@ def _ml_markdown(ml: dict[str, Any], data: dict[str, Any]) -> list[str]:
             f"{_fmt(entry[f'excess_{m}']['q3'])})"
             for m in METHODS if entry.get(f"excess_{m}")
         )
+        difference = entry["prediction_rel_difference"]
         parts.append(
             f"{rig}: the two starts reach the same minimum (fx within a relative"
-            f" {SAME_MINIMUM_TOL:g}) in {same['same']} of {same['both_converged']} draws (CI"
-            f" [{_fmt(same['low'])}, {_fmt(same['high'])}]), their ML predictions differ by a relative"
-            f" {_fmt(entry['prediction_rel_difference'], 1) if entry['prediction_rel_difference'] is None else format(entry['prediction_rel_difference'], '.1e')};"
+            f" {SAME_MINIMUM_TOL:g}) in {same['same']} of the {same['both_converged']} draws where"
+            f" both converged, of {same['draws']} (CI [{_fmt(same['low'])}, {_fmt(same['high'])}]),"
+            f" their ML predictions differ by a relative"
+            f" {'n/a' if difference is None else format(difference, '.1e')};"
             f" across the ranking geometries the linear step's RMS error is, in medians, {excess}"
             " times the ML std"
         )
@@ -473,8 +689,9 @@ def _ml_markdown(ml: dict[str, Any], data: dict[str, Any]) -> list[str]:
     return lines
 
 
-def plot_covariance(data: dict[str, Any], path: Path) -> None:
-    """Predicted / observed RMS of fx against the aim spread, per rig (ranking geometries)."""
+def plot_covariance(data: dict[str, Any], summary: dict[str, Any], path: Path) -> None:
+    """Predicted / observed RMS of fx (a failure the largest error) against the aim spread, per
+    rig (ranking geometries), with the bootstrap intervals."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -483,19 +700,23 @@ def plot_covariance(data: dict[str, Any], path: Path) -> None:
     from selfcal._figure_ticks import readable_log_ticks
 
     rigs = data["size"]["rigs"]
+    ratios = summary["geometry_ratios"]
     fig, axes = plt.subplots(1, len(rigs), figsize=(5 * len(rigs), 4), squeeze=False, sharey=True)
     for ax, rig in zip(axes[0], rigs, strict=True):
         rows = [r for r in data["geometries"] if r["rig"] == rig]
         for method, marker in zip(METHODS, ("o", "s"), strict=True):
-            pts = [(r["aim_spread"], r[f"ratio_{method}"], r[f"ratio_low_{method}"], r[f"ratio_high_{method}"])
-                   for r in rows if r[f"ratio_{method}"] is not None]
+            pts = []
+            for r in rows:
+                q = ratios[f"ranking/{rig}/{r['geometry']}/{method}"]
+                if q["ratio"] and q["low"] and q["high"]:
+                    pts.append((r["aim_spread"], q["ratio"], q["low"], q["high"]))
             if not pts:
                 continue
             s, q, lo, hi = (np.array(c) for c in zip(*pts, strict=True))
             ax.errorbar(s, q, yerr=[q - lo, hi - q], fmt=marker, markersize=4, capsize=2,
                         label={"kruppa": "Kruppa", "quadric": "dual quadric"}[method])
-            far = [(r["aim_spread"], r[f"ratio_{method}"]) for r in rows
-                   if r[f"ratio_{method}"] is not None and r[f"zero_noise_{method}"] == "far"]
+            far = [(r["aim_spread"], ratios[f"ranking/{rig}/{r['geometry']}/{method}"]["ratio"]) for r in rows
+                   if ratios[f"ranking/{rig}/{r['geometry']}/{method}"]["ratio"] and r[f"zero_noise_{method}"] == "far"]
             if far:
                 ax.scatter(*zip(*far, strict=True), marker="o", s=90, facecolors="none",
                            edgecolors="k", zorder=3,
@@ -533,10 +754,11 @@ def covariance_stage(
     folder.mkdir(parents=True, exist_ok=True)
     write_json_atomic(folder / "covariance.json", {"data": data, "summary": summary})
     figures = Path(figures_dir) if figures_dir is not None else folder.parent / "figures"
-    plot_covariance(data, figures / FIGURE)
+    plot_covariance(data, summary, figures / FIGURE)
     b1 = next((f for f in beyond_findings if f.get("id") == "B1"), None)
     section = covariance_markdown(summary, data, b1["summary"] if b1 else None, f"figures/{FIGURE}")
     finding = dict(summary["B7"])
     finding["claim"] = finding["statement"]
     c14_line = section.strip().splitlines()[-1].replace("**C14 re-judged", "**Re-judged by the predicted error")
     return finding, section, c14_line
+
