@@ -61,6 +61,16 @@ def test_quick_audit_writes_every_claim(quick_report: Path) -> None:
         assert f"- **[{claim['id']}](#{claim['id'].lower()})** {claim['verdict']}: " in bottom
         assert f'<a id="{claim["id"].lower()}"></a>' in readme  # the link has its target
     assert "**Is Kruppa more robust" in bottom
+    # the section "Intervals and corrections" prints the one decision table and every rule
+    from selfcal.audit._decisions import CELL_TESTS, RULES, VERDICT_TABLE
+
+    intervals = readme.split("## Intervals and corrections")[1].split("\n## ")[0]
+    for condition, verdict in VERDICT_TABLE:
+        assert f"| {condition} | `{verdict}` |" in intervals
+    for test, *_ in CELL_TESTS:
+        assert f"| {test} |" in intervals
+    for cid in RULES:
+        assert f"| {cid} | " in intervals
 
 
 def test_double_comparisons_are_recomputed_with_certified_numbers(quick_report: Path) -> None:

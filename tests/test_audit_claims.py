@@ -134,3 +134,114 @@ def test_claim_C11_counts() -> None:
     assert rows[3, "all"]["constraints_total"] == [5]
     assert rows[3, "first"]["constraints_total"] == [4]
     assert finding.verdict == "confirmed"
+
+
+def test_claim_C6_no_effect_is_shown_by_equivalence_and_an_effect_by_its_interval() -> None:
+    finding = claim_C6(CFG, {})
+    for c in finding.evidence["cells"]:
+        if not c["meaningful"]:
+            assert c["decision"] is None
+            continue
+        low, high = c["median_max_relative_change_interval"]
+        if c["method"] == "kruppa":
+            assert c["claim"] == "no effect" and high < MATERIAL_CHANGE and c["decision"] == "shown"
+        else:
+            assert c["claim"] == "effect" and low > MATERIAL_CHANGE and c["decision"] == "shown"
+    assert finding.evidence["decisions"] == {"shown": 4, "refuted": 0, "tie": 0}
+
+
+def test_claim_C7_contrast_is_between_the_sweep_end_points() -> None:
+    """The effect size is taken between angles fixed before the data (the first and last angle
+    not at rounding level), not between the angles of the largest and smallest median."""
+    from selfcal.audit._remarks import DEPENDENCE_FACTOR, claim_C7
+
+    cfg = AuditConfig(seed=SEED, trials=TRIALS, angle_grid_deg=(5.0, 20.0, 45.0, 135.0, 180.0))
+    finding = claim_C7(cfg, {})
+    for c in finding.evidence["cells"]:
+        if not c["meaningful"]:
+            continue
+        kept = [a for a in cfg.angle_grid_deg if a not in c["degenerate_angles_deg"]]
+        assert c["end_points_deg"] == [kept[0], kept[-1]]
+        med = dict(zip(cfg.angle_grid_deg, c["median"], strict=True))
+        assert c["end_point_ratio"] == pytest.approx(med[kept[-1]] / med[kept[0]], rel=1e-12)
+        low, high = c["end_point_ratio_interval"]
+        outside = low > DEPENDENCE_FACTOR or high < 1 / DEPENDENCE_FACTOR
+        inside = 1 / DEPENDENCE_FACTOR < low and high < DEPENDENCE_FACTOR
+        assert c["decision"] == ("shown" if outside else "refuted" if inside else "tie")
+    assert 180.0 in finding.evidence["cells"][1]["degenerate_angles_deg"]  # rank loss: left out
+
+
+def test_C9_thresholds_are_cells_of_the_every_test() -> None:
+    """Pinned: the close levels' medians below tau and the far level's above it, every interval
+    on its side, shows the claim; a tau under a close median's interval refutes it."""
+    from selfcal.audit._calibration import threshold_cells
+
+    def iv(low: float, high: float) -> tuple[tuple[float, float], tuple[float, float]]:
+        return (low, high), (low - 0.005, high + 0.005)  # the Bonferroni interval is wider
+
+    intervals = {
+        ("kruppa", 0.02): iv(0.03, 0.05), ("kruppa", 0.04): iv(0.06, 0.09),
+        ("kruppa", 0.1): iv(0.14, 0.20),
+        ("quadric", 0.02): iv(0.02, 0.03), ("quadric", 0.04): iv(0.04, 0.05),
+        ("quadric", 0.1): iv(0.12, 0.15),
+    }
+    cells = threshold_cells(intervals, (0.02, 0.04), 0.1)
+    shown = [c for c in cells if c["decision"] == "shown"]
+    assert [(c["tau_low"], c["tau_high"]) for c in shown] == [(0.09, 0.12)]
+    def at(tau: float) -> str:
+        return next(
+            c["decision"] for c in cells
+            if (c["tau_low"] is None or c["tau_low"] < tau) and (c["tau_high"] is None or tau < c["tau_high"])
+        )
+
+    assert cells[0]["tau_low"] is None and cells[0]["decision"] == "refuted"  # tiny tau
+    assert cells[-1]["tau_high"] is None and cells[-1]["decision"] == "refuted"  # huge tau
+    assert at(0.087) == "tie"  # inside the raw interval of Kruppa at 4 %
+    assert at(0.01) == "refuted" and at(0.1) == "shown" and at(0.3) == "refuted"
+    # adjacent stretches differ: one cell per stretch of one decision
+    assert all(a["decision"] != b["decision"] for a, b in zip(cells, cells[1:]))
+    from selfcal.audit._decisions import verdict_from_decisions
+
+    assert verdict_from_decisions(c["decision"] for c in cells) == "conditional"
+    # control: the far level's error below the close ones': every tau is refuted
+    swapped = dict(intervals)
+    swapped[("kruppa", 0.1)] = iv(0.01, 0.015)
+    cells = threshold_cells(swapped, (0.02, 0.04), 0.1)
+    assert {c["decision"] for c in cells} <= {"refuted", "tie"}
+    assert not any(c["decision"] == "shown" for c in cells)
+    # a failed calibration (infinite median) at a close level refutes closeness for every tau
+    failed = dict(intervals)
+    failed[("quadric", 0.02)] = ((float("inf"), float("inf")), (float("inf"), float("inf")))
+    assert {c["decision"] for c in threshold_cells(failed, (0.02, 0.04), 0.1)} == {"refuted"}
+
+
+def _ordering_cells(shares: dict[str, tuple[int, int]]) -> list[dict[str, object]]:
+    return [
+        {"kind": "effective", "meaningful": True, "quadric_larger": k, "trials": n,
+         "setting": {"factor": factor, "label": factor}}
+        for factor, (k, n) in shares.items()
+    ]
+
+
+def test_C14_is_ill_posed_when_the_gauge_alone_decides_both_ways() -> None:
+    from types import SimpleNamespace
+
+    from selfcal.audit._synthesis import claim_C14
+
+    def run(shares: dict[str, tuple[int, int]], lower: str) -> str:
+        c1 = SimpleNamespace(evidence={"per_image_count": {"3": _ordering_cells(shares)}}, verdict="x")
+        c9 = SimpleNamespace(evidence={"table": [], "method_difference": [
+            {"noise_law": "std", "level": 0.1, "lower": lower, "kruppa_minus_quadric": 0.0,
+             "interval": [-1.0, 1.0]}]}, verdict="x")
+        return claim_C14(AuditConfig(), {"findings": {"C1": c1, "C9": c9}}).verdict
+
+    # the paper's setting and a unit of translation on opposite sides of 1/2: the same geometry
+    assert run({"default": (30, 100), "translation scale": (90, 100)}, "kruppa") == "ill-posed"
+    # control: a tie and a win do not change hands; with the calibration for Kruppa too, the
+    # table gives shown + tie = inconclusive, and with it for the quadric, conditional
+    assert run({"default": (50, 100), "translation scale": (90, 100)}, "kruppa") == "inconclusive"
+    assert run({"default": (50, 100), "translation scale": (90, 100)}, "quadric") == "conditional"
+    assert run({"default": (95, 100), "translation scale": (90, 100)}, "kruppa") == "confirmed"
+    # symmetric: the mirrored shares and calibration give the mirrored verdict, whatever the
+    # share does in between (its move no longer enters the verdict)
+    assert run({"default": (5, 100), "translation scale": (10, 100)}, "quadric") == "refuted"

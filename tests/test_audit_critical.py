@@ -96,3 +96,53 @@ def test_section_numbers_come_from_the_data(quick):
 def test_c14_note_names_b6(quick):
     _, result = quick
     assert "B6" in result["c14_note"] and "fixating" in result["c14_note"]
+
+
+def test_a_curve_blind_to_its_critical_family_is_stated_and_marked(quick):
+    """Toward pure translation Kruppa's row-normalised condition number does not grow although
+    the exact rank is 0: the section says so in words, from the data."""
+    from selfcal.audit._critical import BLIND_SLOPE, blind_curves
+
+    folder, result = quick
+    data = json.loads((folder / "critical.json").read_text())
+    blind = {(b["motion"], b["method"]): b for b in blind_curves(data)}
+    assert set(blind) == {("pure_translation", "kruppa")}
+    b = blind["pure_translation", "kruppa"]
+    assert b["rank"] == 0 and b["slope_effective"] > BLIND_SLOPE
+    # the unnormalised blocks vanish with the departure (slope about 1) while cond stays flat
+    assert b["slope_block_size"] > 0.5
+    assert all(s <= BLIND_SLOPE for s in b["other_slopes"])
+    md = result["markdown"]
+    assert "**The paper's measure is blind to pure_translation for kruppa.**" in md
+    assert f"log-log slope {b['slope_effective']:.2f}" in md
+    assert "A(s) = (lambda^2 - s) R(e')" in md
+    # control: half_turns is flat too but critical for no method, so it is no blind curve
+    assert not any(m == "half_turns" for m, _ in blind)
+    # control: made steep, the curve is no longer blind
+    steep = copy.deepcopy(data)
+    steep["curves"]["families"]["pure_translation"]["kruppa"]["slope_effective"] = -1.0
+    assert blind_curves(steep) == []
+
+
+def test_ks_returned_on_flagged_captures_are_counted_and_named(quick):
+    folder, result = quick
+    data = json.loads((folder / "critical.json").read_text())
+    images = data["images"]
+    named = []
+    for motion, family in images["families"].items():
+        for method, curve in family.items():
+            for d, flagged, returned, valid in zip(
+                images["departures"], curve["flagged"], curve["returned_flagged"], curve["valid"],
+                strict=True,
+            ):
+                assert 0 <= returned <= flagged <= data["size"]["image_trials"]
+                assert returned <= round(valid * data["size"]["image_trials"])
+                if returned:
+                    named.append(f"{motion}, {method} at {d:g} rad: {returned} of the {flagged}")
+    md = result["markdown"]
+    assert named, "the quick run has flagged captures with a returned K"
+    assert "**Ks that should not have been returned.**" in md
+    for text in named:
+        assert text in md
+    # the flag is diagnose's: far from the family (0.1 rad) no capture is flagged
+    assert all(c["flagged"][0] == 0 for f in images["families"].values() for c in f.values())

@@ -268,3 +268,19 @@ def test_every_trial_counts_are_the_every_test(differences: list[float]) -> None
     sides = sides_of_differences(np.array(differences))
     counts = int(np.sum(sides == "above")), int(np.sum(sides == "below")), len(differences)
     assert decision_every_trial(*counts) == decision_from_subtests(sides, sides, "above")
+
+
+def test_every_committed_verdict_is_the_table_of_its_cells() -> None:
+    """Every claim and finding of the committed report records its cells' decisions, and its
+    verdict is the one table's verdict of them (C14 also records its gauge split)."""
+    import json
+    from pathlib import Path
+
+    claims = Path(__file__).resolve().parent.parent / "audit_reports" / "claims.json"
+    findings = json.loads(claims.read_text(encoding="utf-8"))["claims"]
+    assert [f["id"] for f in findings] == list(RULES)
+    for f in findings:
+        ev = f["evidence"]
+        assert set(ev["decisions"]) == set(DECISIONS), f["id"]
+        split = bool(ev.get("split_by_gauge", False))
+        assert verdict_from_tally(ev["decisions"], split) == f["verdict"], f["id"]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import pytest
@@ -10,26 +11,33 @@ import pytest
 from selfcal._cli import main
 from selfcal.audit._config import CLAIM_IDS
 from selfcal.audit._finding import Finding
-from selfcal.audit._stability import stability_data, stability_flag, trial_counts_from_text
+from selfcal.audit._stability import (
+    PAPER_TRIALS,
+    headline_verdicts,
+    stability_data,
+    stability_flag,
+    trial_counts_from_text,
+)
 
 
 @pytest.fixture(scope="module")
 def report(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("stability")
-    argv = ["audit", "--quick", "--quiet", "--stability", "20,10", "--out", str(out)]
+    argv = ["audit", "--quick", "--quiet", "--stability", "30,20,10", "--out", str(out)]
     assert main(argv) == 0
     return out
 
 
 def test_every_claim_has_a_verdict_and_deciding_sentence_at_every_count(report: Path) -> None:
     data = json.loads((report / "stability.json").read_text(encoding="utf-8"))
-    assert data["trial_counts"] == [10, 20]
+    assert data["trial_counts"] == [10, 20, 30]
     assert [c["id"] for c in data["claims"]] == list(CLAIM_IDS)
     for claim in data["claims"]:
-        assert [r["trials"] for r in claim["rows"]] == [10, 20]
+        assert [r["trials"] for r in claim["rows"]] == [10, 20, 30]
         assert all(r["deciding"] for r in claim["rows"])
     table = (report / "stability.md").read_text(encoding="utf-8")
-    assert "| claim | 10 trials | 20 trials | changes |" in table
+    assert "| claim | 10 trials | 20 trials | 30 trials | changes |" in table
+    assert "< 0 %" not in table  # a rate bound never rounds to zero
 
 
 def test_the_run_at_the_report_trial_count_is_the_report(report: Path) -> None:
@@ -113,3 +121,88 @@ def test_a_committed_study_is_kept_only_when_it_is_this_runs_own() -> None:
         assert committed_stability(path, 5, 100, {"C6": changed}) is None  # another verdict
         reworded = Finding("C6", "t", "", "confirmed", "s", {"deciding": {"text": "e"}})
         assert committed_stability(path, 5, 100, {"C6": reworded}) is None  # other evidence
+
+
+def _bullets(readme: str) -> dict[str, tuple[str, str]]:
+    """claim id -> (verdict, note) of the bottom line's bullets."""
+    out = {}
+    for m in re.finditer(r"^- \*\*\[(C\d+)\]\(#c\d+\)\*\* ([a-z-]+) \(([^)]*)\): ", readme, re.M):
+        out[m[1]] = (m[2], m[3])
+    return out
+
+
+def test_the_headline_gives_the_verdict_at_the_largest_trial_count(report: Path) -> None:
+    """The bottom line and the summary give every claim's verdict at the largest count the
+    audit ran, the reference verdict beside it where the two differ (checked against
+    stability.json, as a reader would)."""
+    data = json.loads((report / "stability.json").read_text(encoding="utf-8"))
+    readme = (report / "README.md").read_text(encoding="utf-8")
+    bullets = _bullets(readme)
+    assert list(bullets) == list(CLAIM_IDS)
+    top, reference = max(data["trial_counts"]), min(data["trial_counts"])  # no 100-trial run here
+    for claim in data["claims"]:
+        rows = {r["trials"]: r for r in claim["rows"]}
+        verdict, note = bullets[claim["id"]]
+        assert verdict == rows[top]["verdict"], claim["id"]
+        differs = rows[reference]["verdict"] != rows[top]["verdict"]
+        assert note == f"{top} trials" + (f"; {rows[reference]['verdict']} at {reference}" if differs else "")
+        assert f"| **{verdict}** ({note}) |" in readme.split("## Summary")[1].split("\n## ")[0]
+        assert rows[top]["deciding"].rstrip(".") in readme
+    assert "the largest count the audit ran" in readme
+
+
+def _findings(verdicts: dict[str, str], trials: int) -> dict[str, Finding]:
+    return {cid: _finding(cid, v, trials) for cid, v in verdicts.items()}
+
+
+def _study(counts: list[int], verdicts: dict[int, dict[str, str]]) -> dict:
+    runs = [(n, _findings(verdicts[n], n)) for n in counts]
+    return stability_data(1, runs)
+
+
+def test_the_headline_reads_whatever_counts_the_audit_ran() -> None:
+    verdicts = {
+        100: {"C5": "inconclusive", "C6": "confirmed"},
+        1000: {"C5": "conditional", "C6": "confirmed"},
+        10000: {"C5": "conditional", "C6": "confirmed"},
+    }
+    study = _study([100, 1000, 10000], verdicts)
+    head = headline_verdicts(_findings(verdicts[100], 100), 100, study)
+    assert head["C5"] == {
+        "trials": 10000, "verdict": "conditional", "deciding": "10000 of the trials",
+        "reference_trials": PAPER_TRIALS, "reference_verdict": "inconclusive", "differs": True,
+    }
+    assert head["C6"]["differs"] is False and head["C6"]["trials"] == 10000
+    # other counts: the largest is the headline, the paper's 100 the reference when it ran ...
+    odd = {30: {"C5": "refuted"}, 100: {"C5": "inconclusive"}, 7000: {"C5": "confirmed"}}
+    head = headline_verdicts(_findings(odd[30], 30), 30, _study([30, 100, 7000], odd))
+    assert (head["C5"]["trials"], head["C5"]["reference_trials"]) == (7000, 100)
+    assert head["C5"]["reference_verdict"] == "inconclusive"
+    # ... else the smallest count
+    head = headline_verdicts(_findings(odd[30], 30), 30, _study([30, 7000], odd))
+    assert (head["C5"]["reference_trials"], head["C5"]["reference_verdict"]) == (30, "refuted")
+    # the report's own run counts even if the study stops below it (a raised default)
+    big = {100: {"C5": "inconclusive"}, 20000: {"C5": "conditional"}}
+    head = headline_verdicts(_findings(big[20000], 20000), 20000, _study([100], big))
+    assert (head["C5"]["trials"], head["C5"]["verdict"]) == (20000, "conditional")
+    assert head["C5"]["reference_trials"] == 100 and head["C5"]["differs"]
+    # without a study the headline is the report's own run
+    head = headline_verdicts(_findings(verdicts[100], 100), 100, None)
+    assert head["C5"]["trials"] == 100 and not head["C5"]["differs"]
+
+
+def test_the_bottom_line_prints_the_headline_verdict_and_the_reference_beside_it() -> None:
+    from selfcal.audit._bottom_line import bottom_line_markdown
+
+    verdicts = {100: {"C5": "inconclusive", "C14": "conditional"},
+                10000: {"C5": "conditional", "C14": "ill-posed"}}
+    findings = _findings(verdicts[100], 100)
+    head = headline_verdicts(findings, 100, _study([100, 10000], verdicts))
+    text = bottom_line_markdown([f.to_json() for f in findings.values()], head)
+    assert "- **[C5](#c5)** conditional (10000 trials; inconclusive at 100): 10000 of the trials." in text
+    assert "Not as the paper asks it" in text  # the answer follows C14 at 10000 trials
+    assert "([C14](#c14), at 10000 trials per setting; conditional at 100)" in text
+    # control: without the study the 100-trial verdicts stand
+    plain = bottom_line_markdown([f.to_json() for f in findings.values()])
+    assert "- **[C5](#c5)** inconclusive: 100 of the trials." in plain
+    assert "Only under choices the paper leaves open" in plain

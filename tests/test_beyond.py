@@ -410,3 +410,38 @@ def test_a_median_difference_is_decided_by_its_paired_interval() -> None:
     assert both["decision"] == "tie"  # both routes failed: no difference
     again = median_difference(base, 3 * base, seed=1, key="test/shown")
     assert again == shown  # keyed by (seed, key): reproducible
+
+
+def _gauge_table(counts: dict[str, dict[str, int]], invariant: dict[str, bool]) -> dict:
+    """A B3 table for one (kind, scales) key: per gauge, the trials with cond(B) > cond(A) of
+    each option (of 100) and whether both methods' measures are invariant."""
+    from selfcal.beyond._gauge import GAUGES
+
+    key = "effective/exact"
+    share = {key: {}}
+    cells = {f"{m}/{key}": {} for m in ("kruppa", "quadric")}
+    for g in GAUGES:
+        by = counts.get(g, {"a": 60, "b": 60})
+        share[key][g] = {"trials": 100, "count_by_option": by, "flips": False}
+        for m in cells:
+            cells[m][g] = {"invariant": invariant.get(g, False)}
+    return {"share": share, "cells": cells}
+
+
+def test_b3_is_refuted_by_a_gauge_that_moves_the_share_and_shown_by_invariance() -> None:
+    from selfcal.beyond._analysis import gauge_summary
+    from selfcal.beyond._gauge import GAUGES
+
+    moved = _gauge_table({GAUGES[0]: {"a": 50, "b": 99}}, {})
+    verdict, ev = gauge_summary(moved)
+    assert verdict == "refuted" and ev["comparison_cells"]["effective/exact"]["moved_by"] == [GAUGES[0]]
+    # shares that move within their intervals are a tie: undecided, not refuted
+    tied = _gauge_table({GAUGES[0]: {"a": 55, "b": 65}}, {})
+    assert gauge_summary(tied)[0] == "inconclusive"
+    # every gauge leaves both measures invariant: shown
+    assert gauge_summary(_gauge_table({}, {g: True for g in GAUGES}))[0] == "confirmed"
+    # a move visible at 95 % but not at the Bonferroni level across the gauges does not refute
+    edge = _gauge_table({GAUGES[0]: {"a": 50, "b": 72}}, {g: True for g in GAUGES[1:]})
+    cell = gauge_summary(edge)[1]["comparison_cells"]["effective/exact"]
+    assert cell["sides"][GAUGES[0]] == "below" and cell["corrected_sides"][GAUGES[0]] == "tie"
+    assert cell["decision"] == "tie"

@@ -1,10 +1,14 @@
 """The "Bottom line" of the audit report: one sentence per finding (claims C1..C14 of the paper,
-findings B1..B5 beyond it) and a short answer to the paper's headline question (abstract and
+findings B1..B7 beyond it) and a short answer to the paper's headline question (abstract and
 sec. 6: is Kruppa-equation self-calibration more robust than the absolute dual quadric?).
 
 Rendering only: every sentence is built from a finding's ``evidence`` (the same dict that
 ``claims.json`` stores), never from typed numbers. When a finding's evidence carries a
 ``deciding`` entry with a ``text``, that sentence is printed instead of the one built here.
+With a stability study (:func:`selfcal.audit._stability.headline_verdicts`), a claim's bullet
+and the answer give the verdict and deciding sentence at the largest trial count the audit ran,
+the verdict at the paper's 100 trials beside it where it differs. Every count is printed with
+its denominator.
 """
 
 from __future__ import annotations
@@ -63,12 +67,11 @@ def _noise(ev: Evidence) -> str:
 
 def _c5(ev: Evidence) -> str:
     cells = [c for c in _default_cells(ev["cells"]) if c["meaningful"]]
-    holds = [f"{c['method']} {c['kind']}" for c in cells if c["holds"]]
-    fails = [f"{c['method']} {c['kind']}" for c in cells if not c["holds"]]
+    shown = [f"{c['method']} {c['kind']}" for c in cells if c["decision"] == "shown"]
     first, second = cells[0]["image_counts"][:2]
     return (
-        f"at the paper's setting a monotone fall with the biggest step {first}->{second} images"
-        f" holds for {', '.join(holds) or 'no cell'}; not for {', '.join(fails) or 'any other'}"
+        f"at the paper's setting a monotone fall with the biggest step {first}->{second} images is"
+        f" shown for {', '.join(shown) or 'no cell'} of {len(cells)} (method, kind) cells"
     )
 
 
@@ -88,13 +91,10 @@ def _c6(ev: Evidence) -> str:
 
 def _c7(ev: Evidence) -> str:
     cells = [c for c in ev["cells"] if c["meaningful"]]
-    low = min(cells, key=lambda c: c["max_over_min_median"])
-    high = max(cells, key=lambda c: c["max_over_min_median"])
-    angles = ev["angles_deg"]
+    d = ev["decisions"]
     return (
-        f"over angles {_g(min(angles))} to {_g(max(angles))} deg the median varies from"
-        f" x{_g(low['max_over_min_median'])} ({low['method']} {low['kind']}, p = {_g(low['kruskal_p'], 2)})"
-        f" to x{_g(high['max_over_min_median'])} ({high['method']} {high['kind']})"
+        f"the median at the sweep's end points differs by more than x{_g(ev['dependence_factor'])}"
+        f" in {d['shown']} of {len(cells)} (method, kind) cells, by less in {d['refuted']}"
     )
 
 
@@ -110,18 +110,14 @@ def _c8(ev: Evidence) -> str:
 
 
 def _c9(ev: Evidence) -> str:
-    rows = [r for r in ev["table"] if r["noise_law"] == "std"]
-    level = max(r["level"] for r in rows)
-    at = {r["method"]: r for r in rows if r["level"] == level}
-    tau = ev["threshold_interval"]["std"]
+    window = ev["thresholds"]["std"]["shown_window"]
+    d = ev["decisions"]
     interval = (
-        f"tau in [{_pct(tau['tau_low'])}, {_pct(tau['tau_high'])}) of f"
-        if tau["non_empty"] else "no tau"
+        f"tau in [{_pct(window[0])}, {_pct(window[1])}) of f" if window else "no threshold tau"
     )
     return (
-        f"only {interval} separates 'close' from 'far'; median worst error at {_pct(level)}"
-        f" noise: Kruppa {_pct(at['kruppa']['median_worst_relative'])},"
-        f" quadric {_pct(at['quadric']['median_worst_relative'])}"
+        f"{interval} separates 'close' from 'far' with 95 % bounds (std law); stretches of the tau"
+        f" axis shown {d['shown']}, refuted {d['refuted']}, tied {d['tie']}"
     )
 
 
@@ -170,17 +166,13 @@ def _c13(ev: Evidence) -> str:
 
 
 def _c14(ev: Evidence) -> str:
-    cal = ev["calibration_at_max_level"]
-    kinds = ", ".join(ev["flipping_kinds"])
+    kinds = ", ".join(ev["changing_hands_kinds"])
+    d = ev["decisions"]
     gauge = (
         f"the lower condition number changes hands under geometry-preserving gauge changes ({kinds})"
         if kinds else "the lower condition number keeps its side under geometry-preserving gauge changes"
     )
-    return (
-        f"{gauge};"
-        f" at {_pct(cal['kruppa']['level'])} scale noise Kruppa errs {_pct(cal['kruppa']['median_worst_relative'])},"
-        f" quadric {_pct(cal['quadric']['median_worst_relative'])}"
-    )
+    return f"{gauge}; cells favouring Kruppa {d['shown']}, the quadric {d['refuted']}, neither {d['tie']}"
 
 
 def _b1(ev: Evidence) -> str:
@@ -206,14 +198,11 @@ def _b2(ev: Evidence) -> str:
 
 
 def _b3(ev: Evidence) -> str:
-    inv = ev["invariant_under"]
-
-    def names(method: str) -> str:
-        return ", ".join(g for g, ok in inv[method].items() if ok) or "no gauge"
-
+    d = ev["decisions"]
     return (
-        f"Kruppa's cond is invariant under {names('kruppa')}, the quadric's under {names('quadric')};"
-        f" the majority cond(B) > cond(A) flips in {len(ev['flips'])} (kind, gauge) combinations"
+        f"per (kind, scales) the comparison is unchanged by every gauge in {d['shown']} of"
+        f" {ev['cells_judged']} cells, moved by some gauge in {d['refuted']}; its majority flips in"
+        f" {len(ev['flips'])} (kind, gauge) combinations"
     )
 
 
@@ -275,9 +264,15 @@ def finding_sentence(finding: Mapping[str, Any]) -> str:
     return "the evidence is in its section"
 
 
-def _bullet(finding: Mapping[str, Any]) -> str:
+def _bullet(finding: Mapping[str, Any], stable: Mapping[str, Any] | None = None) -> str:
     fid = str(finding["id"])
-    return f"- **[{fid}](#{fid.lower()})** {finding['verdict']}: {finding_sentence(finding)}."
+    if stable is None:
+        return f"- **[{fid}](#{fid.lower()})** {finding['verdict']}: {finding_sentence(finding)}."
+    note = f"{stable['trials']} trials" + (
+        f"; {stable['reference_verdict']} at {stable['reference_trials']}" if stable["differs"] else ""
+    )
+    sentence = str(stable["deciding"]).strip().rstrip(".")
+    return f"- **[{fid}](#{fid.lower()})** {stable['verdict']} ({note}): {sentence}."
 
 
 #: The headline's answer for each verdict of C14 (the paper's conclusion).
@@ -290,13 +285,20 @@ ANSWER = {
 }
 
 
-def headline_paragraph(findings: Mapping[str, Mapping[str, Any]]) -> str:
+def headline_paragraph(
+    findings: Mapping[str, Mapping[str, Any]],
+    headline: Mapping[str, Mapping[str, Any]] | None = None,
+) -> str:
     """A short answer to 'is Kruppa more robust?' from the evidence of C14 and B1, B2, B3, B5-B7.
 
     Parameters
     ----------
     findings : mapping
         Finding id -> finding (as in ``claims.json``); missing findings are left out.
+    headline : mapping, optional
+        Claim id -> the verdict at the largest trial count
+        (:func:`selfcal.audit._stability.headline_verdicts`); C14's answer and deciding sentence
+        are then read from it, with the trial count and the reference verdict where it differs.
 
     Returns
     -------
@@ -306,32 +308,49 @@ def headline_paragraph(findings: Mapping[str, Mapping[str, Any]]) -> str:
     if "C14" not in findings:
         return ""
     c14 = findings["C14"]
-    parts = [f"**Is Kruppa more robust, as the paper concludes?** {ANSWER.get(c14['verdict'], c14['verdict'])}"
-             f" ([C14](#c14))."]
+    stable = (headline or {}).get("C14")
+    verdict = stable["verdict"] if stable else c14["verdict"]
+    where = "[C14](#c14)"
+    if stable:
+        where += f", at {stable['trials']} trials per setting" + (
+            f"; {stable['reference_verdict']} at {stable['reference_trials']}" if stable["differs"] else ""
+        )
+    parts = [f"**Is Kruppa more robust, as the paper concludes?** {ANSWER.get(verdict, verdict)}"
+             f" ({where})."]
     ev = c14["evidence"]
-    if isinstance(ev.get("deciding"), Mapping) and ev["deciding"].get("text"):
+    if stable:
+        parts.append(str(stable["deciding"]).strip())
+    elif isinstance(ev.get("deciding"), Mapping) and ev["deciding"].get("text"):
         parts.append(str(ev["deciding"]["text"]))
     try:
         if "B3" in findings:
             b3 = findings["B3"]["evidence"]
+            d = b3["decisions"]
             parts.append(
-                f"Over all gauges the majority flips in {len(b3['flips'])} (kind, gauge) combinations ([B3](#b3))."
+                f"Over all gauges the comparison is moved by some gauge in {d['refuted']} of"
+                f" {b3['cells_judged']} (kind, scales) cells, and its majority flips in"
+                f" {len(b3['flips'])} (kind, gauge) combinations ([B3](#b3))."
             )
         if "B1" in findings:
             b1 = findings["B1"]["evidence"]
             parts.append(
                 f"Within a method the paper's measure predicts the calibration error in"
-                f" {b1['paper_measure_predicting']} of {b1['paper_measure_cells']} cells ([B1](#b1))."
+                f" {b1['paper_measure_predicting']} of {b1['paper_measure_cells']} cells and the"
+                f" opposite in {b1['paper_measure_opposite']} ([B1](#b1))."
             )
         if "B2" in findings:
             b2 = findings["B2"]["evidence"]
+            excluded = len(b2["cells_excluded_unconverged"])
             parts.append(
                 f"End to end from noisy images Kruppa calibrates better, beyond the interval, in"
                 f" {b2['decisions']['shown']} of {b2['cells_compared']} cells and worse in"
-                f" {b2['decisions']['refuted']} ([B2](#b2))"
+                f" {b2['decisions']['refuted']}, the rest tied"
+                + (f" ({excluded} more cells left out: a refinement did not converge)" if excluded else "")
+                + " ([B2](#b2))"
                 + (
                     f", while normalising the image coordinates helps in"
-                    f" {findings['B5']['evidence']['decisions']['shown']}"
+                    f" {findings['B5']['evidence']['decisions']['shown']} and hurts in"
+                    f" {findings['B5']['evidence']['decisions']['refuted']}"
                     f" of {findings['B5']['evidence']['cells_compared']} ([B5](#b5))."
                     if "B5" in findings else "."
                 )
@@ -347,15 +366,20 @@ def headline_paragraph(findings: Mapping[str, Mapping[str, Any]]) -> str:
         if "B7" in findings:
             b7 = findings["B7"]["evidence"]["agreement"]
             parts.append(
-                "The first-order predicted error names the more accurate method in"
-                f" {b7['agree']} of {b7['trials']} geometries ([B7](#b7))."
+                f"The first-order predicted error names the more accurate method in"
+                f" {b7['better_named']} of {b7['named']} geometries and the less accurate one in"
+                f" {b7['worse_named']}, the rest unresolved ([B7](#b7))."
             )
             total = findings["B7"]["evidence"].get("same_minimum_total")
             if total:
+                fewest = total["fewest_converged"]
                 parts.append(
                     "By the maximum-likelihood covariance, which no gauge moves, the two are one"
-                    " estimator: a bundle adjustment from either linear step reaches the same"
-                    f" minimum in {total['same']} of {total['both_converged']} draws ([B7](#b7))."
+                    " estimator where a bundle adjustment from either linear step converges: the"
+                    f" same minimum in {total['same']} of the {total['both_converged']} draws in"
+                    f" which both converged, of {total['draws']} (the fewest from the"
+                    f" {fewest['start']} start on the {fewest['rig']} rig, {fewest['converged']} of"
+                    f" {fewest['draws']}) ([B7](#b7))."
                 )
     except (KeyError, TypeError):
         pass  # evidence of another shape: the answer and its link stand alone
@@ -363,22 +387,30 @@ def headline_paragraph(findings: Mapping[str, Mapping[str, Any]]) -> str:
     return " ".join(parts)
 
 
-def bottom_line_markdown(findings: Sequence[Mapping[str, Any]]) -> str:
+def bottom_line_markdown(
+    findings: Sequence[Mapping[str, Any]],
+    headline: Mapping[str, Mapping[str, Any]] | None = None,
+) -> str:
     """The report's "Bottom line" section: one bullet per finding, then the headline answer.
 
     Parameters
     ----------
     findings : sequence of mapping
         The findings in report order, as stored in ``claims.json``.
+    headline : mapping, optional
+        Claim id -> the verdict at the largest trial count the audit ran
+        (:func:`selfcal.audit._stability.headline_verdicts`); those claims' bullets give it,
+        with their trial count and the reference verdict where it differs.
 
     Returns
     -------
     str
         Markdown, starting with the ``## Bottom line`` heading.
     """
+    stable = headline or {}
     lines = ["## Bottom line", ""]
-    lines += [_bullet(f) for f in findings]
-    headline = headline_paragraph({str(f["id"]): f for f in findings})
-    if headline:
-        lines += ["", headline]
+    lines += [_bullet(f, stable.get(str(f["id"]))) for f in findings]
+    text = headline_paragraph({str(f["id"]): f for f in findings}, headline)
+    if text:
+        lines += ["", text]
     return "\n".join(lines) + "\n"

@@ -103,15 +103,15 @@ def threshold_cells(
     Returns
     -------
     list of dict
-        The tau axis cut at every finite interval end into pieces on which each sub-test's side
-        is constant: ``tau_low``, ``tau_high`` (None: unbounded) and ``decision`` (taken at the
-        piece's middle), in increasing tau.
+        The tau axis cut at the finite interval ends into the stretches of one decision (each
+        sub-test's side is constant between two ends; the decision is taken at a piece's
+        middle): ``tau_low``, ``tau_high`` (None: unbounded) and ``decision``, in increasing tau.
     """
     ends = sorted({v for pair in intervals.values() for bound in pair for v in bound if np.isfinite(v)})
     if not ends:
         ends = [0.0]
     cuts: list[float | None] = [None, *ends, None]
-    cells = []
+    cells: list[dict[str, Any]] = []
     for lo, hi in zip(cuts[:-1], cuts[1:], strict=True):
         if lo is None and hi is None:
             tau = 0.0
@@ -133,9 +133,11 @@ def threshold_cells(
                 strict.append(side_of_interval(s_low - tau, s_high - tau))
         # the Bonferroni interval contains the raw one, so its side is the raw one or a tie
         strict = [s if s == r else "tie" for s, r in zip(strict, raw, strict=True)]
-        cells.append(
-            {"tau_low": lo, "tau_high": hi, "decision": decision_from_subtests(raw, strict, "above")}
-        )
+        decision = decision_from_subtests(raw, strict, "above")
+        if cells and cells[-1]["decision"] == decision:
+            cells[-1]["tau_high"] = hi  # one cell per stretch of tau with one decision
+        else:
+            cells.append({"tau_low": lo, "tau_high": hi, "decision": decision})
     return cells
 
 
@@ -255,7 +257,7 @@ def claim_C9(cfg: AuditConfig, context: dict[str, Any]) -> Finding:
         + "; 'close' vs 'far' is shown (every interval on the claim's side of tau) for "
         + "; ".join(f"{window(law)} of f ({law} law)" for law in cfg.noise_laws)
         + f"; over the thresholds tau: shown in {counts['shown']}, refuted in {counts['refuted']},"
-        f" a tie in {counts['tie']} pieces of the tau axis"
+        f" a tie in {counts['tie']} stretches of the tau axis"
         + "; Kruppa minus quadric median at "
         + ", ".join(
             f"{fmt_pct(d['level'])} {'undefined' if d['kruppa_minus_quadric'] is None else format(d['kruppa_minus_quadric'], '+.3f')} f"

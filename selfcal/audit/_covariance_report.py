@@ -344,6 +344,10 @@ def _agreement(data: dict[str, Any]) -> dict[str, Any]:
     return {
         "by_rig": by_rig,
         "decisions": tally(decisions),
+        "better_named": sum(v["better_named"] for v in by_rig.values()),
+        "worse_named": sum(v["worse_named"] for v in by_rig.values()),
+        "unresolved": sum(v["unresolved"] for v in by_rig.values()),
+        "named": sum(v["named"] for v in by_rig.values()),
         "agree": agree,
         "trials": judged_total,
         "share": record["share"] if record else None,
@@ -451,14 +455,11 @@ def covariance_findings(data: dict[str, Any]) -> dict[str, Any]:
 
 def _deciding_text(agreement: dict[str, Any], validation: dict[str, Any]) -> str:
     """B7's sentence for the report's bottom line (at most 30 words)."""
-    rigs = agreement["by_rig"].values()
-    better = sum(v["better_named"] for v in rigs)
-    worse = sum(v["worse_named"] for v in rigs)
-    named = sum(v["named"] for v in rigs)
     n = validation["cells_judged"]
     return (
-        f"Prediction names the better method in {better} geometries, the worse in {worse}, neither"
-        f" in {named - better - worse} of {named}; first order fits the RMS in"
+        f"Prediction names the better method in {agreement['better_named']} geometries, the worse"
+        f" in {agreement['worse_named']}, neither in {agreement['unresolved']} of"
+        f" {agreement['named']}; first order fits the RMS in"
         f" {validation['rms']['shown']}/{n} cells, the spread in {validation['robust']['shown']}/{n}."
     )
 

@@ -12,6 +12,15 @@ effective and dehomogenised condition numbers of the row-normalised A(s) and B(s
 scales, the linear-step calibration error with scale noise, and for the families one scene
 can be imaged in, the error end to end from noisy images
 (:mod:`selfcal.audit._critical_images`).
+
+A curve toward a family that is critical for its method (by the exact table) should grow as the
+departure shrinks: the separating singular value falls with it. A curve that does not grow
+(:data:`BLIND_SLOPE`) is *blind* to that critical family: the row normalisation the paper uses
+divides away a factor that vanishes with the departure (measured beside it: the size of the
+unnormalised blocks relative to their terms), so the paper's measure reports a well-conditioned
+problem where the exact rank reports none. The section states each such curve as a finding and
+the figure marks it; it also marks the end-to-end Ks returned on captures that
+``selfcal diagnose`` flags near-critical or critical for the method.
 """
 
 from __future__ import annotations
@@ -22,6 +31,7 @@ from typing import Any
 import numpy as np
 
 import selfcal as sc
+from selfcal import _generated as gen
 from selfcal._io import write_json_atomic
 from selfcal._motions import FAMILIES, MOTIONS
 from selfcal.audit._critical_images import IMAGE_FAMILIES, image_curves
@@ -57,6 +67,19 @@ SCALE_NOISE = 0.01
 SLOPE_MAX_DEPARTURE = 0.1
 #: The methods of the curves, with their matrix builders.
 CURVE_METHODS = ("kruppa", "quadric")
+#: A matrix whose rank falls at the family loses a singular value in proportion to the departure
+#: d (first order), so its condition number grows as d^-1: every critical curve but the blind
+#: ones measures a slope of about -1. A curve toward a critical family whose slope is above this
+#: does not grow with the approach, and the measure is blind to the family.
+BLIND_SLOPE = -0.5
+#: Why a measure is blind to a family, where the algebra says it (method, family).
+BLIND_REASONS = {
+    ("kruppa", "pure_translation"): (
+        "for a pure translation F = lambda [e']x, so L(F) = lambda^2 R(e') and A(s) ="
+        " (lambda^2 - s) R(e'): at the exact scale every block of A(s) is zero, and near the family"
+        " it is the departure times a fixed matrix, which row normalisation rescales to size one"
+    ),
+}
 _KRUPPA_VARIANTS = ("kruppa", "kruppa_scale_free")
 
 
@@ -101,7 +124,7 @@ def _curves(seed: int, size: dict[str, Any]) -> dict[str, Any]:
     n, trials = size["n_images"], size["trials"]
     for motion in FAMILIES:
         family: dict[str, Any] = {
-            m: {"effective": [], "dehomogenised": [], "error": [], "valid": []}
+            m: {"effective": [], "dehomogenised": [], "error": [], "valid": [], "block_size": []}
             for m in CURVE_METHODS
         }
         for departure in departures:
@@ -128,6 +151,10 @@ def _curves(seed: int, size: dict[str, Any]) -> dict[str, Any]:
                 "kruppa": sc.row_normalize(sc.kruppa_matrix(sim.F, sim.e, sim.s)),
                 "quadric": sc.row_normalize(sc.quadric_matrix(sim.P, sim.s_quadric)),
             }
+            blocks = {
+                "kruppa": _block_size(gen.kruppa_L(sim.F), gen.kruppa_R(sim.e), sim.s),
+                "quadric": _block_size(gen.quadric_L(sim.P), gen.quadric_R(sim.P), sim.s_quadric),
+            }
             noisy = {
                 "kruppa": sc.kruppa_matrix(sim.F, sim.e, s_noisy),
                 "quadric": sc.quadric_matrix(sim.P, sq_noisy),
@@ -140,6 +167,7 @@ def _curves(seed: int, size: dict[str, Any]) -> dict[str, Any]:
                 curve["dehomogenised"].append(
                     _quartiles(sc.condition_number(exact[method], "dehomogenised"))
                 )
+                curve["block_size"].append(blocks[method])
                 calibrate = sc.calibrate_kruppa if method == "kruppa" else sc.calibrate_quadric
                 try:
                     K, ok = calibrate(noisy[method], return_valid=True)
@@ -153,8 +181,18 @@ def _curves(seed: int, size: dict[str, Any]) -> dict[str, Any]:
                 family[method][f"slope_{quantity}"] = _slope(
                     departures, [q[1] for q in family[method][quantity]]
                 )
+            family[method]["slope_block_size"] = _slope(departures, family[method]["block_size"])
         out["families"][motion] = family
     return out
+
+
+def _block_size(L: np.ndarray, R: np.ndarray, s: np.ndarray) -> float:
+    """Median over trials of the smallest relative size ||L_k - s_k R_k|| / (||L_k|| + |s_k|
+    ||R_k||) of a pair's (or camera's) block: about 1 for a general motion, proportional to the
+    departure where the blocks themselves vanish at the family (row normalisation hides that)."""
+    block = np.linalg.norm(L - s[..., None, None] * R, axis=(-2, -1))
+    terms = np.linalg.norm(L, axis=(-2, -1)) + np.abs(s) * np.linalg.norm(R, axis=(-2, -1))
+    return float(np.median(np.min(block / terms, axis=-1)))
 
 
 def _slope(departures: np.ndarray, medians: list[float | None]) -> float | None:
@@ -204,6 +242,46 @@ def _families_where(table: list[dict[str, Any]], method: str) -> list[str]:
         if rows and all(r["critical"] for r in rows):
             out.append(motion)
     return out
+
+
+def _critical_at(table: list[dict[str, Any]], motion: str, method: str, n_images: int) -> dict[str, Any] | None:
+    return next(
+        (r for r in table
+         if r["motion"] == motion and r["method"] == method and r["n_images"] == n_images
+         and r["pairs"] == "all"),
+        None,
+    )
+
+
+def blind_curves(data: dict[str, Any]) -> list[dict[str, Any]]:
+    """The near-critical curves that do not see their critical family: the family is critical for
+    the method in the exact table (the curves' image count, all pairs) and the log-log slope of
+    the median effective condition number is above :data:`BLIND_SLOPE`. Each with its slope, the
+    slope of the blocks' relative size, the exact rank, and the range of the other critical
+    curves' slopes."""
+    n = data["size"]["n_images"]
+    families = data["curves"]["families"]
+    critical = []
+    for motion, family in families.items():
+        for method in CURVE_METHODS:
+            row = _critical_at(data["table"], motion, method, n)
+            slope = family[method]["slope_effective"]
+            if row is not None and row["critical"] and slope is not None:
+                critical.append((motion, method, slope, row))
+    others = [c[2] for c in critical if c[2] <= BLIND_SLOPE]
+    return [
+        {
+            "motion": motion,
+            "method": method,
+            "slope_effective": slope,
+            "slope_block_size": families[motion][method].get("slope_block_size"),
+            "rank": row["rank"],
+            "needed_rank": row["needed_rank"],
+            "other_slopes": [min(others), max(others)] if others else None,
+        }
+        for motion, method, slope, row in critical
+        if slope > BLIND_SLOPE
+    ]
 
 
 def critical_finding(data: dict[str, Any], figures: list[str]) -> dict[str, Any]:
@@ -294,6 +372,7 @@ def critical_finding(data: dict[str, Any], figures: list[str]) -> dict[str, Any]
                 }
                 for m in FAMILIES
             },
+            "blind_curves": blind_curves(data),
             "image_slopes": {
                 m: {
                     meth: _slope(
@@ -311,25 +390,38 @@ def critical_finding(data: dict[str, Any], figures: list[str]) -> dict[str, Any]
 
 def plot_critical(data: dict[str, Any], path: Path) -> None:
     """Median effective condition number and calibration error against departure, per family
-    (columns: Kruppa A(s), dual quadric B(s'))."""
+    (columns: Kruppa A(s), dual quadric B(s')). A curve blind to its critical family
+    (:func:`blind_curves`) is drawn dotted with open markers and labelled so; a family critical
+    for no method is labelled a control; end-to-end points where most returned Ks come from
+    captures ``selfcal diagnose`` flags for the method are drawn as crosses."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     departures = data["curves"]["departures"]
+    blind = {(b["motion"], b["method"]) for b in blind_curves(data)}
+    n = data["size"]["n_images"]
     fig, axes = plt.subplots(2, 2, figsize=(10, 7), sharex=True)
     for col, method in enumerate(CURVE_METHODS):
         for motion in FAMILIES:
             curve = data["curves"]["families"][motion][method]
+            row_table = _critical_at(data["table"], motion, method, n)
+            label = motion
+            style: dict[str, Any] = {"marker": "o", "markersize": 3}
+            if (motion, method) in blind:
+                label = f"{motion}: critical, row normalisation hides it"
+                style = {"marker": "o", "markersize": 4, "linestyle": ":", "markerfacecolor": "none"}
+            elif row_table is not None and not row_table["critical"]:
+                label = f"{motion} (not critical: control)"
             for row, quantity in enumerate(("effective", "error")):
                 y = [q[1] if q[1] is not None else np.nan for q in curve[quantity]]
-                axes[row][col].loglog(departures, y, marker="o", markersize=3, label=motion)
+                axes[row][col].loglog(departures, y, label=label, **style)
         images = data["images"]
         for motion in IMAGE_FAMILIES:
-            errs = images["families"][motion][f"{method}_n"]["error"]
-            y = [q[1] if q[1] is not None else np.nan for q in errs]
-            axes[1][col].loglog(
+            entry = images["families"][motion][f"{method}_n"]
+            y = [q[1] if q[1] is not None else np.nan for q in entry["error"]]
+            (line,) = axes[1][col].loglog(
                 images["departures"],
                 y,
                 linestyle="--",
@@ -337,18 +429,86 @@ def plot_critical(data: dict[str, Any], path: Path) -> None:
                 markersize=3,
                 label=f"{motion}, {images['pixel_noise']:g} px images",
             )
-        axes[1][col].legend(fontsize=7)
+            returned = entry.get("returned_flagged", [])
+            bad = [
+                (d, v) for d, v, k, ok in zip(images["departures"], y, returned, entry["valid"], strict=False)
+                if np.isfinite(v) and k > 0 and k >= 0.5 * ok * data["size"]["image_trials"]
+            ]
+            if bad:
+                axes[1][col].scatter(
+                    *zip(*bad, strict=True), marker="x", s=60, color=line.get_color(), zorder=3,
+                    label=f"{motion}: Ks on captures diagnosed near-critical (should not be returned)",
+                )
+        axes[1][col].legend(fontsize=6)
         axes[0][col].set_title({"kruppa": "Kruppa A(s)", "quadric": "dual quadric B(s')"}[method])
         axes[0][col].set_ylabel("median effective condition number")
         axes[1][col].set_ylabel("median relative error of K")
         axes[1][col].set_xlabel("departure from the family (rad)")
-    axes[0][0].legend(fontsize=7)
+        axes[0][col].legend(fontsize=6)
     fig.tight_layout()
     from selfcal._io import write_figure_atomic
     from selfcal.audit._render import FIGURE_DPI
 
     write_figure_atomic(fig, path, FIGURE_DPI)
     plt.close(fig)
+
+
+def _blind_markdown(data: dict[str, Any], finding: dict[str, Any]) -> list[str]:
+    """The finding in words: every curve blind to its critical family."""
+    lines = []
+    for b in finding["evidence"]["blind_curves"]:
+        others = b["other_slopes"]
+        reason = BLIND_REASONS.get((b["method"], b["motion"]))
+        block = b["slope_block_size"]
+        lines += [
+            "",
+            f"**The paper's measure is blind to {b['motion']} for {b['method']}.** Toward that"
+            f" family the row-normalised effective condition number of {b['method']} does not grow"
+            f" (log-log slope {b['slope_effective']:.2f}"
+            + (f", against {others[0]:.2f} to {others[1]:.2f} for every other critical family and"
+               " method" if others else "")
+            + f"), although the exact rank there is {b['rank']} of the {b['needed_rank']} a unique"
+            " solution needs (table above). "
+            + (f"The reason: {reason}. " if reason else "")
+            + (
+                f"The unnormalised blocks vanish with the departure themselves (their smallest size"
+                f" relative to their terms has slope {block:.2f}), and row normalisation divides"
+                " that vanishing factor away: "
+                if block is not None else "Row normalisation divides the vanishing factor away: "
+            )
+            + "the curve in the figure (dotted, open markers) is the conditioning of the normalised"
+            " first-order term, not of the calibration problem, which the exact rank shows"
+            " degenerate.",
+        ]
+    return lines
+
+
+def _returned_markdown(data: dict[str, Any]) -> list[str]:
+    """The Ks that should not have been returned: valid linear Ks on captures ``selfcal
+    diagnose`` flags near-critical or critical for the method."""
+    images = data["images"]
+    parts = []
+    for motion in IMAGE_FAMILIES:
+        for method in ("kruppa_n", "quadric_n"):
+            entry = images["families"][motion][method]
+            for d, flagged, returned, err in zip(
+                images["departures"], entry["flagged"], entry["returned_flagged"], entry["flagged_error"],
+                strict=True,
+            ):
+                if returned:
+                    parts.append(
+                        f"{motion}, {method} at {d:g} rad: {returned} of the {flagged} flagged captures"
+                        f" (of {data['size']['image_trials']}), median error {err:.3g}"
+                    )
+    if not parts:
+        return ["", "No linear step returned a K on a capture `selfcal diagnose` flags for it."]
+    return [
+        "",
+        "**Ks that should not have been returned.** A linear step has no test of its own"
+        " null-space gap: on captures that `selfcal diagnose` flags near-critical or critical for"
+        " the method (`*` in the table above), it still returned a positive-definite K, one point"
+        " of a family of solutions the data cannot tell apart: " + "; ".join(parts) + ".",
+    ]
 
 
 def critical_markdown(data: dict[str, Any], finding: dict[str, Any], figure: str) -> str:
@@ -402,7 +562,8 @@ def critical_markdown(data: dict[str, Any], finding: dict[str, Any], figure: str
     lines += [
         "",
         f"Near-critical: {data['size']['n_images']} images, all pairs, {data['size']['trials']} trials per"
-        f" departure; log-log slope of the median against the departure (departures <= {SLOPE_MAX_DEPARTURE:g}):",
+        f" departure; log-log slope of the median against the departure (departures <= {SLOPE_MAX_DEPARTURE:g};"
+        " toward a critical family a measure that sees it grows, a slope near -1):",
         "",
         "| family | Kruppa: condition | Kruppa: error | quadric: condition | quadric: error |",
         "|---|---|---|---|---|",
@@ -418,12 +579,14 @@ def critical_markdown(data: dict[str, Any], finding: dict[str, Any], figure: str
             f"| {motion} | {fmt(s['kruppa']['effective'])} | {fmt(s['kruppa']['error'])} |"
             f" {fmt(s['quadric']['effective'])} | {fmt(s['quadric']['error'])} |"
         )
+    lines += _blind_markdown(data, finding)
     images = data["images"]
     lines += [
         "",
         f"End to end from images ({images['pixel_noise']:g} px noise, the pipeline of B1..B5,"
         f" normalised coordinates, {data['size']['image_trials']} trials per departure): median"
-        " relative RMS error of K (share of trials with a valid K)",
+        " relative RMS error of K (share of trials with a valid K; `*` k: k of the valid Ks come"
+        " from captures `selfcal diagnose` flags near-critical or critical for the method)",
         "",
         "| family | method | " + " | ".join(f"{d:g} rad" for d in images["departures"]) + " |",
         "|---|---|" + "---|" * len(images["departures"]),
@@ -433,9 +596,11 @@ def critical_markdown(data: dict[str, Any], finding: dict[str, Any], figure: str
             curve = images["families"][motion][method]
             cells = [
                 ("no K" if q[1] is None else f"{q[1]:.3g}") + f" ({v:.0%})"
-                for q, v in zip(curve["error"], curve["valid"], strict=True)
+                + (f" `*` {k}" if k else "")
+                for q, v, k in zip(curve["error"], curve["valid"], curve["returned_flagged"], strict=True)
             ]
             lines.append(f"| {motion} | {method} | " + " | ".join(cells) + " |")
+    lines += _returned_markdown(data)
     lines += ["", f"![condition number and calibration error against departure]({figure})", ""]
     return "\n".join(lines)
 

@@ -7,6 +7,11 @@ eight-point F, projective reconstruction, the linear Kruppa and dual-quadric ste
 normalised coordinates, :mod:`selfcal.beyond`), as ``departure`` goes from 0.1 rad down to
 1e-6. The other families draw cameras looking anywhere and are measured from exact data only
 (:mod:`selfcal.audit._critical`).
+
+Each trial's noise-free capture is also diagnosed as ``selfcal diagnose`` would
+(:func:`selfcal._diagnose.diagnosis_from_cameras`, per method: ``ok``, ``near-critical`` or
+``critical``): a K that a linear step returns on a capture flagged for that method is one the
+step should not have returned, since the data cannot determine it; the curves count them.
 """
 
 from __future__ import annotations
@@ -16,6 +21,7 @@ from typing import Any
 import numpy as np
 
 import selfcal as sc
+from selfcal._diagnose import diagnosis_from_cameras
 from selfcal._random import trial_draws
 from selfcal._reconstruct import normalizing_intrinsics, projective_reconstruction
 from selfcal._routes import intrinsics_error
@@ -35,6 +41,10 @@ CAMERA_DISTANCE = 5.0
 BALL_RADIUS = 1.0
 #: Scene points per capture.
 N_POINTS = 50
+#: The method ``selfcal diagnose`` judges for each linear step of the curves: Kruppa with its
+#: scales estimated has the equations of Kruppa with known scales, the linear dual quadric
+#: those of B(s').
+DIAGNOSED = {"kruppa_n": "kruppa", "quadric_n": "quadric"}
 
 
 def _pixels(sim: sc.Simulation, seed: int, experiment: str) -> np.ndarray:
@@ -60,9 +70,23 @@ def _pixels(sim: sc.Simulation, seed: int, experiment: str) -> np.ndarray:
     return x + PIXEL_NOISE * noise
 
 
+def _flagged(sim: sc.Simulation, method: str) -> np.ndarray:
+    """Per trial: does ``selfcal diagnose`` flag the noise-free capture near-critical or
+    critical for ``method``?"""
+    K = np.asarray(sim.K, dtype=float)
+    out = []
+    for t in range(sim.trials):
+        cameras = {"kind": "motion", "K": K if K.ndim == 2 else K[t], "R": sim.R[t], "t": sim.t[t]}
+        verdict = diagnosis_from_cameras(cameras, "all")["methods"][method]["verdict"]
+        out.append(verdict != "ok")
+    return np.array(out, dtype=bool)
+
+
 def image_curves(seed: int, n_images: int, trials: int, departures: np.ndarray) -> dict[str, Any]:
     """Median (quartiles) relative RMS error of K from the linear steps in normalised
-    coordinates, and the share of trials with a valid K, per family, method and departure."""
+    coordinates, the share of trials with a valid K, and the valid Ks returned on captures
+    ``selfcal diagnose`` flags for the method (their count and median error), per family,
+    method and departure."""
     K_N = normalizing_intrinsics(PAPER_RIG.width, PAPER_RIG.height)
     K = np.array(PAPER_RIG.K)
     pairs = sc.image_pairs(n_images, "all")
@@ -74,7 +98,10 @@ def image_curves(seed: int, n_images: int, trials: int, departures: np.ndarray) 
         "families": {},
     }
     for motion in IMAGE_FAMILIES:
-        family: dict[str, Any] = {m: {"error": [], "valid": []} for m in ("kruppa_n", "quadric_n")}
+        family: dict[str, Any] = {
+            m: {"error": [], "valid": [], "flagged": [], "returned_flagged": [], "flagged_error": []}
+            for m in ("kruppa_n", "quadric_n")
+        }
         for departure in departures:
             experiment = f"critical-images-{motion}"
             sim = sc.simulate(
@@ -101,5 +128,12 @@ def image_curves(seed: int, n_images: int, trials: int, departures: np.ndarray) 
                 q = np.quantile(err, [0.25, 0.5, 0.75], method="inverted_cdf")
                 family[method]["error"].append([float(v) if np.isfinite(v) else None for v in q])
                 family[method]["valid"].append(float(np.mean(np.isfinite(err))))
+                flagged = _flagged(sim, DIAGNOSED[method])
+                returned = flagged & np.isfinite(err)
+                family[method]["flagged"].append(int(flagged.sum()))
+                family[method]["returned_flagged"].append(int(returned.sum()))
+                family[method]["flagged_error"].append(
+                    float(np.median(err[returned])) if returned.any() else None
+                )
         out["families"][motion] = family
     return out

@@ -284,19 +284,23 @@ class Rule:
     test: str
 
 
-#: Every claim's and finding's cells and cell test, in report order.
+#: Every claim's and finding's cells and cell test, in report order. The numbers of a rule are
+#: ``str.format`` fields filled in from the run's statistics (``claims.json``): ``material_change``
+#: (C6, C10), ``dependence_factor`` (C7), ``close_levels`` and ``far_level`` (C9),
+#: ``min_converged`` (B2).
 RULES: dict[str, Rule] = {
     "C1": Rule(
-        "(setting, kind), 3 images, exact scales",
-        "every trial: cond(B) > cond(A) in every trial shown, a trial with cond(B) < cond(A) refutes",
+        "(setting, kind), exact scales",
+        "every trial: cond(B) > cond(A) in every trial shows it, a trial with cond(B) < cond(A)"
+        " refutes it",
     ),
     "C2": Rule(
-        "(setting, noise law, kind), 3 images",
+        "(setting, noise law, kind)",
         "every level: the paired bootstrap intervals of the mean and spread differences B - A"
         " above 0 at every level; A larger at a level after Holm across the cell's levels refutes",
     ),
-    "C3": Rule("(setting, kind), 4 and 5 images, exact scales", "as C1"),
-    "C4": Rule("(setting, noise law, kind), 4 and 5 images", "as C2"),
+    "C3": Rule("(setting, kind) for each image count of the claim, exact scales", "as C1"),
+    "C4": Rule("(setting, noise law, kind) for each image count of the claim", "as C2"),
     "C5": Rule(
         "(setting, method, kind)",
         "every step: the paired bootstrap intervals of each fall med(n) / med(n + 1) and of the"
@@ -304,13 +308,14 @@ RULES: dict[str, Rule] = {
     ),
     "C6": Rule(
         "(method, kind)",
-        "effect against the margin: the median over trials of the largest relative change of"
-        " cond over the translation scales; Kruppa 'no effect', the quadric 'effect'",
+        "effect against the margin {material_change}: the median over trials of the largest"
+        " relative change of cond over the translation scales; Kruppa 'no effect', the quadric"
+        " 'effect'",
     ),
     "C7": Rule(
         "(method, kind)",
-        "effect against the factor margin: the paired ratio of the medians at the sweep's end"
-        " points (its first and last angle not at rounding level), fixed before the data",
+        "effect against the factor {dependence_factor}: the paired ratio of the medians at the"
+        " sweep's end points (its first and last angle not at rounding level), fixed before the data",
     ),
     "C8": Rule(
         "(scale noise, method, kind)",
@@ -318,19 +323,20 @@ RULES: dict[str, Rule] = {
     ),
     "C9": Rule(
         "(noise law, closeness threshold tau)",
-        "every (method, level): the median worst error (a failure the largest) below tau at"
-        " 2 % and 4 %, above tau at 10 %; one on the other side at the Bonferroni level refutes",
+        "every (method, level): the median worst error (a failure the largest) below tau at the"
+        " 'close' levels {close_levels}, above tau at the 'far' level {far_level}; one on the"
+        " other side at the Bonferroni level refutes",
     ),
     "C10": Rule(
         "(frame, kind), the quadric",
-        "no effect against the margin: the median relative change of cond(B) against the"
-        " paper's frame",
+        "no effect against the margin {material_change}: the median relative change of cond(B)"
+        " against the paper's frame",
     ),
     "C11": Rule("one exact cell", "exact ranks of the constraints"),
     "C12": Rule("one exact cell", "the scales against their rounding bound, and the proof"),
     "C13": Rule("one exact cell", "the rank gap and the projection residual"),
     "C14": Rule(
-        "(kind, gauge setting) at exact scales, and the linear calibration at the top noise level",
+        "(kind, gauge setting) at exact scales, and the linear calibration at C9's 'far' level",
         "side: Kruppa's cond lower in most trials (Wilson), Kruppa's median error lower (paired"
         " bootstrap); ill-posed where the gauge alone decides a kind both ways",
     ),
@@ -339,7 +345,8 @@ RULES: dict[str, Rule] = {
         "side of the stratified rank correlation of cond and error (geometries resampled) against 0",
     ),
     "B2": Rule(
-        "(rig, coordinates, noise level), both refinements converged in 90 % of the trials",
+        "(rig, coordinates, noise level) where both refinements converged in at least"
+        " {min_converged} of the trials",
         "side of the paired median difference of the refined errors (a failure the largest)",
     ),
     "B3": Rule(

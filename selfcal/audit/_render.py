@@ -33,8 +33,16 @@ def _csv_text(columns: dict[str, Any]) -> str:
     writer = csv.writer(out, lineterminator="\n")
     writer.writerow(names)
     for i in range(length):
-        writer.writerow([repr(c[i].item()) if i < len(c) else "" for c in cols])
+        writer.writerow([_csv_value(c[i]) if i < len(c) else "" for c in cols])
     return out.getvalue()
+
+
+def _csv_value(value: Any) -> str:
+    """A table entry: the shortest repr of a number, empty for None (undefined: every trial of
+    the point failed)."""
+    if value is None:
+        return ""
+    return repr(value.item() if hasattr(value, "item") else value)
 
 
 def write_raw(finding: Finding, data_dir: Path) -> list[str]:
@@ -416,7 +424,18 @@ TABLES: dict[str, Callable[[Finding], str]] = {
 }
 
 
-def finding_markdown(finding: Finding, where: str, seed: int, raw_files: list[str]) -> str:
+def finding_markdown(
+    finding: Finding,
+    where: str,
+    seed: int,
+    raw_files: list[str],
+    trials: int | None = None,
+    stable: dict[str, Any] | None = None,
+) -> str:
+    """A claim's section: the claim, its verdict and evidence at ``trials`` trials per setting,
+    and, where a stability study ran to more trials (``stable``, from
+    :func:`selfcal.audit._stability.headline_verdicts`), the verdict the headline gives."""
+    counted = f" at {trials} trials per setting" if trials is not None and stable else ""
     lines = [
         f'<a id="{finding.id.lower()}"></a>',
         "",
@@ -424,8 +443,16 @@ def finding_markdown(finding: Finding, where: str, seed: int, raw_files: list[st
         "",
         f"*Claim ({where})*: {finding.claim}",
         "",
-        f"**Verdict: {finding.verdict}.** {finding.summary}.",
+        f"**Verdict{counted}: {finding.verdict}.** {finding.summary}.",
         "",
+    ]
+    if stable and stable["trials"] != trials:
+        lines += [
+            f"**At {stable['trials']} trials per setting** (the headline's verdict,"
+            f" [stability.md](stability.md)): **{stable['verdict']}**. {stable['deciding']}",
+            "",
+        ]
+    lines += [
         TABLES.get(finding.id, _generic_cells)(finding),
         "",
     ]
@@ -440,31 +467,69 @@ def finding_markdown(finding: Finding, where: str, seed: int, raw_files: list[st
 
 
 def intervals_markdown(statistics: dict[str, Any]) -> str:
-    """The report's paragraph on the intervals and corrections its verdicts use."""
+    """The report's section on the decision table, the intervals and the corrections its
+    verdicts use (every rule read from :mod:`selfcal.audit._decisions`)."""
+    from selfcal.audit._decisions import CELL_TESTS, RULES, VERDICT_TABLE
+
     level = f"{100 * statistics['confidence']:.0f} %"
-    return "\n".join(
-        [
-            "## Intervals and corrections",
-            "",
-            f"Every share a verdict compares carries a two-sided {level} Wilson score interval; a"
-            " method wins a cell only if the interval lies wholly on its side of 1/2, a cell whose"
-            " interval contains 1/2 is a tie, and 'changes hands' needs two cells with intervals on"
-            " opposite sides of 1/2 (two shares differ only if their intervals are disjoint)."
-            f" 'In every trial' counts carry the one-sided {level} Clopper-Pearson upper bound on"
-            f" the failure rate (0 of {statistics['trials']} trials: below"
-            f" {100 * statistics['zero_failure_bound']:.1f} %). Across the cells of one claim,"
-            " Holm's step-down correction (family-wise error"
-            f" {100 * statistics['family_level']:.0f} %) is applied to the score tests of C1 and C3,"
-            " to the levels of each C2/C4 cell (p-values from the bootstrap standard error) and to"
-            " the Kruskal-Wallis tests of C7 (family level"
-            f" {statistics['dependence_p']:g}); the adjusted result is shown beside the raw one. A"
-            " claim that every cell or level must satisfy is shown when each raw interval does"
-            " (an intersection of tests needs no correction); C5's refutations use Bonferroni"
-            " within a cell. Means and spreads (C2, C4) carry paired percentile bootstrap"
-            f" intervals ({statistics['mean_resamples']} resamples), medians (C5, C6, C7, C9, C10)"
-            f" paired or one-sample percentile bootstrap intervals ({statistics['median_resamples']}"
-            " resamples); both methods are resampled on the same trials, and the resampling is"
-            " keyed by the seed, so reruns are identical.",
-            "",
-        ]
-    )
+    lines = [
+        "## Intervals and corrections",
+        "",
+        "Every claim and finding is judged by one decision table. A *cell* is one of the choices"
+        " the report names (a setting of the sweep, a kind of condition number, a rig, a noise"
+        " level, a closeness threshold); inside a cell the claim's own quantifier holds (in every"
+        " trial, at every level, under every gauge). Each cell is decided from its intervals:",
+        "",
+        "| cell test | shown | refuted | tie |",
+        "|---|---|---|---|",
+        *[f"| {t} | {shown} | {refuted} | {tie} |" for t, shown, refuted, tie in CELL_TESTS],
+        "",
+        "The meaningful cells of a claim make its verdict:",
+        "",
+        "| cells | verdict |",
+        "|---|---|",
+        *[f"| {condition} | `{verdict}` |" for condition, verdict in VERDICT_TABLE],
+        "",
+        "The table is symmetric: swapping the two methods leaves every decision as it is, and"
+        " replacing a claim by its negation turns every shown cell into a refuted one and back,"
+        " `confirmed` into `refuted` and back (property-tested for every cell test and every"
+        " claim's rule). A claim of no effect is shown only by an equivalence test (two one-sided"
+        " tests, TOST) against its stated margin: an interval that fails to find an effect is a"
+        " tie, and absence of evidence is `inconclusive`. A trial, draw or rig without an"
+        " estimate (a failure) is the largest error in every comparison, in every statistic and"
+        " for both methods (medians and differences keep every trial, so paired statistics stay"
+        " paired), and each cell reports its failures with a Wilson interval beside its error"
+        " statistic.",
+        "",
+        "Each claim's cells and cell test:",
+        "",
+        "| claim | cells | test |",
+        "|---|---|---|",
+        *[
+            f"| {cid} | {rule.cells.format(**statistics['rule_numbers'])} |"
+            f" {rule.test.format(**statistics['rule_numbers'])} |"
+            for cid, rule in RULES.items()
+        ],
+        "",
+        f"Every share carries a two-sided {level} Wilson score interval ('changes hands' needs two"
+        " cells on opposite sides of 1/2; two shares differ only if their intervals are disjoint)."
+        f" 'In every trial' counts carry the one-sided {level} Clopper-Pearson upper bound on the"
+        f" failure rate (0 of {statistics['trials']} trials: below"
+        f" {100 * statistics['zero_failure_bound']:.1f} %). Multiplicity: the \"every\" test needs no"
+        " correction to show a claim (an intersection of tests) and uses one to refute it: Holm's"
+        f" step-down procedure (family-wise error {100 * statistics['family_level']:.0f} %) across"
+        " the levels of each C2/C4 cell (p-values from the bootstrap standard error), Bonferroni"
+        " across the comparisons of a C5 cell, the (method, level) medians of a C9 threshold, the"
+        " gauges of a B3 cell and the geometries of a B7 rig; Holm across the cells of C1 and C3 for"
+        " the majorities shown beside the verdicts, and across the Kruskal-Wallis tests of C7"
+        f" (family level {statistics['dependence_p']:g}), which are reported beside its end-point"
+        " contrast. Means and spreads (C2, C4) carry paired percentile bootstrap intervals"
+        f" ({statistics['mean_resamples']} resamples), medians and ratios paired or one-sample"
+        f" percentile bootstrap intervals ({statistics['median_resamples']} resamples), their"
+        " bounds order statistics taken symmetrically so that a difference and its negative have"
+        " mirrored intervals; both methods are resampled on the same trials, and where the same"
+        " geometry is seen at several noise levels (B1, B2) whole geometries are resampled. The"
+        " resampling is keyed by the seed, so reruns are identical.",
+        "",
+    ]
+    return "\n".join(lines)

@@ -37,6 +37,7 @@ from selfcal.audit._progress import AuditProgress
 from selfcal.audit._render import finding_markdown, intervals_markdown, write_raw
 from selfcal.audit._stability import (
     committed_stability,
+    headline_verdicts,
     run_stability,
     stability_flag,
     stability_markdown,
@@ -133,9 +134,21 @@ def _statistics(cfg: AuditConfig) -> dict[str, Any]:
     """The settings of the verdicts' intervals and corrections, for the report."""
     from selfcal.audit import _intervals
     from selfcal.audit._noise import BOOTSTRAP_RESAMPLES
-    from selfcal.audit._remarks import DEPENDENCE_P
+    from selfcal.audit._remarks import DEPENDENCE_FACTOR, DEPENDENCE_P, MATERIAL_CHANGE
+    from selfcal.beyond._analysis import MIN_CONVERGED
+
+    def pct(x: float) -> str:
+        return f"{100 * x:g} %"
 
     return {
+        # the numbers of the decision rules (selfcal.audit._decisions.RULES)
+        "rule_numbers": {
+            "material_change": pct(MATERIAL_CHANGE),
+            "dependence_factor": f"x{DEPENDENCE_FACTOR:g}",
+            "close_levels": ", ".join(pct(v) for v in cfg.calibration_levels[:-1]),
+            "far_level": pct(cfg.calibration_levels[-1]),
+            "min_converged": pct(MIN_CONVERGED),
+        },
         "confidence": _intervals.CONFIDENCE,
         "family_level": _intervals.FAMILY_LEVEL,
         "trials": cfg.trials,
@@ -146,17 +159,62 @@ def _statistics(cfg: AuditConfig) -> dict[str, Any]:
     }
 
 
-def _summary_table(findings: dict[str, Finding], beyond: list[dict[str, Any]]) -> str:
-    """The compact index of the findings: id, where in the paper, verdict, link to the section."""
+#: The verdict words, as README.md defines them (the cells and their tests: the report's section
+#: "Intervals and corrections", :mod:`selfcal.audit._decisions`).
+VERDICT_WORDS = (
+    "Verdicts, by the one decision table of the section [Intervals and corrections]"
+    "(#intervals-and-corrections): `confirmed` (shown in every meaningful cell), `refuted`"
+    " (refuted in every cell), `conditional` (shown in some cells and refuted in others: it holds"
+    " only under the choices the report names), `inconclusive` (ties with one side or none: the"
+    " data decide neither way), `ill-posed` (no cell measures anything, or a change of gauge alone"
+    " decides it both ways: the quantity is undefined or meaningless as stated)."
+)
+
+
+def _verdict_cell(verdict: str, stable: dict[str, Any] | None) -> str:
+    """A verdict for the summary table, with its trial count and the reference verdict where a
+    stability study ran."""
+    if stable is None:
+        return f"**{verdict}**"
+    note = f"{stable['trials']} trials" + (
+        f"; {stable['reference_verdict']} at {stable['reference_trials']}" if stable["differs"] else ""
+    )
+    return f"**{stable['verdict']}** ({note})"
+
+
+def _summary_table(
+    findings: dict[str, Finding],
+    beyond: list[dict[str, Any]],
+    headline: dict[str, dict[str, Any]] | None = None,
+) -> str:
+    """The compact index of the findings: id, where in the paper, verdict (the headline's, at the
+    largest trial count, where a stability study ran), link to the section."""
     lines = ["| claim | where | verdict | section |", "|---|---|---|---|"]
     for cid, f in findings.items():
         where = CLAIM_TEXT.get(cid, ("", ""))[0]
-        lines.append(f"| {cid} | {where} | **{f.verdict}** | [{f.title}](#{cid.lower()}) |")
+        cell = _verdict_cell(f.verdict, (headline or {}).get(cid))
+        lines.append(f"| {cid} | {where} | {cell} | [{f.title}](#{cid.lower()}) |")
     for b in beyond:
         lines.append(
             f"| {b['id']} | beyond the paper | **{b['verdict']}** | [{b['statement']}](#{b['id'].lower()}) |"
         )
     return "\n".join(lines)
+
+
+def _headline_note(trials: int, headline: dict[str, dict[str, Any]] | None) -> str:
+    """The sentence that says which trial count the headline's verdicts are from."""
+    if not headline:
+        return ""
+    top = max(h["trials"] for h in headline.values())
+    if top == trials:
+        return ""
+    reference = next(iter(headline.values()))["reference_trials"]
+    return (
+        f" The bottom line and the summary give each claim's verdict at {top} trials per setting,"
+        " the largest count the audit ran ([stability.md](stability.md)), with the verdict at"
+        f" {reference} beside it where the two differ; the claims' sections show the evidence at"
+        f" {trials}."
+    )
 
 
 def _appendix_section(appendix: dict[str, Any]) -> str:
@@ -229,12 +287,16 @@ def write_report(
             if "C14" in findings and critical["c14_note"] not in findings["C14"].summary:
                 findings["C14"].summary += critical["c14_note"]
         sections = []
+        headline = headline_verdicts(findings, cfg.trials, stability) if stability else None
         plotted = stages.plots(findings, staging / "figures")
         for cid, finding in findings.items():
             finding.figures = [f"figures/{name}" for name in plotted[cid]]
             raw_files = write_raw(finding, staging / "data")
             sections.append(
-                finding_markdown(finding, CLAIM_TEXT.get(cid, ("", ""))[0], cfg.seed, raw_files)
+                finding_markdown(
+                    finding, CLAIM_TEXT.get(cid, ("", ""))[0], cfg.seed, raw_files,
+                    cfg.trials, (headline or {}).get(cid),
+                )
             )
         from selfcal import __version__
 
@@ -306,18 +368,19 @@ def write_report(
             [
                 "# selfcal audit report",
                 "",
-                bottom_line_markdown([f.to_json() for f in findings.values()] + beyond["findings"]),
+                bottom_line_markdown(
+                    [f.to_json() for f in findings.values()] + beyond["findings"], headline
+                ),
                 stability_flag(stability),
                 f"Paper: {PAPER}. The paper's text is a transcription (figures missing, appendix"
                 " indices partly lost); it is audited as the only copy there is.",
                 "",
                 f"Seed {cfg.seed}; {cfg.trials} trials per setting{' (quick run)' if cfg.quick else ''}."
-                " Every number below is read from `claims.json` and `data/`, written by"
-                " `selfcal audit` (`make audit`).",
+                + _headline_note(cfg.trials, headline)
+                + " Every number below is read from `claims.json`, `data/` and `stability.json`,"
+                " written by `selfcal audit` (`make audit`).",
                 "",
-                "Verdicts: `confirmed`, `refuted`, `conditional` (holds only under choices the"
-                " report names), `ill-posed` (the quantity is undefined or meaningless as stated),"
-                " `inconclusive`.",
+                VERDICT_WORDS,
                 "",
                 "Each claim about condition numbers is measured with three kinds (the paper does not"
                 " say which it used): `plain` = sigma_max/sigma_min (MATLAB's cond; at exact scales"
@@ -333,7 +396,7 @@ def write_report(
                 "",
                 "## Summary",
                 "",
-                _summary_table(findings, beyond["findings"]),
+                _summary_table(findings, beyond["findings"], headline),
                 "",
                 intervals_markdown(_statistics(cfg)),
                 "",

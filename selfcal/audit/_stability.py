@@ -5,6 +5,10 @@ The paper decides every claim on 100 trials per setting. Trial ``j``'s draws are
 of the paper-size run: a table of the verdicts at 100, 1,000 and 10,000 trials shows which
 verdict rests on the small sample (a claim "in every trial" that holds at 100 and fails at
 10,000) and which does not. The findings beyond the paper (B1..) keep their own trial counts.
+
+The report's headline (its bottom line and summary) gives each claim's verdict at the largest
+trial count the audit ran (:func:`headline_verdicts`), and beside it the verdict at the paper's
+100 trials where the two differ: a verdict that more trials overturn is not a headline.
 """
 
 from __future__ import annotations
@@ -17,12 +21,56 @@ from selfcal.audit._config import CLAIM_IDS, AuditConfig
 from selfcal.audit._finding import Finding
 
 __all__ = [
+    "PAPER_TRIALS",
+    "headline_verdicts",
     "trial_counts_from_text",
     "stability_data",
     "stability_markdown",
     "stability_flag",
     "run_stability",
 ]
+
+
+#: The paper's trial count (sections 4 and 5): the headline's reference count when it was run.
+PAPER_TRIALS = 100
+
+
+def headline_verdicts(
+    findings: Mapping[str, Finding], trials: int, stability: Mapping[str, Any] | None
+) -> dict[str, dict[str, Any]]:
+    """Per claim, the verdict the headline gives: the one at the largest trial count the audit
+    ran (``trials``, the report's own run, and the counts of the stability study), with its
+    deciding sentence, and the verdict at the reference count (the paper's :data:`PAPER_TRIALS`
+    if it was run, else the smallest count) for printing beside it where it differs.
+
+    Returns
+    -------
+    dict
+        claim id -> ``{"trials", "verdict", "deciding", "reference_trials",
+        "reference_verdict", "differs"}``, for every claim of ``findings``.
+    """
+    rows: dict[str, dict[int, tuple[str, str]]] = {}
+    for cid, finding in findings.items():
+        deciding = finding.evidence.get("deciding", {})
+        rows[cid] = {trials: (finding.verdict, str(deciding.get("text", finding.summary)))}
+    for claim in (stability or {}).get("claims", []):
+        if claim["id"] in rows:
+            for row in claim["rows"]:
+                rows[claim["id"]].setdefault(int(row["trials"]), (row["verdict"], row["deciding"]))
+    out = {}
+    for cid, by_count in rows.items():
+        top = max(by_count)
+        reference = PAPER_TRIALS if PAPER_TRIALS in by_count else min(by_count)
+        verdict, deciding = by_count[top]
+        out[cid] = {
+            "trials": top,
+            "verdict": verdict,
+            "deciding": deciding,
+            "reference_trials": reference,
+            "reference_verdict": by_count[reference][0],
+            "differs": by_count[reference][0] != verdict,
+        }
+    return out
 
 
 def trial_counts_from_text(text: str) -> tuple[int, ...]:
@@ -159,9 +207,9 @@ def committed_stability(
     path: Any, seed: int, trials: int, findings: Mapping[str, Finding]
 ) -> dict[str, Any] | None:
     """The stability data of an earlier ``--stability`` run at ``path`` (stability.json), if it
-    is the study of this very run: same seed, its first trial count ``trials``, and at that count
-    the same verdict and deciding sentence for every claim of ``findings``. None otherwise (a
-    stale or missing file), so a plain ``selfcal audit`` keeps a current stability table and
+    is the study of this very run: same seed, ``trials`` among its trial counts, and at that
+    count the same verdict and deciding sentence for every claim of ``findings``. None otherwise
+    (a stale or missing file), so a plain ``selfcal audit`` keeps a current stability table and
     never reports a stale one."""
     import json
     from pathlib import Path
@@ -173,13 +221,16 @@ def committed_stability(
         data = json.loads(file.read_text(encoding="utf-8"))
     except (OSError, ValueError):
         return None
-    if data.get("seed") != seed or not data.get("trial_counts") or data["trial_counts"][0] != trials:
+    if data.get("seed") != seed or trials not in (data.get("trial_counts") or []):
         return None
-    base = {c["id"]: c["rows"][0] for c in data.get("claims", []) if c.get("rows")}
+    base = {
+        c["id"]: next((r for r in c.get("rows", []) if r.get("trials") == trials), None)
+        for c in data.get("claims", [])
+    }
     for cid, finding in findings.items():
         row = base.get(cid)
         deciding = finding.evidence.get("deciding", {})
-        if row is None or row["trials"] != trials or row["verdict"] != finding.verdict:
+        if row is None or row["verdict"] != finding.verdict:
             return None
         if row["deciding"] != str(deciding.get("text", finding.summary)):
             return None

@@ -381,7 +381,8 @@ def gauge_summary(table: dict[str, Any]) -> tuple[str, dict[str, Any]]:
     decisions = [c["decision"] for c in cells.values()]
     verdict = verdict_from_decisions(decisions)
     return verdict, {"invariant_under": per_method, "flips": flips, "comparison_cells": cells,
-                     "decisions": tally(decisions), "share": table["share"], "cells": table["cells"]}
+                     "decisions": tally(decisions), "cells_judged": len(decisions),
+                     "share": table["share"], "cells": table["cells"]}
 
 
 def crosscheck_summary(cross: dict[str, Any], runs: dict[str, dict[str, Any]],

@@ -161,7 +161,9 @@ def markdown(ctx: dict[str, Any]) -> str:
             f"{runs[c]['meta']['config']['n_points']} points, {runs[c]['meta']['trials']} trials per noise level"
             for c in runs) + ". Noise levels (px): " + ", ".join(fmt(v) for v in next(iter(runs.values()))["meta"]["levels"]) + ".",
         "",
-        "Verdicts: `confirmed` / `refuted` / `conditional` of the statement each finding names.",
+        "Verdicts of the statement each finding names, by the audit's one decision table (section"
+        " [Intervals and corrections](#intervals-and-corrections)); a failed estimate counts as the"
+        " largest error in every comparison.",
         "",
     ]
     by_id = {x["id"]: x for x in f}
@@ -186,10 +188,11 @@ def markdown(ctx: dict[str, Any]) -> str:
     lines += ["### B2 and B5: which route calibrates better, and does normalisation matter?", ""]
     lines += _verdict_lines(by_id["B2"]) + _verdict_lines(by_id["B5"])
     lines += [
-              "Median relative error (RMS of the five parameters over the mean focal length) of the refined"
-              " estimate; in parentheses the failure rate (no positive-definite C) and the share not"
-              " converged (linear: the scale alternation; refined: the least-squares refinement within its evaluation"
-              " cap, the last iterate kept).", ""]
+              "Median relative error (RMS of the five parameters over the mean focal length; a failure,"
+              " no positive-definite C, counts as the largest error, `fail` where the median is one);"
+              f" in parentheses the failures with their Wilson {INTERVAL_CONFIDENCE:.0%} interval and the"
+              " share not converged (linear: the scale alternation; refined: the least-squares"
+              " refinement within its evaluation cap, the last iterate kept).", ""]
     for cname, data in runs.items():
         levels = data["meta"]["levels"]
         rows = []
@@ -197,7 +200,10 @@ def markdown(ctx: dict[str, Any]) -> str:
             for stage in ("linear", "refined"):
                 cells = [summaries[cname][f"{m}/{stage}/{lv:g}"] for lv in levels]
                 rows.append([_LABEL[m], stage] + [
-                    f"{fmt(c['median'], 2)} ({fmt(c['failure_rate'], 2)}; {fmt(c['nonconvergence_rate'], 2)})"
+                    f"{'fail' if c['median'] is None else fmt(c['median'], 2)}"
+                    f" ({c['failures']['failures']}/{c['failures']['trials']}"
+                    f" [{fmt(c['failures']['interval'][0], 2)}, {fmt(c['failures']['interval'][1], 2)}];"
+                    f" {fmt(c['nonconvergence_rate'], 2)})"
                     for c in cells])
         lines += [f"**{cname} rig**", ""]
         lines += _table(["method", "step"] + [f"sigma = {fmt(lv)} px" for lv in levels], rows)
