@@ -48,6 +48,7 @@ from selfcal.audit._decisions import (
     verdict_from_decisions,
     verdict_from_tally,
 )
+from selfcal.audit._finding import fmt_rate
 from selfcal.audit._intervals import (
     FAMILY_LEVEL,
     MEDIAN_RESAMPLES,
@@ -473,11 +474,19 @@ def _fmt(v: float | None, digits: int = 2) -> str:
 
 
 def _pct(v: float | None) -> str:
-    return "n/a" if v is None else f"{100 * v:.0f}%"
+    return "n/a" if v is None else fmt_rate(v)
 
 
 def _failures(f: dict[str, Any]) -> str:
     return f"{f['failures']}/{f['trials']} [{_pct(f['interval'][0])}, {_pct(f['interval'][1])}]"
+
+
+def _ratio(record: dict[str, Any], failures: dict[str, Any]) -> str:
+    """A ratio predicted / observed for a table: "0 (failures)" where the failures, the largest
+    errors, make the observed RMS infinite."""
+    if record["ratio"] == 0 and failures["failures"]:
+        return "0 (failures)"
+    return _fmt(record["ratio"])
 
 
 def _breakdown(data: dict[str, Any], validation: dict[str, Any], spread: dict[str, Any],
@@ -489,7 +498,7 @@ def _breakdown(data: dict[str, Any], validation: dict[str, Any], spread: dict[st
     for method in METHODS:
         hit = [c for c in outside if c["method"] == method]
         if hit:
-            where = ", ".join(f"{c['rig']} at {c['sigma']} px (ratio {_fmt(c['rms']['ratio'])})" for c in hit)
+            where = ", ".join(f"{c['rig']} at {c['sigma']} px (ratio {_ratio(c['rms'], c['failures'])})" for c in hit)
             parts.append(f"{method}: {where}")
     first = (
         "In the validation no cell's ratio lies outside the band."
@@ -548,8 +557,8 @@ def covariance_markdown(summary: dict[str, Any], data: dict[str, Any], b1_rho: s
         f" it in {v['rms']['refuted']} and neither in {v['rms']['tie']} of {v['cells_judged']} cells"
         f" up to {VALIDATION_MAX_SIGMA} px ({v['rms_verdict']} by the decision table). The cells come"
         f" from {_count(v['geometries'], 'geometry', 'geometries')}, each with one set of draws"
-        " rescaled across sigma, not independent samples: the counts carry no interval. {v['undefined_cells']} cells have no"
-        " prediction (the chain has no derivative there).",
+        " rescaled across sigma, not independent samples: the counts carry no interval."
+        f" {v['undefined_cells']} cells have no prediction (the chain has no derivative there).",
         "",
         f"The RMS error counts the bias as well as the spread. Against the robust spread of the"
         f" errors ({MAD_TO_SIGMA:.4f} times their median absolute deviation from the median, the"
@@ -570,7 +579,7 @@ def covariance_markdown(summary: dict[str, Any], data: dict[str, Any], b1_rho: s
         lines.append(
             f"| {c['rig']} | {c['aim_spread']:.2f} | {c['method']} | {c['sigma']} |"
             f" {_fmt(c['predicted_rms_fx'])} | {_fmt(c['observed_rms_fx'])} | {_failures(j['failures'])} |"
-            f" {_fmt(j['rms']['ratio'])} | [{_fmt(j['rms']['low'])}, {_fmt(j['rms']['high'])}] |"
+            f" {_ratio(j['rms'], j['failures'])} | [{_fmt(j['rms']['low'])}, {_fmt(j['rms']['high'])}] |"
             f" {j['rms']['decision'] or 'n/a'} | {_fmt(c['median_error'])} | {_fmt(c['robust_spread'])} |"
             f" {_fmt(j['robust']['ratio'])} | [{_fmt(j['robust']['low'])}, {_fmt(j['robust']['high'])}] |"
             f" {j['robust']['decision'] or 'n/a'} | {_fmt(c['zero_noise_error'])} |"
@@ -659,7 +668,7 @@ def _ml_markdown(ml: dict[str, Any], data: dict[str, Any]) -> list[str]:
         for start, c in entry["starts"].items():
             lines.append(
                 f"| {rig} | {start} | {c['converged']} of {c['draws']} | {_failures(c['failures'])} |"
-                f" {_fmt(c['predicted_ml_std_fx'])} | {_fmt(c['observed_rms_fx'])} | {_fmt(c['rms']['ratio'])} |"
+                f" {_fmt(c['predicted_ml_std_fx'])} | {_fmt(c['observed_rms_fx'])} | {_ratio(c['rms'], c['failures'])} |"
                 f" [{_fmt(c['rms']['low'])}, {_fmt(c['rms']['high'])}] | {c['rms']['decision'] or 'n/a'} |"
                 f" {_fmt(c['median_error'])} |"
             )

@@ -145,11 +145,16 @@ def claim_C14(cfg: AuditConfig, context: dict[str, Any]) -> Finding:
         reason = (
             f"over the gauge-equivalent exact-scale cells Kruppa's condition number is lower in"
             f" {gauge_counts['shown']}, the quadric's in {gauge_counts['refuted']} and neither in"
-            f" {gauge_counts['tie']} of {sum(gauge_counts.values())} (per kind: "
+            f" {gauge_counts['tie']} of {sum(gauge_counts.values())} (per kind, lower for Kruppa /"
+            " the quadric / neither: "
             + "; ".join(
                 f"{k} {v['decisions']['shown']}/{v['decisions']['refuted']}/{v['decisions']['tie']},"
-                f" paper's setting {v['paper_cell']}"
-                + (f", share moving to {v['largest_cell']}" if v["share_moves"] else "")
+                f" {v['paper_cell']}"
+                + (
+                    f", the share moving between {v['smallest_cell']} and {v['largest_cell']}"
+                    if v["share_moves"]
+                    else ""
+                )
                 for k, v in by_kind.items()
             )
             + ")"
