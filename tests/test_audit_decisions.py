@@ -284,3 +284,56 @@ def test_every_committed_verdict_is_the_table_of_its_cells() -> None:
         assert set(ev["decisions"]) == set(DECISIONS), f["id"]
         split = bool(ev.get("split_by_gauge", False))
         assert verdict_from_tally(ev["decisions"], split) == f["verdict"], f["id"]
+
+
+def _check_side(data: st.DataObject) -> None:
+    side, claim = data.draw(sides_st), data.draw(st.sampled_from(("above", "below")))
+    d = decision_from_side(side, claim)
+    assert decision_from_side(MIRROR_SIDE[side], MIRROR_SIDE[claim]) == d
+    assert decision_from_side(side, MIRROR_SIDE[claim]) == MIRROR_DECISION[d]
+
+
+def _check_every(data: st.DataObject) -> None:
+    raw, corrected = data.draw(subtests())
+    claim = data.draw(st.sampled_from(("above", "below")))
+    quantifier = data.draw(st.sampled_from(("every", "some")))
+    d = decision_from_subtests(raw, corrected, claim, quantifier)  # type: ignore[arg-type]
+    flip = [MIRROR_SIDE[s] for s in raw], [MIRROR_SIDE[s] for s in corrected]
+    assert decision_from_subtests(*flip, MIRROR_SIDE[claim], quantifier) == d  # type: ignore[arg-type]
+    negated = negated_quantifier(quantifier)  # type: ignore[arg-type]
+    assert decision_from_subtests(raw, corrected, MIRROR_SIDE[claim], negated) == MIRROR_DECISION[d]
+
+
+def _check_effect(data: st.DataObject) -> None:
+    low, high = data.draw(intervals_st)
+    margin = data.draw(st.floats(0.01, 3))
+    claim = data.draw(st.sampled_from(("effect", "no effect")))
+    d = decision_from_effect(low, high, margin, claim)  # type: ignore[arg-type]
+    assert decision_from_effect(-high, -low, margin, claim) == d  # type: ignore[arg-type]
+    other = "no effect" if claim == "effect" else "effect"
+    assert decision_from_effect(low, high, margin, other) == MIRROR_DECISION[d]  # type: ignore[arg-type]
+
+
+def _check_exact(data: st.DataObject) -> None:
+    holds = data.draw(st.booleans())
+    assert decision_exact(not holds) == MIRROR_DECISION[decision_exact(holds)]
+
+
+CHECKS = {"side": _check_side, "every": _check_every, "effect": _check_effect, "exact": _check_exact}
+
+
+@pytest.mark.parametrize("cid", list(RULES))
+@given(data=st.data())
+def test_every_claims_rule_is_symmetric(cid: str, data: st.DataObject) -> None:
+    """For every claim's rule: each cell test it uses is symmetric under swapping the methods
+    and negating the claim, and so is the table that makes its verdict (with its gauge split)."""
+    from selfcal.audit._decisions import TESTS
+
+    rule = RULES[cid]
+    assert rule.tests and set(rule.tests) <= set(TESTS), cid
+    for name in rule.tests:
+        CHECKS[name](data)
+    decisions = data.draw(decisions_st)
+    split = rule.gauge_split and data.draw(st.booleans())
+    mirrored = [MIRROR_DECISION[d] for d in decisions]
+    assert verdict_from_decisions(mirrored, split) == MIRROR_VERDICT[verdict_from_decisions(decisions, split)]

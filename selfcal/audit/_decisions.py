@@ -49,6 +49,7 @@ __all__ = [
     "VERDICT_TABLE",
     "RULES",
     "Rule",
+    "TESTS",
     "decision_from_side",
     "decision_from_subtests",
     "decision_every_trial",
@@ -276,12 +277,22 @@ CELL_TESTS: tuple[tuple[str, str, str, str], ...] = (
 )
 
 
+#: The cell tests a rule can use, by name: "side" (:func:`decision_from_side`), "every"
+#: (:func:`decision_from_subtests`, :func:`decision_every_trial`), "effect"
+#: (:func:`decision_from_effect`), "exact" (:func:`decision_exact`).
+TESTS = ("side", "every", "effect", "exact")
+
+
 @dataclass(frozen=True)
 class Rule:
-    """How one claim's cells are formed and decided (printed in the report)."""
+    """How one claim's cells are formed and decided (printed in the report): the cells, the
+    test in words, the cell tests it uses (:data:`TESTS`) and whether a change of gauge alone
+    can make it ill-posed."""
 
     cells: str
     test: str
+    tests: tuple[str, ...] = ()
+    gauge_split: bool = False
 
 
 #: Every claim's and finding's cells and cell test, in report order. The numbers of a rule are
@@ -293,77 +304,92 @@ RULES: dict[str, Rule] = {
         "(setting, kind), exact scales",
         "every trial: cond(B) > cond(A) in every trial shows it, a trial with cond(B) < cond(A)"
         " refutes it",
+        tests=("every",),
     ),
     "C2": Rule(
         "(setting, noise law, kind)",
         "every level: the paired bootstrap intervals of the mean and spread differences B - A"
         " above 0 at every level; A larger at a level after Holm across the cell's levels refutes",
+        tests=("every",),
     ),
-    "C3": Rule("(setting, kind) for each image count of the claim, exact scales", "as C1"),
-    "C4": Rule("(setting, noise law, kind) for each image count of the claim", "as C2"),
+    "C3": Rule("(setting, kind) for each image count of the claim, exact scales", "as C1", tests=("every",)),
+    "C4": Rule("(setting, noise law, kind) for each image count of the claim", "as C2", tests=("every",)),
     "C5": Rule(
         "(setting, method, kind)",
         "every step: the paired bootstrap intervals of each fall med(n) / med(n + 1) and of the"
         " first fall over each later one above 1; one below 1 at the cell's Bonferroni level refutes",
+        tests=("every",),
     ),
     "C6": Rule(
         "(method, kind)",
         "effect against the margin {material_change}: the median over trials of the largest"
         " relative change of cond over the translation scales; Kruppa 'no effect', the quadric"
         " 'effect'",
+        tests=("effect",),
     ),
     "C7": Rule(
         "(method, kind)",
         "effect against the factor {dependence_factor}: the paired ratio of the medians at the"
         " sweep's end points (its first and last angle not at rounding level), fixed before the data",
+        tests=("effect",),
     ),
     "C8": Rule(
         "(scale noise, method, kind)",
         "every trial: the normalised rows give the lower cond in every trial",
+        tests=("every",),
     ),
     "C9": Rule(
         "(noise law, closeness threshold tau)",
         "every (method, level): the median worst error (a failure the largest) below tau at the"
         " 'close' levels {close_levels}, above tau at the 'far' level {far_level}; one on the"
         " other side at the Bonferroni level refutes",
+        tests=("every",),
     ),
     "C10": Rule(
         "(frame, kind), the quadric",
         "no effect against the margin {material_change}: the median relative change of cond(B)"
         " against the paper's frame",
+        tests=("effect",),
     ),
-    "C11": Rule("one exact cell", "exact ranks of the constraints"),
-    "C12": Rule("one exact cell", "the scales against their rounding bound, and the proof"),
-    "C13": Rule("one exact cell", "the rank gap and the projection residual"),
+    "C11": Rule("one exact cell", "exact ranks of the constraints", tests=("exact",)),
+    "C12": Rule("one exact cell", "the scales against their rounding bound, and the proof", tests=("exact",)),
+    "C13": Rule("one exact cell", "the rank gap and the projection residual", tests=("exact",)),
     "C14": Rule(
         "(kind, gauge setting) at exact scales, and the linear calibration at C9's 'far' level",
         "side: Kruppa's cond lower in most trials (Wilson), Kruppa's median error lower (paired"
         " bootstrap); ill-posed where the gauge alone decides a kind both ways",
+        tests=("side",),
+        gauge_split=True,
     ),
     "B1": Rule(
         "(rig, method, kind)",
         "side of the stratified rank correlation of cond and error (geometries resampled) against 0",
+        tests=("side",),
     ),
     "B2": Rule(
         "(rig, coordinates, noise level) where both refinements converged in at least"
         " {min_converged} of the trials",
         "side of the paired median difference of the refined errors (a failure the largest)",
+        tests=("side",),
     ),
     "B3": Rule(
         "(kind, scales)",
         "every gauge: both measures invariant shows it; a gauge that moves the share"
         " cond(B) > cond(A) (two options' Wilson intervals disjoint at the Bonferroni level) refutes",
+        tests=("every",),
     ),
-    "B4": Rule("one exact cell", "agreement within the stated tolerance in every trial"),
+    "B4": Rule("one exact cell", "agreement within the stated tolerance in every trial", tests=("exact",)),
     "B5": Rule(
         "(rig, method, noise level)",
         "side of the paired median difference, pixels minus normalised (a failure the largest)",
+        tests=("side",),
     ),
-    "B6": Rule("one exact cell", "exact ranks over the motion families"),
+    "B6": Rule("one exact cell", "exact ranks over the motion families", tests=("exact",)),
     "B7": Rule(
         "rig",
         "every geometry: the paired bootstrap interval of the observed RMS difference (a failure"
         " the largest error) on the side the prediction names; the other side at the rig's"
         " Bonferroni level refutes",
+        tests=("every",),
     ),
 }
