@@ -199,7 +199,7 @@ def test_C9_thresholds_are_cells_of_the_every_test() -> None:
     assert at(0.087) == "tie"  # inside the raw interval of Kruppa at 4 %
     assert at(0.01) == "refuted" and at(0.1) == "shown" and at(0.3) == "refuted"
     # adjacent stretches differ: one cell per stretch of one decision
-    assert all(a["decision"] != b["decision"] for a, b in zip(cells, cells[1:]))
+    assert all(a["decision"] != b["decision"] for a, b in zip(cells, cells[1:], strict=False))
     from selfcal.audit._decisions import verdict_from_decisions
 
     assert verdict_from_decisions(c["decision"] for c in cells) == "conditional"

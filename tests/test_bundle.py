@@ -16,7 +16,8 @@ import selfcal
 from selfcal import _bundle as ba
 from selfcal._metric import MetricReconstruction
 from selfcal._validation import EPS
-from selfcal.audit._covariance import RATIO_BAND, ratio_interval
+from selfcal.audit._covariance import RATIO_BAND
+from selfcal.audit._covariance_report import ratio_record
 from selfcal.beyond._scene import (
     OTHER_RIG,
     PAPER_RIG,
@@ -259,9 +260,9 @@ def _monte_carlo_ratio(draws: int) -> tuple[float, float, float, int]:
         fit = ba.bundle_adjust(pixels_with_noise(scene, SIGMA, SEED, experiment=f"bundle/{r}")[0], K)
         if fit.valid:
             errors.append(fit.params[0] - K[0, 0])
-    ratio = float(np.sqrt(predicted[0, 0]) / np.sqrt(np.mean(np.square(errors))))
-    low, high = ratio_interval(ratio, len(errors))
-    return ratio, low, high, len(errors)
+    # the ratio's percentile bootstrap interval over the draws (no Gaussian assumption)
+    record = ratio_record(float(np.sqrt(predicted[0, 0])), [float(e) for e in errors], SEED, "bundle")
+    return record["ratio"], record["low"], record["high"], len(errors)
 
 
 def _assert_within_band(draws: int) -> None:

@@ -200,9 +200,9 @@ def _b2(ev: Evidence) -> str:
 def _b3(ev: Evidence) -> str:
     d = ev["decisions"]
     return (
-        f"per (kind, scales) the comparison is unchanged by every gauge in {d['shown']} of"
-        f" {ev['cells_judged']} cells, moved by some gauge in {d['refuted']}; its majority flips in"
-        f" {len(ev['flips'])} (kind, gauge) combinations"
+        f"the comparison is unchanged by every gauge in {d['shown']} of {ev['cells_judged']}"
+        f" (kind, scales) cells, moved in {d['refuted']}; the majority flips in {len(ev['flips'])}"
+        " (kind, gauge) combinations"
     )
 
 

@@ -458,10 +458,10 @@ def _deciding_text(agreement: dict[str, Any], validation: dict[str, Any]) -> str
     """B7's sentence for the report's bottom line (at most 30 words)."""
     n = validation["cells_judged"]
     return (
-        f"Prediction names the better method in {agreement['better_named']} geometries, the worse"
-        f" in {agreement['worse_named']}, neither in {agreement['unresolved']} of"
-        f" {agreement['named']}; first order fits the RMS in"
-        f" {validation['rms']['shown']}/{n} cells, the spread in {validation['robust']['shown']}/{n}."
+        f"Prediction names the better method in {agreement['better_named']} of"
+        f" {agreement['named']} geometries, the worse in {agreement['worse_named']}; first order"
+        f" fits the RMS in {validation['rms']['shown']}/{n} cells, the spread in"
+        f" {validation['robust']['shown']}/{n}."
     )
 
 
