@@ -32,11 +32,16 @@ def _c14(paper: int, other: int) -> Finding:
 
 
 def test_a_tie_against_a_win_is_gauge_dependent_not_a_change_of_hands() -> None:
+    """A tie and a win: the share moves with the gauge (reported) but no cell is refuted, so by
+    the decision table the claim is inconclusive (shown in some cells, ties in the others);
+    the move of the share does not enter the verdict, for the claim or for its negation."""
     finding = _c14(50, 100)
-    assert finding.verdict == "conditional"
+    assert finding.verdict == "inconclusive"
+    assert finding.evidence["decisions"] == {"shown": 1, "refuted": 0, "tie": 1}
     assert finding.evidence["changing_hands_kinds"] == []
     assert finding.evidence["gauge_dependent_kinds"] == ["effective"]
-    assert "50/100" in finding.evidence["deciding"]["text"]
+    assert "50/100" in finding.summary
+    assert _c14(50, 0).verdict == "inconclusive"  # the mirror: a tie and a loss
     # control: intervals on opposite sides of 1/2 do change hands
     flipped = _c14(30, 90)
     assert flipped.verdict == "ill-posed"
