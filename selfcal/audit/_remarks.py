@@ -188,9 +188,9 @@ def claim_C5(cfg: AuditConfig, context: dict[str, Any]) -> Finding:
     first = default[0] if default else None
     deciding = {
         "text": (
-            f"Paper's setting: {sum(c['decision'] == 'shown' for c in default)} of {len(default)}"
-            f" meaningful (method, kind) cells show the fall with intervals;"
-            f" {sum(c['decision'] == 'refuted' for c in default)} refute it."
+            f"Paper's setting: the fall is shown with intervals in"
+            f" {sum(c['decision'] == 'shown' for c in default)} of {len(default)} meaningful"
+            f" (method, kind) cells and refuted in {sum(c['decision'] == 'refuted' for c in default)}."
         ),
         "decisions": decided,
         "example": {k: first[k] for k in ("method", "kind", "fall_ratio", "fall_ratio_interval")}
@@ -292,12 +292,9 @@ def claim_C6(cfg: AuditConfig, context: dict[str, Any]) -> Finding:
             "deciding": {
                 "text": (
                     "Kruppa invariant in "
-                    + ", ".join(
-                        f"{c['trials_invariant']}/{c['trials']} ({c['kind']}, failure rate <"
-                        f" {fmt_rate(c['failure_upper_bound'])})"
-                        for c in kruppa
-                    )
-                    + " trials; quadric median change at least x"
+                    + ", ".join(f"{c['trials_invariant']}/{c['trials']} ({c['kind']})" for c in kruppa)
+                    + f" trials, no effect by equivalence within the {fmt_pct(MATERIAL_CHANGE)} margin;"
+                    " quadric median change at least x"
                     + fmt_g(
                         min(
                             (1 + c["median_max_relative_change_interval"][0] for c in quadric),
