@@ -76,10 +76,11 @@ VALIDATION_MAX_SIGMA = 0.5
 #: Spearman's rho the predictor is asked to reach per (rig, method) across geometries.
 RHO_TARGET = 0.8
 
-#: The equivalence margin of the ratio predicted / observed, on the log scale: the band
-#: (0.8, 1.25) is symmetric there (0.8 x 1.25 = 1).
-LOG_BAND = float(np.log(RATIO_BAND[1]))
-assert abs(np.log(RATIO_BAND[0]) + LOG_BAND) < 1e-12, "RATIO_BAND must be symmetric in the log"
+#: The band of the ratio predicted / observed on the log scale, as a centre and an equivalence
+#: margin: the equivalence test asks whether log(ratio) - LOG_CENTRE lies within +-LOG_BAND
+#: (for (0.8, 1.25) the centre is 0: the band is symmetric in the log).
+LOG_CENTRE = float((np.log(RATIO_BAND[0]) + np.log(RATIO_BAND[1])) / 2)
+LOG_BAND = float((np.log(RATIO_BAND[1]) - np.log(RATIO_BAND[0])) / 2)
 
 FIGURE = "covariance_ratio.png"
 
@@ -126,7 +127,9 @@ def ratio_record(
         estimate = predicted / float(stat(e[None])[0])
         ratios = predicted / stat(e[idx])
         low, high = percentile_bounds(ratios, CONFIDENCE)
-        decision = decision_from_effect(np.log(low), np.log(high), LOG_BAND, "no effect")
+        decision = decision_from_effect(
+            np.log(low) - LOG_CENTRE, np.log(high) - LOG_CENTRE, LOG_BAND, "no effect"
+        )
     return {"ratio": _opt(estimate), "low": _opt(low), "high": _opt(high), "decision": decision}
 
 

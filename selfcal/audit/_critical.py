@@ -72,6 +72,9 @@ CURVE_METHODS = ("kruppa", "quadric")
 #: ones measures a slope of about -1. A curve toward a critical family whose slope is above this
 #: does not grow with the approach, and the measure is blind to the family.
 BLIND_SLOPE = -0.5
+#: The figure marks an end-to-end point whose valid Ks come from captures that
+#: ``selfcal diagnose`` flags for the method in at least this share (most of them).
+FLAGGED_MAJORITY = 0.5
 #: Why a measure is blind to a family, where the algebra says it (method, family).
 BLIND_REASONS = {
     ("kruppa", "pure_translation"): (
@@ -432,7 +435,7 @@ def plot_critical(data: dict[str, Any], path: Path) -> None:
             returned = entry.get("returned_flagged", [])
             bad = [
                 (d, v) for d, v, k, ok in zip(images["departures"], y, returned, entry["valid"], strict=False)
-                if np.isfinite(v) and k > 0 and k >= 0.5 * ok * data["size"]["image_trials"]
+                if np.isfinite(v) and k > 0 and k >= FLAGGED_MAJORITY * ok * data["size"]["image_trials"]
             ]
             if bad:
                 axes[1][col].scatter(
