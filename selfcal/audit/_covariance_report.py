@@ -704,7 +704,8 @@ def _ml_markdown(ml: dict[str, Any], data: dict[str, Any]) -> list[str]:
 
 def plot_covariance(data: dict[str, Any], summary: dict[str, Any], path: Path) -> None:
     """Predicted / observed RMS of fx (a failure the largest error) against the aim spread, per
-    rig (ranking geometries), with the bootstrap intervals."""
+    rig (ranking geometries), with the bootstrap intervals; a geometry whose failures make the
+    ratio 0, or its interval reach 0, is marked as such rather than left out."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -718,18 +719,31 @@ def plot_covariance(data: dict[str, Any], summary: dict[str, Any], path: Path) -
     for ax, rig in zip(axes[0], rigs, strict=True):
         rows = [r for r in data["geometries"] if r["rig"] == rig]
         for method, marker in zip(METHODS, ("o", "s"), strict=True):
-            pts = []
-            for r in rows:
-                q = ratios[f"ranking/{rig}/{r['geometry']}/{method}"]
-                if q["ratio"] and q["low"] and q["high"]:
-                    pts.append((r["aim_spread"], q["ratio"], q["low"], q["high"]))
-            if not pts:
-                continue
-            s, q, lo, hi = (np.array(c) for c in zip(*pts, strict=True))
-            ax.errorbar(s, q, yerr=[q - lo, hi - q], fmt=marker, markersize=4, capsize=2,
-                        label={"kruppa": "Kruppa", "quadric": "dual quadric"}[method])
-            far = [(r["aim_spread"], ratios[f"ranking/{rig}/{r['geometry']}/{method}"]["ratio"]) for r in rows
-                   if ratios[f"ranking/{rig}/{r['geometry']}/{method}"]["ratio"] and r[f"zero_noise_{method}"] == "far"]
+            name = {"kruppa": "Kruppa", "quadric": "dual quadric"}[method]
+            records = [(r, ratios[f"ranking/{rig}/{r['geometry']}/{method}"]) for r in rows]
+            pts = [(r["aim_spread"], q["ratio"], q["low"], q["high"]) for r, q in records
+                   if q["ratio"] and q["low"] and q["high"]]
+            line = None
+            if pts:
+                s, q, lo, hi = (np.array(c) for c in zip(*pts, strict=True))
+                line = ax.errorbar(s, q, yerr=[q - lo, hi - q], fmt=marker, markersize=4, capsize=2,
+                                   label=name)
+            color = line[0].get_color() if line is not None else None
+            # an interval reaching 0 (a failure in some resamples): its upper bar, a downward mark
+            reach = [(r["aim_spread"], q["ratio"], q["high"]) for r, q in records
+                     if q["ratio"] and not q["low"] and q["high"]]
+            if reach:
+                s, q, hi = (np.array(c) for c in zip(*reach, strict=True))
+                ax.errorbar(s, q, yerr=[np.zeros_like(q), hi - q], fmt="v", markersize=5, capsize=2,
+                            color=color, label=f"{name}: interval reaches 0 (failures)")
+            # ratio 0: the failures, the largest errors, make the observed RMS infinite
+            zero = [r["aim_spread"] for r, q in records if q["ratio"] == 0]
+            if zero:
+                ax.scatter(zero, np.full(len(zero), 0.03), marker="x", s=40, color=color, zorder=3,
+                           transform=ax.get_xaxis_transform(), clip_on=False,
+                           label=f"{name}: ratio 0 (failures make the RMS infinite)")
+            far = [(r["aim_spread"], q["ratio"]) for r, q in records
+                   if q["ratio"] and r[f"zero_noise_{method}"] == "far"]
             if far:
                 ax.scatter(*zip(*far, strict=True), marker="o", s=90, facecolors="none",
                            edgecolors="k", zorder=3,
