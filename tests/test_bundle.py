@@ -16,7 +16,8 @@ from hypothesis import strategies as st
 
 import selfcal
 from selfcal._validation import EPS
-from selfcal.audit._covariance import RATIO_BAND, ratio_interval
+from selfcal.audit._covariance import RATIO_BAND
+from selfcal.audit._covariance_report import ratio_record
 from selfcal.beyond._scene import (
     OTHER_RIG,
     PAPER_RIG,
@@ -286,9 +287,9 @@ def _monte_carlo_ratio(draws: int) -> tuple[float, float, float, int]:
     predicted = ba.ml_covariance(ba.bundle_adjust(scene.x[0], K), SIGMA)
     x = np.stack([pixels_with_noise(scene, SIGMA, SEED, experiment=f"bundle/{r}")[0] for r in range(draws)])
     errors = [fit.params[0] - K[0, 0] for fit in ba.bundle_adjust_batch(x, K) if fit.valid]
-    ratio = float(np.sqrt(predicted[0, 0]) / np.sqrt(np.mean(np.square(errors))))
-    low, high = ratio_interval(ratio, len(errors))
-    return ratio, low, high, len(errors)
+    # the ratio's percentile bootstrap interval over the draws (no Gaussian assumption)
+    record = ratio_record(float(np.sqrt(predicted[0, 0])), [float(e) for e in errors], SEED, "bundle")
+    return record["ratio"], record["low"], record["high"], len(errors)
 
 
 def _assert_within_band(draws: int) -> None:
