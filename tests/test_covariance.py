@@ -18,7 +18,7 @@ from selfcal._validation import EPS
 from selfcal.beyond._scene import OTHER_RIG, pixels_with_noise, scene_from_config
 from selfcal.images import _covariance as cv
 from selfcal.images import _tangents as tg
-from selfcal.images._linear import rank3_dual_quadric
+from selfcal.images._quadric import rank3_dual_quadric
 from selfcal.images._reconstruct import canonicalize, normalizing_intrinsics, resect, triangulate
 from selfcal.images._twoview import (
     _hartley_transform,
@@ -163,7 +163,8 @@ def _solved(method: str, point: tuple[np.ndarray, ...]) -> np.ndarray:
     Kruppa pairs' (F, e) or the cameras 2..n, by the route's own solver."""
     from selfcal._matrices import kruppa_blocks, quadric_blocks
     from selfcal._vech import vech
-    from selfcal.images._linear import FOCAL_PRIORS, _quadric_starts
+    from selfcal.images._linear import FOCAL_PRIORS
+    from selfcal.images._quadric import quadric_starts
     from selfcal.images._scales import fit_scale_free
 
     if method == "kruppa":
@@ -172,7 +173,7 @@ def _solved(method: str, point: tuple[np.ndarray, ...]) -> np.ndarray:
     else:
         Pk = point[0]
         L, R = quadric_blocks(Pk)
-        starts = _quadric_starts(np.concatenate([np.eye(3, 4)[None], Pk])[None])[0]
+        starts = quadric_starts(np.concatenate([np.eye(3, 4)[None], Pk])[None])[0]
     v = fit_scale_free(L[None], R[None], starts).v[0]
     return v / np.linalg.norm(v)
 

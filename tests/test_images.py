@@ -52,7 +52,7 @@ def test_covariance_is_sigma_squared_j_j_transpose_and_batches() -> None:
 def test_k_is_the_beyond_routes_k() -> None:
     """The entry point runs the study's linear step unchanged (normalised coordinates),
     judged against the same inconsistency of the data."""
-    from selfcal.images._linear import quadric_linear
+    from selfcal.images._quadric import quadric_linear
     from selfcal.images._reconstruct import normalizing_intrinsics, projective_reconstruction
     from selfcal.images._twoview import fundamental_from_points
 

@@ -69,6 +69,7 @@ IMAGE_PIPELINE: tuple[str, ...] = (
     "selfcal.images._reconstruct",
     "selfcal.images._scales",
     "selfcal.images._linear",
+    "selfcal.images._quadric",
     "selfcal.images._refine",
     "selfcal.images._metric",
     "selfcal.images._route",

@@ -14,13 +14,8 @@ from selfcal._linalg import CONDITION_KINDS, condition_number, row_normalize
 from selfcal._matrices import kruppa_matrix, quadric_matrix
 from selfcal._simulate import image_pairs, simulation_from_motion
 from selfcal.beyond._scene import RigConfig, Scene, pixels_with_noise, scene_from_config
-from selfcal.images._linear import (
-    LinearResult,
-    intrinsics_error,
-    kruppa_linear,
-    plane_from_dual_quadric,
-    quadric_linear,
-)
+from selfcal.images._linear import LinearResult, intrinsics_error, kruppa_linear
+from selfcal.images._quadric import plane_from_dual_quadric, quadric_linear
 from selfcal.images._reconstruct import normalizing_intrinsics, projective_reconstruction
 from selfcal.images._refine import refine_kruppa, refine_quadric
 from selfcal.images._route import epipolar_rms, resection_rms

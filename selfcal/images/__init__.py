@@ -23,12 +23,8 @@ from __future__ import annotations
 
 from selfcal.images._bundle import BundleAdjustment, bundle_adjust
 from selfcal.images._calibrate import IMAGE_METHODS, ImageCalibration, calibrate_images
-from selfcal.images._linear import (
-    LinearResult,
-    intrinsics_error,
-    kruppa_linear,
-    quadric_linear,
-)
+from selfcal.images._linear import LinearResult, intrinsics_error, kruppa_linear
+from selfcal.images._quadric import quadric_linear
 from selfcal.images._reconstruct import normalizing_intrinsics, projective_reconstruction
 from selfcal.images._refine import refine_kruppa, refine_quadric
 from selfcal.images._twoview import epipole_from_fundamental, fundamental_from_points

@@ -23,9 +23,7 @@ from selfcal._simulate import image_pairs
 from selfcal._vech import unvech
 from selfcal.images._bundle import BundleAdjustment, bundle_adjust_batch, ml_jacobian
 from selfcal.images._covariance import parameters_jacobian
-from selfcal.images._linear import (
-    plane_from_dual_quadric,
-)
+from selfcal.images._quadric import plane_from_dual_quadric
 from selfcal.images._reconstruct import (
     normalizing_intrinsics,
 )

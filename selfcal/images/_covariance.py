@@ -54,14 +54,12 @@ from selfcal._matrices import kruppa_blocks, quadric_blocks
 from selfcal._validation import EPS
 from selfcal._vech import unvech
 from selfcal.images._linear import (
-    cameras_in_frame,
     conic_congruence,
     kruppa_linear,
     quadric_congruence,
-    quadric_linear,
-    rank3_dual_quadric,
     vanishing_rows,
 )
+from selfcal.images._quadric import cameras_in_frame, quadric_linear, rank3_dual_quadric
 from selfcal.images._scales import ISO
 from selfcal.images._tangents import (
     _rows_unit_tangent,

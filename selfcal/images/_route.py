@@ -21,9 +21,9 @@ from selfcal.images._linear import (
     RESIDUAL_NOISE_FACTOR,
     LinearResult,
     kruppa_linear,
-    quadric_linear,
 )
 from selfcal.images._metric import metric_reconstruction
+from selfcal.images._quadric import quadric_linear
 from selfcal.images._reconstruct import projective_reconstruction, resection_inconsistency
 from selfcal.images._twoview import (
     epipolar_inconsistency,
