@@ -14,6 +14,7 @@ from selfcal._cli import DEFAULT_SEED, main
 from selfcal._io import dumps_json
 from selfcal.audit import _render as render_module
 from selfcal.audit import config_from_args, run_claims
+from selfcal.audit._agreement import disagreements
 from selfcal.audit._config import CLAIM_IDS
 
 VERDICTS = {"confirmed", "refuted", "conditional", "ill-posed", "inconclusive"}
@@ -226,13 +227,25 @@ def test_unwritable_folder_exits_2(tmp_path: Path) -> None:
 
 
 def test_committed_report_is_current(tmp_path: Path) -> None:
-    """`audit_reports/claims.json` is exactly what `make audit` writes at the default seed (the
-    CLI's default run, on every local core: the same bytes as one process, see
-    tests/test_audit_concurrent.py)."""
-    committed = REPO / "audit_reports" / "claims.json"
-    assert committed.is_file(), "run `make audit` and commit audit_reports/"
+    """`audit_reports/claims.json` is what `make audit` writes at the default seed (the CLI's
+    default run, on every local core: the same bytes as one process, see
+    tests/test_audit_concurrent.py): byte for byte on a machine of the committed fingerprint,
+    elsewhere in every verdict, count and number that rounding does not decide
+    (selfcal.audit._agreement)."""
+    committed_path = REPO / "audit_reports" / "claims.json"
+    assert committed_path.is_file(), "run `make audit` and commit audit_reports/"
     result = _cli("audit", "--quiet", "--out", str(tmp_path))
     assert result.returncode == 0, result.stderr
-    assert (tmp_path / "claims.json").read_text() == committed.read_text(), (
-        "audit_reports/claims.json is stale: run `make audit` and commit"
-    )
+    fresh_text = (tmp_path / "claims.json").read_text()
+    committed_text = committed_path.read_text()
+    committed, fresh = json.loads(committed_text), json.loads(fresh_text)
+    if committed.get("machine") == fresh["machine"]:
+        assert fresh_text == committed_text, (
+            "audit_reports/claims.json is stale: run `make audit` and commit"
+        )
+    else:
+        differing = disagreements(committed, fresh)
+        assert not differing, (
+            "audit_reports/claims.json disagrees with this machine's audit beyond rounding"
+            f" ({len(differing)} places, first {differing[:5]}): run `make audit` and commit"
+        )

@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from selfcal._io import dumps_json, write_json_atomic, write_text_atomic
+from selfcal.audit._agreement import machine_fingerprint
 from selfcal.audit._bottom_line import bottom_line_markdown
 from selfcal.audit._claims import CLAIMS
 from selfcal.audit._concurrent import (
@@ -345,6 +346,9 @@ def write_report(
             "claims": [f.to_json() for f in findings.values()] + beyond["findings"],
             "precision": precision,
             "statistics": _statistics(cfg),
+            # what decides the rounding: two reports of one fingerprint are byte-identical, of
+            # two fingerprints they agree as selfcal.audit._agreement says
+            "machine": machine_fingerprint(),
         }
         write_json_atomic(staging / "claims.json", claims_json)
         if stability is not None:
