@@ -90,6 +90,11 @@ def _build_parser() -> argparse.ArgumentParser:
         help="also judge the claims at these trial counts per setting (e.g. 100,1000,10000) and"
         " write stability.md and stability.json beside the report",
     )
+    audit.add_argument(
+        "--timings",
+        action="store_true",
+        help="print each stage's wall and CPU seconds when the report is written",
+    )
     _common(audit)
     experiment = sub.add_parser(
         "experiment",

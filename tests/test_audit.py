@@ -249,3 +249,19 @@ def test_committed_report_is_current(tmp_path: Path) -> None:
             "audit_reports/claims.json disagrees with this machine's audit beyond rounding"
             f" ({len(differing)} places, first {differing[:5]}): run `make audit` and commit"
         )
+
+
+def test_timings_print_every_stage_with_its_seconds(tmp_path: Path) -> None:
+    args = ("audit", "--quick", "--quiet", "--workers", "1", "--only", "C12,C13", "--out")
+    timed = _cli(*args, str(tmp_path / "timed"), "--timings")
+    plain = _cli(*args, str(tmp_path / "plain"))
+    assert timed.returncode == 0 and plain.returncode == 0, timed.stderr
+    rows = [line.split("|")[1:-1] for line in timed.stdout.splitlines()[2:]]
+    stages = {name.strip(): (float(wall), float(cpu)) for name, wall, cpu in rows}
+    assert {"claim C12 (20 trials)", "claim C13 (20 trials)"} <= set(stages)
+    wall, cpu = stages["the audit (its processes)"]
+    assert wall > 0 and cpu > 0
+    assert all(w >= 0 and c >= 0 for w, c in stages.values())
+    assert plain.stdout == ""  # control: no table without --timings
+    same = (tmp_path / "timed" / "claims.json").read_text()
+    assert same == (tmp_path / "plain" / "claims.json").read_text()

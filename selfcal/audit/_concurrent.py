@@ -12,7 +12,6 @@ from __future__ import annotations
 import multiprocessing
 import shutil
 import tempfile
-from collections.abc import Callable
 from concurrent.futures import Future, ProcessPoolExecutor
 from dataclasses import replace
 from pathlib import Path
@@ -23,6 +22,7 @@ from selfcal.audit._finding import Finding
 from selfcal.audit._precision import apply_confirmation, confirmation_tasks
 from selfcal.audit._render import plot_finding
 from selfcal.audit._stages import (
+    STAGE_NAMES,
     Stages,
     appendix_stage,
     beyond_stage,
@@ -31,6 +31,7 @@ from selfcal.audit._stages import (
     critical_stage,
     ladder_stage,
 )
+from selfcal.audit._timings import CLOCK, timed_call
 
 __all__ = ["one_blas_thread", "process_pool", "PoolConfirmation", "ConcurrentStages"]
 
@@ -60,8 +61,16 @@ def process_pool(workers: int) -> ProcessPoolExecutor:
     )
 
 
-def _call(task: Callable[[], Any]) -> Any:
-    return task()
+#: The certified recomputation's name in ``selfcal audit --timings``.
+CONFIRMATION_STAGE = "certified recomputation (arb)"
+
+
+def _timed_result(stage: str, future: Future[Any]) -> Any:
+    """The result of a :func:`~selfcal.audit._timings.timed_call` sent to the pool, its
+    seconds recorded for ``stage``."""
+    result, wall, cpu = future.result()
+    CLOCK.record(stage, wall, cpu)
+    return result
 
 
 class PoolConfirmation:
@@ -74,10 +83,12 @@ class PoolConfirmation:
 
     def submit(self, cid: str, finding: Finding) -> None:
         for c, label, task in confirmation_tasks({cid: finding}):
-            self._pending.append(((c, label), self._pool.submit(_call, task)))
+            self._pending.append(((c, label), self._pool.submit(timed_call, task)))
 
     def __call__(self, findings: dict[str, Finding]) -> None:
-        results = {key: future.result() for key, future in self._pending}
+        results = {
+            key: _timed_result(CONFIRMATION_STAGE, future) for key, future in self._pending
+        }
         self._pending = []
         apply_confirmation(findings, results)
 
@@ -114,28 +125,35 @@ class ConcurrentStages(Stages):
         self._futures: dict[str, Future[Any]] = {}
         # longest first, so the pool's last task is a short one
         if "beyond" in wanted:
-            self._futures["beyond"] = pool.submit(beyond_stage, cfg, self._root / "beyond")
+            self._futures["beyond"] = pool.submit(
+                timed_call, beyond_stage, cfg, self._root / "beyond"
+            )
         if "critical" in wanted:
-            self._futures["critical"] = pool.submit(critical_stage, cfg, self._root / "critical")
+            self._futures["critical"] = pool.submit(
+                timed_call, critical_stage, cfg, self._root / "critical"
+            )
         if "ladder" in wanted:
-            self._futures["ladder"] = pool.submit(ladder_stage, cfg)
+            self._futures["ladder"] = pool.submit(timed_call, ladder_stage, cfg)
         self._covariance: list[Future[Any]] = []
         if "covariance" in wanted:
             from selfcal.audit._covariance import covariance_parts
 
             self._covariance = [
-                pool.submit(covariance_part_stage, cfg, part) for part in covariance_parts(cfg.quick)
+                pool.submit(timed_call, covariance_part_stage, cfg, part)
+                for part in covariance_parts(cfg.quick)
             ]
         if "conformance" in wanted:
-            self._futures["conformance"] = pool.submit(conformance_stage, cfg)
+            self._futures["conformance"] = pool.submit(timed_call, conformance_stage, cfg)
         if "appendix" in wanted:
-            self._futures["appendix"] = pool.submit(appendix_stage, self._root / "appendix")
+            self._futures["appendix"] = pool.submit(
+                timed_call, appendix_stage, self._root / "appendix"
+            )
 
     def _result(self, name: str) -> Any:
         future = self._futures.get(name)
         if future is None:
             raise ValueError(f"stage: expected one of {sorted(self._futures)} but got {name!r}")
-        return future.result()
+        return _timed_result(STAGE_NAMES[name], future)
 
     def beyond(self, cfg: AuditConfig, folder: Path) -> dict[str, Any]:
         result = self._result("beyond")
@@ -155,7 +173,10 @@ class ConcurrentStages(Stages):
 
         if not self._covariance:
             raise ValueError(f"stage: expected one of {sorted(self._futures)} but got 'covariance'")
-        return covariance_merge(cfg.seed, cfg.quick, [f.result() for f in self._covariance])
+        stage = STAGE_NAMES["covariance"]
+        return covariance_merge(
+            cfg.seed, cfg.quick, [_timed_result(stage, f) for f in self._covariance]
+        )
 
     def conformance(self, cfg: AuditConfig) -> dict[str, Any]:
         return self._result("conformance")
@@ -167,10 +188,14 @@ class ConcurrentStages(Stages):
     def plots(self, findings: dict[str, Finding], folder: Path) -> dict[str, list[str]]:
         # the recomputations' runs stay here: the plots do not read them
         futures = {
-            cid: self._pool.submit(plot_finding, replace(finding, confirm_runs={}), folder)
+            cid: self._pool.submit(
+                timed_call, plot_finding, replace(finding, confirm_runs={}), folder
+            )
             for cid, finding in findings.items()
         }
-        return {cid: future.result() for cid, future in futures.items()}
+        return {
+            cid: _timed_result(STAGE_NAMES["plots"], future) for cid, future in futures.items()
+        }
 
     def close(self) -> None:
         """Cancel what has not started and remove the scratch folder."""

@@ -19,6 +19,7 @@ from selfcal.audit._agreement import machine_fingerprint
 from selfcal.audit._bottom_line import bottom_line_markdown
 from selfcal.audit._claims import CLAIMS
 from selfcal.audit._concurrent import (
+    CONFIRMATION_STAGE,
     ConcurrentStages,
     PoolConfirmation,
     one_blas_thread,
@@ -46,6 +47,7 @@ from selfcal.audit._stability import (
 )
 from selfcal.audit._stages import Stages
 from selfcal.audit._sweeps import execution, local_workers
+from selfcal.audit._timings import CLOCK
 from selfcal.precise import plot_precision_ladder
 
 PAPER = (
@@ -85,12 +87,14 @@ def _appendix_context() -> dict[str, Any]:
 def _confirm(
     findings: dict[str, Finding], log: Log, workers: int | None, pooled: PoolConfirmation | None
 ) -> None:
-    """Certified recomputation of the double-precision comparisons."""
+    """Certified recomputation of the double-precision comparisons (timed here, or part by
+    part where the pool ran it)."""
     start = time.perf_counter()
     if pooled is not None:
         pooled(findings)
     else:
-        confirm_findings(findings, workers)
+        with CLOCK.measure(CONFIRMATION_STAGE):
+            confirm_findings(findings, workers)
     log(f"high-precision confirmation ({time.perf_counter() - start:.1f} s)")
 
 
@@ -119,7 +123,8 @@ def run_claims(
         if cid == "C14":
             _confirm(findings, log, workers, pooled)  # the synthesis reads the confirmed evidence
         start = time.perf_counter()
-        finding = CLAIMS[cid](cfg, context)
+        with CLOCK.measure(f"claim {cid} ({cfg.trials} trials)"):
+            finding = CLAIMS[cid](cfg, context)
         finding.claim = CLAIM_TEXT[cid][1]
         findings[cid] = finding
         context["findings"][cid] = finding
@@ -313,10 +318,12 @@ def write_report(
             from selfcal.audit._covariance_report import covariance_stage
 
             start = time.perf_counter()
-            b7, b7_markdown, c14_line = covariance_stage(
-                cfg.seed, cfg.quick, beyond["findings"], staging / "data",
-                data=stages.covariance(cfg), figures_dir=staging / "figures",
-            )
+            data = stages.covariance(cfg)
+            with CLOCK.measure("predicted error (B7): findings and figure"):
+                b7, b7_markdown, c14_line = covariance_stage(
+                    cfg.seed, cfg.quick, beyond["findings"], staging / "data",
+                    data=data, figures_dir=staging / "figures",
+                )
             log(f"predicted error, B7 ({time.perf_counter() - start:.1f} s)")
             if "C14" in findings:
                 sections[list(findings).index("C14")] += "\n" + c14_line + "\n"
@@ -527,6 +534,7 @@ def run_audit(args: Any) -> int:
         prefix="selfcal audit",
     )
     start = time.perf_counter()
+    CLOCK.reset()
     workers = _workers_from_args(args)
     # this process computes too (workers=1: everything): one BLAS thread, as in the pool
     one_blas_thread()
@@ -557,4 +565,6 @@ def run_audit(args: Any) -> int:
                 stages.close()
     log(f"wrote {out}/README.md and claims.json in {time.perf_counter() - start:.1f} s")
     log.close()
+    if getattr(args, "timings", False):
+        print(CLOCK.markdown(), flush=True)
     return 0

@@ -19,8 +19,10 @@ from selfcal.audit._config import AuditConfig
 from selfcal.audit._finding import Finding
 from selfcal.audit._precision import ladder_data
 from selfcal.audit._render import plot_finding
+from selfcal.audit._timings import CLOCK
 
 __all__ = [
+    "STAGE_NAMES",
     "Stages",
     "beyond_stage",
     "critical_stage",
@@ -30,6 +32,18 @@ __all__ = [
     "covariance_part_stage",
     "conformance_stage",
 ]
+
+
+#: The stages' names in ``selfcal audit --timings``.
+STAGE_NAMES = {
+    "beyond": "beyond the paper (B1-B5)",
+    "critical": "critical motions (B6)",
+    "covariance": "predicted error (B7): data",
+    "ladder": "precision ladder",
+    "appendix": "appendix audit",
+    "conformance": "conformance",
+    "plots": "figures of the claims",
+}
 
 
 def beyond_stage(cfg: AuditConfig, folder: Path) -> dict[str, Any]:
@@ -96,26 +110,34 @@ def conformance_stage(cfg: AuditConfig) -> dict[str, Any]:
 
 
 class Stages:
-    """The stages run here, one after another, when the report asks for them."""
+    """The stages run here, one after another, when the report asks for them (each timed as
+    its stage of :data:`STAGE_NAMES`)."""
 
     def beyond(self, cfg: AuditConfig, folder: Path) -> dict[str, Any]:
-        return beyond_stage(cfg, folder)
+        with CLOCK.measure(STAGE_NAMES["beyond"]):
+            return beyond_stage(cfg, folder)
 
     def critical(self, cfg: AuditConfig, folder: Path) -> dict[str, Any]:
-        return critical_stage(cfg, folder)
+        with CLOCK.measure(STAGE_NAMES["critical"]):
+            return critical_stage(cfg, folder)
 
     def ladder(self, cfg: AuditConfig) -> dict[str, Any]:
-        return ladder_stage(cfg)
+        with CLOCK.measure(STAGE_NAMES["ladder"]):
+            return ladder_stage(cfg)
 
     def appendix(self, folder: Path) -> None:
-        appendix_stage(folder)
+        with CLOCK.measure(STAGE_NAMES["appendix"]):
+            appendix_stage(folder)
 
     def covariance(self, cfg: AuditConfig) -> dict[str, Any]:
-        return covariance_stage(cfg)
+        with CLOCK.measure(STAGE_NAMES["covariance"]):
+            return covariance_stage(cfg)
 
     def conformance(self, cfg: AuditConfig) -> dict[str, Any]:
-        return conformance_stage(cfg)
+        with CLOCK.measure(STAGE_NAMES["conformance"]):
+            return conformance_stage(cfg)
 
     def plots(self, findings: dict[str, Finding], folder: Path) -> dict[str, list[str]]:
         """Each finding's figures drawn into ``folder``: claim id -> file names."""
-        return {cid: plot_finding(finding, folder) for cid, finding in findings.items()}
+        with CLOCK.measure(STAGE_NAMES["plots"]):
+            return {cid: plot_finding(finding, folder) for cid, finding in findings.items()}

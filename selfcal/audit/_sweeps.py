@@ -20,6 +20,7 @@ from numpy.typing import NDArray
 from selfcal._montecarlo import monte_carlo
 from selfcal._validation import EPS
 from selfcal.audit._config import ANGLE_RANGES, KINDS, PLANES, AuditConfig
+from selfcal.audit._timings import CLOCK, timed_call
 
 __all__ = [
     "Setting",
@@ -157,8 +158,13 @@ def run_points(tasks: list[functools.partial[dict[str, Any]]]) -> list[dict[str,
         workers = _WORKERS[0]
         return [task() if workers is None else task(workers=workers) for task in tasks]
     if isinstance(target, Executor):  # a local process pool: one thread per task
-        futures = [target.submit(functools.partial(task, workers=1)) for task in tasks]
-        return [future.result() for future in futures]
+        futures = [target.submit(timed_call, functools.partial(task, workers=1)) for task in tasks]
+        results = []
+        for future in futures:
+            result, _, cpu = future.result()
+            CLOCK.add_cpu(cpu)  # the claim's CPU spent on the pool
+            results.append(result)
+        return results
     from selfcal._executor import run_sweep
 
     return run_sweep(tasks, client=target)
