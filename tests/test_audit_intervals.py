@@ -9,10 +9,12 @@ from hypothesis import strategies as st
 
 from selfcal.audit._intervals import (
     bootstrap_indices,
+    bootstrap_interval,
     changes_hands,
     failure_upper_bound,
     holm_adjusted,
     holm_sides,
+    median_rows,
     paired_bootstrap_interval,
     share_record,
     share_test,
@@ -174,3 +176,20 @@ def test_clopper_pearson_interval_is_the_exact_binomial_one() -> None:
     assert clopper_pearson_interval(3, 40)[1] == pytest.approx(failure_upper_bound(3, 40, 0.975))
     with pytest.raises(ValueError, match="trials >= 1"):
         clopper_pearson_interval(0, 0)
+
+
+def test_median_rows_resamples_as_the_gathered_median() -> None:
+    """The median's resamples are taken from the counts (selfcal.audit._resampling): the
+    interval is the gathered median's to the bit, failures (+inf) included."""
+    rng = np.random.default_rng(8)
+    a, b = rng.lognormal(size=300), rng.lognormal(size=300)
+    a[::17] = np.inf
+    idx = bootstrap_indices(2, "median-rows", 300, 200)
+
+    def gathered(x: np.ndarray) -> np.ndarray:
+        return np.asarray(np.median(x, axis=-1), dtype=float)
+
+    assert paired_bootstrap_interval(a, b, median_rows, idx) == paired_bootstrap_interval(
+        a, b, gathered, idx
+    )
+    assert bootstrap_interval(a, median_rows, idx) == bootstrap_interval(a, gathered, idx)

@@ -33,6 +33,7 @@ from selfcal.audit._intervals import (
     bootstrap_interval,
     errors_with_failures,
     failure_record,
+    median_rows,
     paired_median_difference,
     side_of_interval,
 )
@@ -50,8 +51,7 @@ def _finite(v: float) -> float | None:
     return float(v) if np.isfinite(v) else None
 
 
-def _median(x: np.ndarray) -> np.ndarray:
-    return np.asarray(np.median(x, axis=-1), dtype=float)
+_median = median_rows
 
 
 def _calibration_errors(cfg: AuditConfig, level: float, law: str) -> dict[str, Any]:

@@ -37,6 +37,7 @@ from numpy.typing import NDArray
 from scipy import stats
 
 from selfcal._random import trial_draws
+from selfcal.audit._resampling import resampled_medians
 
 __all__ = [
     "CONFIDENCE",
@@ -60,6 +61,7 @@ __all__ = [
     "errors_with_failures",
     "paired_bootstrap_interval",
     "paired_median_difference",
+    "median_rows",
     "clustered_share_interval",
     "side_of_interval",
     "bootstrap_z_p_value",
@@ -242,10 +244,13 @@ def bootstrap_indices(seed: int, experiment: str, trials: int, resamples: int) -
     """Resampled trial indices (resamples, trials), keyed by (seed, experiment) and reproducible.
 
     Row r resamples the trials with replacement; the draws come from selfcal._random under the
-    stream "indices", so reruns with the same seed are identical.
+    stream "indices", so reruns with the same seed are identical. The array is read-only (the
+    resampled statistics may keep its counts, :mod:`selfcal.audit._resampling`).
     """
     draws = trial_draws(seed, experiment, "indices", 0, (trials,), 0, resamples, "uniform")
-    return np.minimum((draws * trials).astype(np.intp), trials - 1)
+    idx = np.minimum((draws * trials).astype(np.intp), trials - 1)
+    idx.flags.writeable = False
+    return idx
 
 
 Statistic = Callable[[NDArray[np.float64]], NDArray[np.float64]]
@@ -301,12 +306,19 @@ def paired_bootstrap_interval(
         )
     with np.errstate(invalid="ignore"):
         estimate = float(statistic(b[None, :])[0] - statistic(a[None, :])[0])
-        d = statistic(b[idx]) - statistic(a[idx])
+        if statistic is median_rows:
+            medians = resampled_medians(np.stack([a, b], axis=1), idx)
+            d = medians[:, 1] - medians[:, 0]
+        else:
+            d = statistic(b[idx]) - statistic(a[idx])
     low, high = percentile_bounds(d, confidence)
     return estimate, low, high
 
 
-def _median_rows(x: NDArray[np.float64]) -> NDArray[np.float64]:
+def median_rows(x: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The median over the last axis; as the statistic of :func:`bootstrap_interval` or
+    :func:`paired_bootstrap_interval`, its resamples are taken in one pass
+    (:func:`selfcal.audit._resampling.resampled_medians`, the same bits)."""
     return np.asarray(np.median(x, axis=-1), dtype=float)
 
 
@@ -324,7 +336,7 @@ def paired_median_difference(
     low, high); the estimate is NaN when both medians are +inf, and a bound may be infinite.
     """
     return paired_bootstrap_interval(
-        errors_with_failures(a), errors_with_failures(b), _median_rows, idx, confidence
+        errors_with_failures(a), errors_with_failures(b), median_rows, idx, confidence
     )
 
 
@@ -384,7 +396,10 @@ def bootstrap_interval(
         raise ValueError(f"x: expected a 1-d array of trials but got shape {x.shape}")
     with np.errstate(invalid="ignore", divide="ignore"):
         estimate = float(statistic(x[None, :])[0])
-        values = np.asarray(statistic(x[idx]), dtype=float)
+        if statistic is median_rows:
+            values = resampled_medians(x[:, None], idx)[:, 0]
+        else:
+            values = np.asarray(statistic(x[idx]), dtype=float)
     if np.all(np.isnan(values)):
         return estimate, float("nan"), float("nan")
     low, high = percentile_bounds(values, confidence)

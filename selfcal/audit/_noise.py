@@ -24,6 +24,7 @@ from selfcal.audit._intervals import (
     holm_adjusted,
     percentile_bounds,
 )
+from selfcal.audit._resampling import resample_counts, resampled_means_and_spreads
 from selfcal.audit._sweeps import (
     at_rounding_level,
     run_point,
@@ -42,21 +43,29 @@ BOOTSTRAP_LEVEL = 0.95
 
 
 def _resolved(
-    a: NDArray[np.float64], b: NDArray[np.float64], idx: NDArray[np.intp]
-) -> dict[str, Any]:
-    """Signs (+1 B larger, -1 A larger, 0 unresolved) of mean and std differences whose paired
-    bootstrap interval excludes 0 (both methods see the same motions and scale errors), and the
-    p-values of the differences from their bootstrap standard errors (for Holm's correction)."""
-    qa, qb = a[idx], b[idx]
-    out: dict[str, Any] = {}
-    for name, stat in (
-        ("mean", lambda x: x.mean(axis=-1)),
-        ("std", lambda x: x.std(axis=-1, ddof=1)),
-    ):
-        d = stat(qb) - stat(qa)
-        low, high = percentile_bounds(d, BOOTSTRAP_LEVEL)
-        out[name] = 1 if low > 0 else (-1 if high < 0 else 0)
-        out[f"p_{name}"] = bootstrap_z_p_value(float(stat(b) - stat(a)), d)
+    pairs: list[tuple[NDArray[np.float64], NDArray[np.float64]]],
+    idx: NDArray[np.intp],
+    counts: NDArray[np.float64],
+) -> list[dict[str, Any]]:
+    """For every pair (a, b) of runs: the signs (+1 B larger, -1 A larger, 0 unresolved) of
+    the mean and std differences whose paired bootstrap interval excludes 0 (both methods see
+    the same motions and scale errors), and the p-values of the differences from their
+    bootstrap standard errors (for Holm's correction). The resamples' means and spreads of
+    every run at once (:mod:`selfcal.audit._resampling`)."""
+    values = np.stack([v for pair in pairs for v in pair], axis=1)
+    means, spreads = resampled_means_and_spreads(values, idx, counts)
+    out = []
+    for j, (a, b) in enumerate(pairs):
+        res: dict[str, Any] = {}
+        for name, resampled, stat in (
+            ("mean", means, lambda x: x.mean(axis=-1)),
+            ("std", spreads, lambda x: x.std(axis=-1, ddof=1)),
+        ):
+            d = resampled[:, 2 * j + 1] - resampled[:, 2 * j]
+            low, high = percentile_bounds(d, BOOTSTRAP_LEVEL)
+            res[name] = 1 if low > 0 else (-1 if high < 0 else 0)
+            res[f"p_{name}"] = bootstrap_z_p_value(float(stat(b) - stat(a)), d)
+        out.append(res)
     return out
 
 
@@ -98,6 +107,7 @@ def _noise_sweep(cfg: AuditConfig, experiment: str, n_images: int) -> dict[str, 
         "uniform",
     )
     idx = np.minimum((draws * cfg.trials).astype(np.intp), cfg.trials - 1)
+    counts = resample_counts(idx, cfg.trials)
     cells = []
     curves: dict[str, Any] = {}
     default_runs: dict[str, list[dict[str, Any]]] = {}
@@ -115,6 +125,15 @@ def _noise_sweep(cfg: AuditConfig, experiment: str, n_images: int) -> dict[str, 
     )
     by_point = dict(zip(points, every, strict=True))
     for g, setting in enumerate(grid):
+        keys = [
+            (law, level, kind)
+            for law in cfg.noise_laws
+            for level in cfg.noise_levels
+            for kind in KINDS
+        ]
+        runs = [by_point[(g, law, level)] for law, level, _ in keys]
+        pairs = [(r[f"kruppa_{k}"], r[f"quadric_{k}"]) for r, (_, _, k) in zip(runs, keys, strict=True)]
+        resolved = dict(zip(keys, _resolved(pairs, idx, counts), strict=True))
         for law in cfg.noise_laws:
             level_runs = []
             stats_by_kind: dict[str, dict[str, list[float]]] = {
@@ -142,7 +161,7 @@ def _noise_sweep(cfg: AuditConfig, experiment: str, n_images: int) -> dict[str, 
                         s[f"mean_{m}"].append(float(np.mean(v)))
                         s[f"std_{m}"].append(float(np.std(v, ddof=1)))
                         s[f"rounding_{m}"].append(at_rounding_level(v))
-                    res = _resolved(r[f"kruppa_{kind}"], r[f"quadric_{kind}"], idx)
+                    res = resolved[(law, level, kind)]
                     s["mean_resolved"].append(res["mean"])
                     s["std_resolved"].append(res["std"])
                     s["p_mean"].append(res["p_mean"])

@@ -35,8 +35,10 @@ from selfcal.audit._intervals import (
     bootstrap_interval,
     failure_upper_bound,
     holm_adjusted,
+    median_rows,
     percentile_bounds,
 )
+from selfcal.audit._resampling import resampled_medians
 from selfcal.audit._sweeps import (
     Setting,
     at_rounding_level,
@@ -85,7 +87,7 @@ def _fall_intervals(values: list[Any], idx: Any) -> dict[str, Any]:
     cell's comparisons; "tie" otherwise. A comparison with an undefined resample is a tie.
     """
     with np.errstate(all="ignore"):
-        log_med = np.stack([np.log(np.median(np.asarray(v)[idx], axis=1)) for v in values])
+        log_med = np.log(resampled_medians(np.stack([np.asarray(v) for v in values], axis=1), idx).T)
         falls = log_med[:-1] - log_med[1:]  # (steps, resamples), > 0: a fall
         firsts = falls[0] - falls[1:]  # > 0: the first fall is the biggest
     comparisons = np.concatenate([falls, firsts])
@@ -235,7 +237,7 @@ def claim_C6(cfg: AuditConfig, context: dict[str, Any]) -> Finding:
                     ),
                     "median_max_relative_change": float(np.median(dev)),
                     "median_max_relative_change_interval": list(
-                        bootstrap_interval(dev, lambda x: np.median(x, axis=-1), idx)[1:]
+                        bootstrap_interval(dev, median_rows, idx)[1:]
                     ),
                     "max_relative_change": float(np.max(dev)),
                     "meaningful": rounding < 0.5,
@@ -349,7 +351,8 @@ def claim_C7(cfg: AuditConfig, context: dict[str, Any]) -> Finding:
                 first, last = results[kept[0]][f"{method}_{kind}"], results[kept[-1]][f"{method}_{kind}"]
                 # paired over the trials: every angle sees the same axes and translations
                 with np.errstate(all="ignore"):
-                    logs = np.log(np.median(last[idx], axis=1) / np.median(first[idx], axis=1))
+                    medians = resampled_medians(np.stack([first, last], axis=1), idx)
+                    logs = np.log(medians[:, 1] / medians[:, 0])
                 lo, hi = percentile_bounds(logs, CONFIDENCE)
                 estimate = float(np.log(np.median(last) / np.median(first)))
                 cell.update(
