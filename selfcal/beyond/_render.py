@@ -117,6 +117,35 @@ def _table(header: list[str], rows: list[list[str]]) -> list[str]:
     return ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)] + ["| " + " | ".join(r) + " |" for r in rows]
 
 
+def _status_lines(runs: dict[str, Any]) -> list[str]:
+    """Why a linear step gave no K, per rig, route and noise level (the trials' statuses)."""
+    lines = [
+        "The linear steps estimate their scales by solving the scale-free equations (the conic or"
+        " dual quadric that minimises the squared sines between the two sides of every equation,"
+        " from several starts; `selfcal.images`), then take the paper's linear step at those"
+        " scales. A trial has no K when the capture is critical (the solutions form a family),"
+        " near-critical (the data's inconsistency reaches the gap that separates the solution from"
+        " a family), ambiguous (another camera's conic fits as well), inconsistent (no conic fits"
+        " within the noise), not converged, or not definite. Trials of each rig, route and noise"
+        " level by status:",
+        "",
+    ]
+    header = ["rig", "route"]
+    rows = []
+    for cname, data in runs.items():
+        levels = data["meta"]["levels"]
+        header = ["rig", "route"] + [f"{lv:g} px" for lv in levels]
+        for m in data["meta"]["methods"]:
+            row = [cname, m]
+            for lv in levels:
+                status = np.asarray(data[f"status_linear_{m}"])[np.asarray(data["level"]) == lv]
+                names, counts = np.unique(status.astype(str), return_counts=True)
+                row.append(", ".join(f"{c} {n}" for n, c in sorted(zip(names, counts, strict=True),
+                                                                     key=lambda p: (p[0] != "ok", p[0]))))
+            rows.append(row)
+    return lines + _table(header, rows) + [""]
+
+
 def gauge_table_markdown(table: dict[str, Any]) -> str:
     """The gauge table (B3) as Markdown.
 
@@ -171,6 +200,7 @@ def markdown(ctx: dict[str, Any]) -> str:
         " largest error in every comparison.",
         "",
     ]
+    lines += _status_lines(runs)
     by_id = {x["id"]: x for x in f}
     # B1
     lines += ["### B1: does the paper's condition number predict the calibration error?", ""]
