@@ -7,10 +7,16 @@ import json
 import re
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from selfcal._io import dumps_json
-from selfcal.audit._critical import critical_data, critical_finding, critical_section
+from selfcal.audit._critical import (
+    _returned_markdown,
+    critical_data,
+    critical_finding,
+    critical_section,
+)
 
 TABLE_KEYS = {
     "motion",
@@ -140,9 +146,24 @@ def test_ks_returned_on_flagged_captures_are_counted_and_named(quick):
                 if returned:
                     named.append(f"{motion}, {method} at {d:g} rad: {returned} of the {flagged}")
     md = result["markdown"]
-    assert named, "the quick run has flagged captures with a returned K"
-    assert "**Ks that should not have been returned.**" in md
+    heading = "**Ks that should not have been returned.**"
+    none = "No linear step returned a K on a capture `selfcal diagnose` flags for it."
+    # whether the linear step or diagnose calls a borderline capture first is the draw's: the
+    # section says which it was, either way
+    assert (heading in md) == bool(named) and (none in md) == (not named)
     for text in named:
         assert text in md
+    # control: a K returned on a flagged capture is named with its count and error
+    forged = copy.deepcopy(data)
+    motion, method = "fixating", "quadric_n"
+    curve = forged["images"]["families"][motion][method]
+    k = int(np.argmax(curve["flagged"]))
+    assert curve["flagged"][k] > 0, "the quick run flags captures near the family"
+    curve["returned_flagged"][k], curve["flagged_error"][k] = 1, 0.25
+    text = "\n".join(_returned_markdown(forged))
+    d = forged["images"]["departures"][k]
+    assert heading in text and none not in text
+    assert f"{motion}, {method} at {d:g} rad: 1 of the {curve['flagged'][k]} flagged captures" in text
+    assert "median error 0.25" in text
     # the flag is diagnose's: far from the family (0.1 rad) no capture is flagged
     assert all(c["flagged"][0] == 0 for f in images["families"].values() for c in f.values())

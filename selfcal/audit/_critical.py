@@ -507,10 +507,12 @@ def _returned_markdown(data: dict[str, Any]) -> list[str]:
         return ["", "No linear step returned a K on a capture `selfcal diagnose` flags for it."]
     return [
         "",
-        "**Ks that should not have been returned.** A linear step has no test of its own"
-        " null-space gap: on captures that `selfcal diagnose` flags near-critical or critical for"
-        " the method (`*` in the table above), it still returned a positive-definite K, one point"
-        " of a family of solutions the data cannot tell apart: " + "; ".join(parts) + ".",
+        "**Ks that should not have been returned.** A linear step judges its own null-space gap"
+        " against its data's inconsistency (near-critical when the noise can close the gap),"
+        " while `selfcal diagnose` judges the noise-free capture: on captures that it flags"
+        " near-critical or critical for the method (`*` in the table above), the step still"
+        " returned a positive-definite K, one point of a family of solutions the data cannot tell"
+        " apart: " + "; ".join(parts) + ".",
     ]
 
 
