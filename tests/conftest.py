@@ -1,11 +1,19 @@
 """Hypothesis profiles: ``dev`` (quick), ``ci`` (derived from Hypothesis' own ci profile, loaded
-when CI is set), ``thorough`` (many examples; ``HYPOTHESIS_PROFILE=thorough``)."""
+when CI is set), ``thorough`` (many examples; ``HYPOTHESIS_PROFILE=thorough``); and the quick
+audit report that the tests of the report and of the audit on several processes read (written
+once per session: it is the costliest fixture)."""
 
 from __future__ import annotations
 
 import os
+from pathlib import Path
 
+import pytest
 from hypothesis import HealthCheck, settings
+
+#: The quick audit the report's tests read: seed 7, on two processes (the multi-process report
+#: that tests/test_audit_concurrent.py compares with one process).
+QUICK_REPORT_ARGS = ("audit", "--quick", "--quiet", "--seed", "7")
 
 #: The general-position strategies (selfcal.testing.strategies) reject about half of their draws
 #: by design (epipoles off the coordinate axes, rotation axes apart: measured 48 % of 673), so
@@ -32,3 +40,13 @@ settings.register_profile(
     suppress_health_check=[HealthCheck.too_slow, *FILTERING_BY_DESIGN],
 )
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci" if os.environ.get("CI") else "dev"))
+
+
+@pytest.fixture(scope="session")
+def quick_report(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The folder of the quick audit (:data:`QUICK_REPORT_ARGS`, ``--workers 2``); read only."""
+    from selfcal._cli import main
+
+    out = tmp_path_factory.mktemp("quick")
+    assert main([*QUICK_REPORT_ARGS, "--workers", "2", "--out", str(out)]) == 0
+    return out

@@ -15,10 +15,15 @@ from selfcal._io import dumps_json
 from selfcal.audit import _render as render_module
 from selfcal.audit import config_from_args, run_claims
 from selfcal.audit._agreement import disagreements
-from selfcal.audit._config import CLAIM_IDS
+from selfcal.audit._config import BEYOND_IDS, CLAIM_IDS, COVARIANCE_IDS, CRITICAL_IDS
 
 VERDICTS = {"confirmed", "refuted", "conditional", "ill-posed", "inconclusive"}
 REPO = Path(__file__).resolve().parent.parent
+
+#: The finding whose data is most of the default audit's time (B7: the image routes'
+#: calibrations and covariances at every draw of its cells, 144 of 261 CPU seconds measured on
+#: two cores): the default run checks the committed report without it, the thorough run whole.
+COSTLIEST_FINDINGS = frozenset(COVARIANCE_IDS)
 
 
 def _cli(*args: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:
@@ -29,13 +34,6 @@ def _cli(*args: str, env: dict[str, str] | None = None) -> subprocess.CompletedP
         check=False,
         env={**os.environ, **(env or {})},
     )
-
-
-@pytest.fixture(scope="module")
-def quick_report(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    out = tmp_path_factory.mktemp("quick")
-    assert main(["audit", "--quick", "--quiet", "--out", str(out), "--seed", "7"]) == 0
-    return out
 
 
 def test_quick_audit_writes_every_claim(quick_report: Path) -> None:
@@ -112,12 +110,17 @@ def _claims_json(seed: int) -> str:
     return dumps_json([f.to_json() for f in run_claims(config_from_args(args)).values()])
 
 
-def test_same_seed_gives_byte_identical_json() -> None:
-    assert _claims_json(7) == _claims_json(7)
+@pytest.fixture(scope="module")
+def claims_json_seed_7() -> str:
+    return _claims_json(7)
 
 
-def test_other_seed_gives_other_numbers() -> None:
-    assert _claims_json(7) != _claims_json(8)
+def test_same_seed_gives_byte_identical_json(claims_json_seed_7: str) -> None:
+    assert _claims_json(7) == claims_json_seed_7
+
+
+def test_other_seed_gives_other_numbers(claims_json_seed_7: str) -> None:
+    assert _claims_json(8) != claims_json_seed_7
 
 
 def test_interrupted_run_leaves_previous_report_whole(
@@ -208,13 +211,34 @@ def test_help_is_useful() -> None:
         (["audit", "--trials", "many"], "invalid int value"),
     ],
 )
-def test_bad_input_exits_2_with_one_line(args: list[str], message: str, tmp_path: Path) -> None:
+def test_bad_input_exits_2_with_one_line(
+    args: list[str], message: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """In this process (an exception would fail the test with its traceback); the command
+    line's own process is checked below on one of these inputs."""
     extra = ["--out", str(tmp_path)] if args[0] == "audit" else []
-    result = _cli(*args, "--quick", "--quiet", *extra)
-    assert result.returncode == 2
-    assert "Traceback" not in result.stderr
-    assert len(result.stderr.strip().splitlines()) == 1, result.stderr
-    assert message in result.stderr
+    capsys.readouterr()
+    try:
+        code = main([*args, "--quick", "--quiet", *extra])
+    except SystemExit as stop:  # argparse's own errors exit
+        code = stop.code
+    stderr = capsys.readouterr().err
+    assert code == 2
+    assert len(stderr.strip().splitlines()) == 1, stderr
+    assert message in stderr
+    assert not any(tmp_path.iterdir())  # nothing was written
+
+
+def test_bad_input_exits_2_with_one_line_from_the_command_line(tmp_path: Path) -> None:
+    for args, message in (
+        (["audit", "--trials", "0"], "--trials: expected an integer >= 1 but got 0"),
+        (["audit", "--trials", "many"], "invalid int value"),
+    ):
+        result = _cli(*args, "--quick", "--quiet", "--out", str(tmp_path))
+        assert result.returncode == 2
+        assert "Traceback" not in result.stderr
+        assert len(result.stderr.strip().splitlines()) == 1, result.stderr
+        assert message in result.stderr
 
 
 def test_unwritable_folder_exits_2(tmp_path: Path) -> None:
@@ -226,6 +250,36 @@ def test_unwritable_folder_exits_2(tmp_path: Path) -> None:
     assert "--out: expected a writable folder" in result.stderr
 
 
+def test_committed_findings_are_current(tmp_path: Path) -> None:
+    """Every claim and finding of `audit_reports/claims.json` but the costliest
+    (:data:`COSTLIEST_FINDINGS`) is what a fresh audit of them writes at the default seed: each
+    entry byte for byte on a machine of the committed fingerprint, elsewhere in every verdict,
+    count and number that rounding does not decide (selfcal.audit._agreement). The whole
+    report is checked by the thorough run (test_committed_report_is_current)."""
+    committed_path = REPO / "audit_reports" / "claims.json"
+    assert committed_path.is_file(), "run `make audit` and commit audit_reports/"
+    only = [i for i in (*CLAIM_IDS, *BEYOND_IDS, *CRITICAL_IDS) if i not in COSTLIEST_FINDINGS]
+    result = _cli("audit", "--quiet", "--only", ",".join(only), "--out", str(tmp_path))
+    assert result.returncode == 0, result.stderr
+    committed = json.loads(committed_path.read_text())
+    fresh = json.loads((tmp_path / "claims.json").read_text())
+    by_id = {c["id"]: c for c in committed["claims"]}
+    assert [c["id"] for c in fresh["claims"]] == only
+    for claim in fresh["claims"]:
+        if committed.get("machine") == fresh["machine"]:
+            assert dumps_json(claim) == dumps_json(by_id[claim["id"]]), (
+                f"audit_reports/claims.json is stale in {claim['id']}: run `make audit` and commit"
+            )
+        else:
+            differing = disagreements(by_id[claim["id"]], claim)
+            assert not differing, (
+                f"audit_reports/claims.json disagrees with this machine's audit in {claim['id']}"
+                f" beyond rounding ({len(differing)} places, first {differing[:5]}): run"
+                " `make audit` and commit"
+            )
+
+
+@pytest.mark.thorough
 def test_committed_report_is_current(tmp_path: Path) -> None:
     """`audit_reports/claims.json` is what `make audit` writes at the default seed (the CLI's
     default run, on every local core: the same bytes as one process, see

@@ -3,9 +3,13 @@
 from __future__ import annotations
 
 import copy
+import importlib
 import json
+import subprocess
+import sys
 
 from selfcal.audit._agreement import (
+    OWN_BLAS_MODULES,
     REPORT_REL_TOL,
     ROUNDING_CONDITION,
     disagreements,
@@ -71,3 +75,27 @@ def test_the_fingerprint_names_what_decides_the_rounding_and_is_json() -> None:
     assert {"python", "numpy", "machine", "cpu_features", "blas"} <= set(fingerprint)
     assert json.loads(json.dumps(fingerprint)) == fingerprint
     assert fingerprint == machine_fingerprint()
+
+
+def test_the_fingerprint_does_not_depend_on_what_the_process_imported() -> None:
+    """A fresh interpreter that has not imported every library with a BLAS of its own names the
+    same BLAS libraries as one that has imported them all (as a stage run in the audit's
+    process does)."""
+    code = (
+        "import json, sys\n"
+        "from selfcal.audit._agreement import OWN_BLAS_MODULES, machine_fingerprint\n"
+        "before = {m for m in OWN_BLAS_MODULES if m in sys.modules}\n"
+        "print(json.dumps([sorted(before), machine_fingerprint()]))\n"
+    )
+    fresh = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True
+    )
+    imported_before, fingerprint = json.loads(fresh.stdout)
+    # control: the fresh process had not loaded them all (SciPy comes with selfcal itself)
+    assert set(imported_before) < set(OWN_BLAS_MODULES)
+    for module in OWN_BLAS_MODULES:
+        try:
+            importlib.import_module(module)
+        except ImportError:
+            pass
+    assert fingerprint == json.loads(json.dumps(machine_fingerprint()))

@@ -7,6 +7,7 @@ from pathlib import Path
 import pytest
 
 from selfcal._cli import main
+from tests.conftest import QUICK_REPORT_ARGS
 
 
 def _files(folder: Path) -> dict[str, bytes]:
@@ -16,14 +17,11 @@ def _files(folder: Path) -> dict[str, bytes]:
 
 
 @pytest.fixture(scope="module")
-def reports(tmp_path_factory: pytest.TempPathFactory) -> dict[int, Path]:
-    out = {}
-    for workers in (1, 2):
-        folder = tmp_path_factory.mktemp(f"workers{workers}")
-        argv = ["audit", "--quick", "--quiet", "--out", str(folder)]
-        assert main([*argv, "--workers", str(workers)]) == 0
-        out[workers] = folder
-    return out
+def reports(tmp_path_factory: pytest.TempPathFactory, quick_report: Path) -> dict[int, Path]:
+    """The quick report on two processes (tests/conftest.py) and the same run on one."""
+    folder = tmp_path_factory.mktemp("workers1")
+    assert main([*QUICK_REPORT_ARGS, "--workers", "1", "--out", str(folder)]) == 0
+    return {1: folder, 2: quick_report}
 
 
 def test_two_workers_write_the_report_of_one(reports: dict[int, Path]) -> None:

@@ -22,9 +22,11 @@ from selfcal.audit._stability import (
 
 @pytest.fixture(scope="module")
 def report(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The quick audit of the paper's claims (the study judges only those) with the stability
+    table at 30, 20 and 10 trials."""
     out = tmp_path_factory.mktemp("stability")
     argv = ["audit", "--quick", "--quiet", "--stability", "30,20,10", "--out", str(out)]
-    assert main(argv) == 0
+    assert main([*argv, "--only", ",".join(CLAIM_IDS)]) == 0
     return out
 
 

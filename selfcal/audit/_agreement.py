@@ -25,6 +25,7 @@ and two reports of one fingerprint must be identical.
 
 from __future__ import annotations
 
+import importlib
 import math
 import platform
 import sys
@@ -40,10 +41,16 @@ __all__ = [
     "STOPPING_RULE_FINDINGS",
     "ROUNDING_CONDITION",
     "ROUNDING_KEYS",
+    "OWN_BLAS_MODULES",
     "VERDICT_KEYS",
     "disagreements",
     "machine_fingerprint",
 ]
+
+#: Modules that load a BLAS of their own when first imported (SciPy's, and OpenCV's wheels
+#: ship an OpenBLAS too): a stage that runs in the audit's process imports them, one on the
+#: pool does not, so the fingerprint imports them before it lists the loaded BLAS libraries.
+OWN_BLAS_MODULES = ("scipy.linalg", "cv2")
 
 #: Keys whose string values are judgements and must be equal on every machine.
 VERDICT_KEYS = frozenset({"verdict", "decision", "c14_verdict", "status"})
@@ -85,8 +92,16 @@ ROUNDING_CONDITION = 1.0 / (64 * EPS)
 def machine_fingerprint() -> dict[str, Any]:
     """What decides the rounding of the audit's numbers on this machine: the Python and NumPy
     versions, the processor's architecture and the SIMD features NumPy dispatches on, the BLAS
-    libraries (name, version, kernel architecture, threading layer)."""
+    libraries (name, version, kernel architecture, threading layer) of every library the audit
+    computes with (:data:`OWN_BLAS_MODULES` loaded first: the same list whichever stages ran in
+    this process)."""
     from threadpoolctl import threadpool_info
+
+    for module in OWN_BLAS_MODULES:
+        try:
+            importlib.import_module(module)
+        except ImportError:  # an optional library that is not installed computes nothing
+            pass
 
     blas = sorted(
         (
