@@ -30,6 +30,7 @@ bench: $(STAMP)
 	$(PY) bench/chain.py
 	$(PY) bench/covariance.py
 	$(PY) bench/bundle.py
+	$(PY) bench/resampling.py
 	$(PY) bench/audit.py
 
 codegen: $(STAMP)

@@ -120,3 +120,29 @@ def test_quick_chain_bench_prints_every_ratio_and_the_chain_does_the_svds_work()
     # the one assertion on numbers, not time: the chain's condition numbers are LAPACK's to
     # their conditioning
     assert report["met"]["agree"] is True
+
+
+RESAMPLING_BENCH = Path(__file__).resolve().parent.parent / "bench" / "resampling.py"
+
+
+def test_quick_resampling_bench_prints_every_ratio_and_the_counts_agree_with_gathering() -> None:
+    done = subprocess.run(
+        [sys.executable, str(RESAMPLING_BENCH), "--quick"],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    lines = done.stdout.strip().splitlines()
+    assert len(lines) == 1
+    report = json.loads(lines[0])
+    assert report["quick"] is True
+    cells = [v for k, v in report.items() if k.startswith("trials_")]
+    assert cells
+    for cell in cells:
+        for key in ("means_spreads", "medians"):
+            counts, gathered = cell[f"{key}_counts_s"], cell[f"{key}_gathered_s"]
+            assert counts > 0 and gathered > 0, key
+            assert cell[f"{key}_ratio"] == pytest.approx(gathered / counts, rel=RATIO_TOL)
+        assert cell["medians_identical"] is True
+    # the one assertion on numbers, not time: the statistics are the gathered ones
+    assert report["agree"] is True
