@@ -76,7 +76,8 @@ def test_refinement_is_offered_without_covariance() -> None:
 @pytest.mark.parametrize(
     ("mutate", "message"),
     [
-        (lambda x: np.where(np.arange(x.size).reshape(x.shape) == 3, np.nan, x), "finite"),
+        (lambda x: np.where(np.arange(x.size).reshape(x.shape) == 3, np.nan, x), "both coordinates NaN"),
+        (lambda x: np.where(np.arange(x.size).reshape(x.shape) == 3, np.inf, x), "finite"),
         (lambda x: x[:, :7], "at least 8 points"),
         (lambda x: x[:2], "at least 3 images"),
         (lambda x: x[..., :1], r"shape \(\.\.\., n_images, n_points, 2\)"),

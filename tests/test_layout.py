@@ -72,6 +72,8 @@ IMAGE_PIPELINE: tuple[str, ...] = (
     "selfcal.images._quadric",
     "selfcal.images._refine",
     "selfcal.images._metric",
+    "selfcal.images._tracks",
+    "selfcal.images._priors",
     "selfcal.images._route",
     "selfcal.images._schur",
     "selfcal.images._levenberg",

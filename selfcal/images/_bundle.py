@@ -65,6 +65,7 @@ from selfcal.images._metric import (
     checked_intrinsics,
     metric_reconstruction,
 )
+from selfcal.images._priors import Priors, checked_priors, intrinsics_basis, intrinsics_on_priors
 from selfcal.images._schur import (
     PARAMS,
     JacobianBlocks,
@@ -168,6 +169,8 @@ class BundleAdjustment:
         The observations the adjustment used (None: every point in every image).
     dropped : int
         Points seen in fewer than :data:`MIN_VIEWS` images, left out of the adjustment.
+    basis : ndarray (5, 5), optional
+        The priors' :func:`intrinsics_basis` the intrinsics moved in (None: all five free).
     """
 
     K: NDArray[np.float64]
@@ -181,6 +184,7 @@ class BundleAdjustment:
     kappa: float
     seen: NDArray[np.bool_] | None = None
     dropped: int = 0
+    basis: NDArray[np.float64] | None = None
 
     def observations(self) -> NDArray[np.bool_]:
         """The observations used (n, N)."""
@@ -391,6 +395,7 @@ def _results(
     converged: NDArray[np.bool_],
 ) -> list[BundleAdjustment]:
     T = x.shape[0]
+    basis = s.basis
     largest, smallest = scaled_singular_values(s, np.arange(T), seen, kept)
     _, Xc, _ = project(s.theta, s.R, s.t, s.X, seen)
     out = []
@@ -430,16 +435,21 @@ def _results(
             kappa=kappa,
             seen=None if np.all(seen[i]) else seen[i].copy(),
             dropped=int(np.sum(~kept[i])),
+            basis=None if basis is None else basis[i].copy(),
         ))
     return out
 
 
 def _adjusted(
-    x: NDArray[np.float64], K: Sequence[NDArray[np.float64]], starts: Sequence[MetricReconstruction], cap: int
+    x: NDArray[np.float64], K: Sequence[NDArray[np.float64]], starts: Sequence[MetricReconstruction], cap: int,
+    basis: NDArray[np.float64] | None = None,
 ) -> list[BundleAdjustment]:
-    """Adjust T draws x (T, n, N, 2) from their start intrinsics and reconstructions."""
+    """Adjust T draws x (T, n, N, 2) from their start intrinsics and reconstructions (the
+    intrinsics moving in ``basis`` (5, 5), :func:`intrinsics_basis`, when given)."""
     seen, kept = _visibility(x)
+    T = x.shape[0]
     s = Iterates(
+        basis=None if basis is None else np.broadcast_to(basis, (T, PARAMS, PARAMS)).copy(),
         theta=np.stack([_params(k) for k in K]),
         R=np.stack([st.R for st in starts]),
         t=np.stack([st.t for st in starts]),
@@ -475,6 +485,7 @@ def bundle_adjust(
     *,
     start: MetricReconstruction | None = None,
     max_iterations: int = MAX_ITERATIONS,
+    priors: Priors | None = None,
 ) -> BundleAdjustment:
     """The maximum-likelihood intrinsics: a metric bundle adjustment (H&Z sec. 18.1, A6.2).
 
@@ -497,6 +508,10 @@ def bundle_adjust(
         :func:`metric_reconstruction` of ``x`` for ``K`` (every point seen in every image).
     max_iterations : int
         Iteration cap (:data:`MAX_ITERATIONS`).
+    priors : selfcal.images.Priors, optional
+        Hold what they fix (zero skew, the principal point) and tie fy to fx (square pixels):
+        the start K is moved onto them (:func:`intrinsics_on_priors`) and only the free
+        intrinsics are adjusted; their covariance is 0 for a held parameter.
 
     Returns
     -------
@@ -516,11 +531,12 @@ def bundle_adjust(
     x = checked_tracks(x)
     if x.ndim != 3:
         raise ValueError(f"x: expected shape (n_images, n_points, 2) but got shape {x.shape}")
-    K0 = checked_intrinsics(K)
+    priors = checked_priors(priors)
+    K0 = intrinsics_on_priors(checked_intrinsics(K), priors)
     cap = positive_int(max_iterations, "max_iterations", 1)
     _, kept = _visibility(x)
     _enough_points(kept)
-    return _adjusted(x[None], [K0], [_start(x, K0, start, kept)], cap)[0]
+    return _adjusted(x[None], [K0], [_start(x, K0, start, kept)], cap, intrinsics_basis(priors))[0]
 
 
 def _refused(reason: str, n: int, N: int) -> BundleAdjustment:
@@ -536,6 +552,7 @@ def bundle_adjust_batch(
     *,
     starts: Sequence[MetricReconstruction] | None = None,
     max_iterations: int = MAX_ITERATIONS,
+    priors: Priors | None = None,
 ) -> list[BundleAdjustment]:
     """:func:`bundle_adjust` of T draws of one capture at once: one Levenberg-Marquardt
     iteration for all, each draw with its own damping, visibility, floor and stop, so each
@@ -550,6 +567,8 @@ def bundle_adjust_batch(
     starts : sequence of T MetricReconstruction, optional
         Start reconstructions; default :func:`metric_reconstruction` of each draw.
     max_iterations : int
+    priors : selfcal.images.Priors, optional
+        As for :func:`bundle_adjust`, for every draw.
 
     Returns
     -------
@@ -568,12 +587,13 @@ def bundle_adjust_batch(
     if starts is not None and len(starts) != T:
         raise ValueError(f"starts: expected {T} reconstructions but got {len(starts)}")
     cap = positive_int(max_iterations, "max_iterations", 1)
+    priors = checked_priors(priors)
     _, kept = _visibility(x)
     out: list[BundleAdjustment | None] = [None] * T
     good, K_good, start_good = [], [], []
     for i in range(T):
         try:
-            K0 = checked_intrinsics(K_all[i])
+            K0 = intrinsics_on_priors(checked_intrinsics(K_all[i]), priors)
             _enough_points(kept[i])
             start = _start(x[i], K0, None if starts is None else starts[i], kept[i])
         except ValueError as exc:
@@ -583,7 +603,7 @@ def bundle_adjust_batch(
         K_good.append(K0)
         start_good.append(start)
     if good:
-        for i, fit in zip(good, _adjusted(x[good], K_good, start_good, cap), strict=True):
+        for i, fit in zip(good, _adjusted(x[good], K_good, start_good, cap, intrinsics_basis(priors)), strict=True):
             out[i] = fit
     return [fit for fit in out if fit is not None]
 
@@ -601,7 +621,8 @@ def _estimate_blocks(
     seen = result.observations()
     kept = np.asarray(seen.any(axis=0), dtype=bool)
     X = np.where(kept[:, None], rec.X, 0.0)
-    blocks = jacobian_blocks(result.params[None], rec.R[None], rec.t[None], X[None], seen[None], gauge)
+    basis = None if result.basis is None else result.basis[None]
+    blocks = jacobian_blocks(result.params[None], rec.R[None], rec.t[None], X[None], seen[None], gauge, basis)
     return blocks, seen, kept
 
 
@@ -619,7 +640,8 @@ def ml_jacobian(result: BundleAdjustment) -> NDArray[np.float64]:
     free = free_slots(seen.shape[0], "fixed")
     system = normal_system(blocks, np.zeros(seen.shape + (2,))[None], free, kept[None])
     root = square_root(blocks, free, system.dc, system.dp, seen[None])
-    return jacobian_from_square_root(blocks, free, root, seen[None])[0].reshape(PARAMS, -1)
+    jac = jacobian_from_square_root(blocks, free, root, seen[None])[0].reshape(PARAMS, -1)
+    return jac if result.basis is None else np.asarray(result.basis @ jac, dtype=np.float64)
 
 
 def ml_covariance(result: BundleAdjustment, sigma: float = 1.0, *, gauge: str = "fixed") -> NDArray[np.float64]:
@@ -647,6 +669,8 @@ def ml_covariance(result: BundleAdjustment, sigma: float = 1.0, *, gauge: str = 
     _require_valid(result)
     if gauge not in ("fixed", "pseudo-inverse"):
         raise ValueError(f"gauge: expected 'fixed' or 'pseudo-inverse' but got {gauge!r}")
+    if gauge != "fixed" and result.basis is not None:
+        raise ValueError("gauge: a bundle adjustment with priors has the fixed gauge's covariance only")
     n = result.reconstruction.R.shape[0]
     if gauge == "fixed":
         blocks, seen, kept = _estimate_blocks(result, "fixed")
@@ -654,6 +678,8 @@ def ml_covariance(result: BundleAdjustment, sigma: float = 1.0, *, gauge: str = 
         system = normal_system(blocks, np.zeros(seen.shape + (2,))[None], free, kept[None])
         root = square_root(blocks, free, system.dc, system.dp, seen[None])
         cov, _ = covariance_from_square_root(root.Rc, system.dc[:, :PARAMS])
+        if result.basis is not None:  # the free intrinsics' covariance, mapped to all five
+            return np.asarray(sigma**2 * (result.basis @ cov[0] @ result.basis.T), dtype=np.float64)
         return np.asarray(sigma**2 * cov[0], dtype=np.float64)
     blocks, seen, kept = _estimate_blocks(result, "free")
     free = free_slots(n, "free")

@@ -21,14 +21,35 @@ from numpy.typing import NDArray
 from selfcal._calibrate import intrinsics_from_conic
 from selfcal._simulate import image_pairs
 from selfcal._vech import unvech
-from selfcal.images._bundle import BundleAdjustment, bundle_adjust_batch, ml_jacobian
+from selfcal.images._bundle import (
+    BundleAdjustment,
+    bundle_adjust,
+    bundle_adjust_batch,
+    ml_jacobian,
+    reconstruction_in_gauge,
+)
 from selfcal.images._covariance import parameters_jacobian
+from selfcal.images._linear import FOCAL_PRIORS, LinearResult
+from selfcal.images._priors import (
+    Priors,
+    checked_priors,
+    prior_frame,
+    prior_intrinsics,
+    prior_linear,
+)
 from selfcal.images._quadric import plane_from_dual_quadric
 from selfcal.images._reconstruct import (
     normalizing_intrinsics,
 )
 from selfcal.images._refine import refine_kruppa, refine_quadric
-from selfcal.images._route import LinearRoute, linear_route, refusal
+from selfcal.images._route import LinearRoute, TracksRoute, linear_route, refusal, tracks_route
+from selfcal.images._tracks import (
+    TrackReport,
+    inlier_threshold,
+    pair_geometry,
+    track_reconstruction,
+    track_report,
+)
 
 __all__ = ["IMAGE_METHODS", "ImageCalibration", "calibrate_images"]
 
@@ -93,7 +114,20 @@ class ImageCalibration:
         solution, in normalised coordinates (0 for a critical capture).
     start : ndarray (...) of str
         The start the scales were found from (``"f=0.5"``: the prior with that focal length
-        relative to ``w + h``; ``"kruppa"``: the dual quadric of the Kruppa conic).
+        relative to ``w + h``; ``"kruppa"``: the dual quadric of the Kruppa conic; with priors
+        ``"priors f=0.5"``, ``"priors pollefeys"`` (Pollefeys' linear dual quadric with the
+        priors) or ``"priors linear"`` (the route's own solution)). With ``bundle`` on partial
+        tracks, the bundle adjustment's: ``"linear <that start>"``, or ``"priors alone
+        f=0.5"`` where the linear step gave no K (focal length 0.5 (w + h), the principal
+        point the prior's or the image centre).
+    priors : tuple of str
+        The priors imposed (:attr:`selfcal.images.Priors.names`), empty without.
+    tracks : TrackReport or None
+        Partial tracks (``robust``): every pair's common points, inliers, outliers and why it
+        carries no equation; every view's observations, those used and the outliers left out.
+    reason : str or None
+        Partial tracks: the one-line reason of the linear step's status ("" for "ok"); with
+        ``bundle``, what the adjustment started from when the linear step gave no K.
     """
 
     K: NDArray[np.float64]
@@ -110,6 +144,9 @@ class ImageCalibration:
     inconsistency: NDArray[np.float64] | None = None
     gap: NDArray[np.float64] | None = None
     start: NDArray[np.str_] | None = None
+    priors: tuple[str, ...] = ()
+    tracks: TrackReport | None = None
+    reason: str | None = None
 
 
 def _validated_points(x: Any) -> NDArray[np.float64]:
@@ -132,6 +169,42 @@ def _validated_points(x: Any) -> NDArray[np.float64]:
     return arr
 
 
+def _has_unseen(x: Any) -> bool:
+    """Whether the pixels hold a NaN (an unseen point); False where they are not numbers (the
+    plain route's validation then says what is wrong)."""
+    try:
+        arr = np.asarray(x, dtype=np.float64)
+    except (TypeError, ValueError):
+        return False
+    return bool(np.any(np.isnan(arr)))
+
+
+def _validated_tracks(x: Any) -> NDArray[np.float64]:
+    """Partial tracks (n, N, 2), NaN in both coordinates where unseen, or an error."""
+    try:
+        arr = np.asarray(x, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise TypeError(f"x: expected an array of pixel coordinates but got {type(x).__name__}") from exc
+    if arr.ndim != 3 or arr.shape[-1] != 2:
+        raise ValueError(
+            f"x: expected tracks of one capture, shape (n_images, n_points, 2), but got shape {arr.shape}"
+        )
+    if np.any(np.isinf(arr)):
+        raise ValueError("x: expected finite pixel coordinates or NaN (unseen) but some are infinite")
+    nan = np.isnan(arr)
+    if np.any(nan[..., 0] != nan[..., 1]):
+        raise ValueError("x: expected both coordinates NaN for an unseen point but some have one")
+    if arr.shape[0] < MIN_IMAGES:
+        raise ValueError(f"x: expected at least {MIN_IMAGES} images but got {arr.shape[0]}")
+    seen = ~nan[..., 0]
+    if int(np.sum(seen.sum(axis=0) >= 2)) < MIN_POINTS:
+        raise ValueError(
+            f"x: expected at least {MIN_POINTS} points seen in two images but got"
+            f" {int(np.sum(seen.sum(axis=0) >= 2))}"
+        )
+    return arr
+
+
 def _validated_sigma(sigma: Any) -> float | None:
     if sigma is None:
         return None
@@ -145,7 +218,7 @@ def _validated_sigma(sigma: Any) -> float | None:
 
 def _image_size(x: NDArray[np.float64], image_size: Any) -> tuple[float, float]:
     if image_size is None:
-        return float(np.ceil(np.max(x[..., 0]))), float(np.ceil(np.max(x[..., 1])))
+        return float(np.ceil(np.nanmax(x[..., 0]))), float(np.ceil(np.nanmax(x[..., 1])))
     try:
         width, height = (float(v) for v in image_size)
     except (TypeError, ValueError) as exc:
@@ -185,12 +258,57 @@ def _bundle_starts(
     return np.asarray(back @ starts, dtype=np.float64)
 
 
+def _trial_of(lin: LinearResult, t: int) -> LinearResult:
+    """Trial t of a batched linear step (T = 1)."""
+    values: dict[str, Any] = {}
+    for field in dataclasses.fields(lin):
+        value = getattr(lin, field.name)
+        values[field.name] = (value[t],) if field.name == "start" else None if value is None else value[t : t + 1]
+    return LinearResult(**values)
+
+
+def _stacked(results: list[LinearResult]) -> LinearResult:
+    """One batched linear step of the trials' results (T = 1 each)."""
+    values: dict[str, Any] = {}
+    for field in dataclasses.fields(results[0]):
+        parts = [getattr(r, field.name) for r in results]
+        if field.name == "start":
+            values[field.name] = tuple(p[0] for p in parts)
+        elif any(p is None for p in parts):
+            values[field.name] = None
+        else:
+            values[field.name] = np.concatenate(parts, axis=0)
+    return LinearResult(**values)
+
+
+def _with_priors(
+    route: LinearRoute, method: str, priors: Priors, size: tuple[float, float], K_N: NDArray[np.float64],
+    normalized: bool,
+) -> LinearRoute:
+    """The route with its linear step replaced by the step with the priors
+    (:func:`selfcal.images._priors.prior_linear`), trial by trial."""
+    frame = K_N if normalized else np.eye(3)
+    K0 = prior_frame(priors, size)
+    T = route.linear.K.shape[0]
+    results = [
+        prior_linear(
+            method, priors, K0, frame,
+            F=None if route.F is None else route.F[t], e=None if route.e is None else route.e[t],
+            P=None if route.P is None else route.P[t], inconsistency=float(route.inconsistency[t]),
+            linear=_trial_of(route.linear, t),
+        )
+        for t in range(T)
+    ]
+    return dataclasses.replace(route, linear=_stacked(results))
+
+
 def _bundled(
     arr: NDArray[np.float64],
     method: str,
     noise: float | None,
     image_size: tuple[float, float] | None,
     normalized: bool,
+    priors: Priors | None = None,
 ) -> ImageCalibration:
     """:func:`calibrate_images` with ``bundle=True``: the linear step (no covariance) starts
     the bundle adjustment of every trial (from each of its candidates, :func:`_bundle_starts`,
@@ -199,14 +317,17 @@ def _bundled(
     n, N = arr.shape[-3:-1]
     flat = arr.reshape((-1, n, N, 2))
     T = flat.shape[0]
-    K_N = normalizing_intrinsics(*_image_size(arr, image_size))
+    size = _image_size(arr, image_size)
+    K_N = normalizing_intrinsics(*size)
     route = linear_route(flat, method, K_N, normalized)
+    if priors is not None:
+        route = _with_priors(route, method, priors, size, K_N, normalized)
     lin = route.linear
     starts = _bundle_starts(route, K_N, normalized)
     trial, slot = np.nonzero(np.all(np.isfinite(starts), axis=(-2, -1)))
     if batch == () and trial.size == 0:
         raise ValueError(refusal(method, lin, route.inconsistency[0], flat[0], K_N, normalized))
-    fits = bundle_adjust_batch(flat[trial], starts[trial, slot]) if trial.size else []
+    fits = bundle_adjust_batch(flat[trial], starts[trial, slot], priors=priors) if trial.size else []
     best: dict[int, BundleAdjustment] = {}
     for t, fit in zip(trial.tolist(), fits, strict=True):
         if fit.valid and (t not in best or fit.rms < best[t].rms):
@@ -245,6 +366,109 @@ def _bundled(
         inconsistency=route.inconsistency.reshape(batch),
         gap=lin.gap.reshape(batch),
         start=np.array(lin.start, dtype=str).reshape(batch),
+        priors=() if priors is None else priors.names,
+    )
+
+
+def _bundled_tracks(
+    x: NDArray[np.float64], tracks: TracksRoute, lin: LinearResult, K_N: NDArray[np.float64],
+    normalized: bool, size: tuple[float, float], priors: Priors | None, threshold: float,
+) -> tuple[BundleAdjustment, str, NDArray[np.bool_], str]:
+    """The bundle adjustment of partial tracks from each candidate start (the linear step's
+    conics, else the priors alone), each from the metric reconstruction of the inliers for its
+    K; the valid one of least reprojection error, its start, the registered views and what it
+    started from. Raises a ValueError naming the reasons when none is valid."""
+    route = dataclasses.replace(tracks.route, linear=lin)
+    starts = _bundle_starts(route, K_N, normalized)[0]
+    candidates = [(K, f"linear {lin.start[0]}") for K in starts if np.all(np.isfinite(K))]
+    origin = ""
+    if not candidates:
+        candidates = [(prior_intrinsics(priors, size, f), f"priors alone f={f:g}") for f in FOCAL_PRIORS]
+        origin = "the priors alone (the linear step gave no K)"
+    best: tuple[BundleAdjustment, str, NDArray[np.bool_]] | None = None
+    reasons = []
+    for K, name in candidates:
+        try:
+            rec = track_reconstruction(x, tracks.geometry, K, threshold, metric=True)
+            views = rec.registered
+            P = rec.P[views]
+            X = rec.X
+            with np.errstate(divide="ignore", invalid="ignore"):
+                finite = np.abs(X[:, 3]) > 0
+                points = np.where(finite[:, None], X[:, :3] / X[:, 3:4], np.nan)
+            use = rec.use[views] & finite[None, :]
+            start = reconstruction_in_gauge(P[:, :, :3], P[:, :, 3], points)
+            fit = bundle_adjust(np.where(use[..., None], x[views], np.nan), K, start=start, priors=priors)
+        except ValueError as error:
+            reasons.append(str(error))
+            continue
+        if not fit.valid:
+            reasons.append(fit.reason)
+        elif best is None or fit.rms < best[0].rms:
+            best = (fit, name, views)
+    if best is None:
+        raise ValueError("x: " + "; ".join(sorted(set(reasons))))
+    return best[0], best[1], best[2], origin
+
+
+def _calibrated_tracks(
+    x: NDArray[np.float64], method: str, noise: float | None, image_size: Any, normalized: bool,
+    bundle: bool, priors: Priors | None, threshold: float | None,
+) -> ImageCalibration:
+    """:func:`calibrate_images` on partial tracks with outliers (``robust``)."""
+    n, N = x.shape[:2]
+    size = _image_size(x, image_size)
+    K_N = normalizing_intrinsics(*size)
+    thr = inlier_threshold(size) if threshold is None else float(threshold)
+    if not (np.isfinite(thr) and thr > 0):
+        raise ValueError(f"threshold: expected a positive inlier threshold (px) but got {threshold!r}")
+    geometry = pair_geometry(x, thr)
+    tracks = tracks_route(x, method, K_N, normalized, thr, geometry)
+    route = tracks.route
+    if priors is not None:
+        route = _with_priors(route, method, priors, size, K_N, normalized)
+    lin = route.linear
+    report = track_report(geometry, x, tracks.reconstruction, thr)
+    reason = "" if bool(lin.valid[0]) else refusal(
+        method, lin, float(route.inconsistency[0]), x, K_N, normalized, tracks=(geometry, thr)
+    )
+    common = dict(
+        method=method, refined=False, residual=lin.residual, inconsistency=route.inconsistency,
+        gap=lin.gap, priors=() if priors is None else priors.names, tracks=report,
+    )
+    if bundle:
+        fit, start, views, origin = _bundled_tracks(x, tracks, lin, K_N, normalized, size, priors, thr)
+        covariance = std = jacobian = None
+        if noise is not None:
+            jac = np.zeros((5, n, N, 2))
+            jac[:, views] = ml_jacobian(fit).reshape(5, int(views.sum()), N, 2)
+            covariance, std, jacobian = _propagated(jac.reshape(1, 5, -1), noise, ())
+        told = reason if not origin else f"bundle adjustment from {origin}: {reason.removeprefix('x: ')}"
+        return ImageCalibration(
+            K=fit.K, params=fit.params, covariance=covariance, std=std, jacobian=jacobian,
+            valid=np.array(True), bundled=True, status=np.array("ok"), start=np.array(start),
+            reason=told, **common,  # type: ignore[arg-type]
+        )
+    if not bool(lin.valid[0]):
+        raise ValueError(reason)
+    K = K_N @ lin.K[0] if normalized else lin.K[0]
+    params = np.array([K[0, 0], K[1, 1], K[0, 1], K[0, 2], K[1, 2]])
+    covariance = std = jacobian = None
+    if noise is not None:
+        complete = not np.any(np.isnan(x)) and all(v["outliers"] == 0 for v in report.views)
+        if not complete:
+            raise ValueError(
+                "sigma: the first-order covariance of the linear step is for complete tracks without"
+                " outliers; use bundle=True for the maximum-likelihood covariance of partial tracks"
+            )
+        jac = parameters_jacobian(
+            x, method, K_N, normalized=normalized, pairs=image_pairs(n, "all"),
+            solution=lin.solution[0] if method == "kruppa" else None,
+        ).jacobian
+        covariance, std, jacobian = _propagated(jac[None], noise, ())
+    return ImageCalibration(
+        K=K, params=params, covariance=covariance, std=std, jacobian=jacobian, valid=np.array(True),
+        status=np.array("ok"), start=np.array(lin.start[0]), reason="", **common,  # type: ignore[arg-type]
     )
 
 
@@ -257,6 +481,9 @@ def calibrate_images(
     image_size: tuple[float, float] | None = None,
     normalized: bool = True,
     bundle: bool = False,
+    priors: Priors | None = None,
+    robust: bool | None = None,
+    threshold: float | None = None,
 ) -> ImageCalibration:
     """Self-calibrate constant intrinsics from the images of the same points.
 
@@ -295,6 +522,27 @@ def calibrate_images(
         d x`` of that estimate to first order; both depend on the pixels only, not on the
         route, ``normalized`` or ``image_size`` (which change only the start). The covariance of
         the linear step (``bundle=False``) is not invariant in this way. Not with ``refine``.
+    priors : selfcal.images.Priors, optional
+        Zero skew, square pixels (fx = fy), a known principal point: the linear step's
+        scale-free equations are solved over the intrinsics they leave free (hard constraints,
+        :mod:`selfcal.images._priors`; Pollefeys' linear dual quadric with the priors is one of
+        its starts), and the bundle adjustment holds or ties the same parameters. None (the
+        default): every route exactly as without this argument. Not with ``refine``, nor with
+        ``sigma`` unless ``bundle``.
+    robust : bool or None
+        Real tracks (:mod:`selfcal.images._tracks`): NaN (both coordinates) for a point an
+        image does not see; every pair's F by RANSAC on the points both images see, refitted
+        on its inliers (a pair with fewer than 8 common points or inliers carries no equation
+        and is named in ``tracks``); the dual quadric from an incremental projective
+        reconstruction of the inliers; outliers counted in ``tracks`` and never used. With
+        ``bundle``, the adjustment starts from a metric reconstruction of the inliers for the
+        linear step's K, or, where the linear step gave no K, from the priors alone (the
+        focal lengths of :data:`selfcal.images._linear.FOCAL_PRIORS` times ``w + h``, the
+        least reprojection error kept). One capture (n, N, 2) only. None (the default): robust
+        exactly when some point is unseen.
+    threshold : float, optional
+        The inlier threshold (px) of the robust route; default
+        :data:`selfcal.images._tracks.INLIER_THRESHOLD` times ``w + h``.
 
     Returns
     -------
@@ -314,15 +562,31 @@ def calibrate_images(
     """
     if method not in IMAGE_METHODS:
         raise ValueError(f"method: expected one of {IMAGE_METHODS} but got {method!r}")
-    arr = _validated_points(x)
+    priors = checked_priors(priors)
     noise = _validated_sigma(sigma)
     if bundle and refine:
         raise ValueError(
             "refine: the bundle adjustment replaces the refinement of the linear route; use"
             " bundle=True with refine=False"
         )
+    if priors is not None and refine:
+        raise ValueError("refine: the priors' step is already nonlinear; use refine=False (or bundle=True)")
+    if priors is not None and noise is not None and not bundle:
+        raise ValueError(
+            "sigma: the first-order covariance is that of the linear step without priors; use"
+            " bundle=True for the maximum-likelihood covariance with the priors"
+        )
+    if robust is None:
+        robust = _has_unseen(x)
+    if robust:
+        if refine:
+            raise ValueError("refine: not on partial tracks; use bundle=True")
+        return _calibrated_tracks(
+            _validated_tracks(x), method, noise, image_size, normalized, bundle, priors, threshold
+        )
+    arr = _validated_points(x)
     if bundle:
-        return _bundled(arr, method, noise, image_size, normalized)
+        return _bundled(arr, method, noise, image_size, normalized, priors)
     if refine and noise is not None:
         raise ValueError(
             "refine: the first-order covariance describes the linear step; call with"
@@ -334,9 +598,12 @@ def calibrate_images(
     n, N = arr.shape[-3:-1]
     flat = arr.reshape((-1, n, N, 2))
     T = flat.shape[0]
-    K_N = normalizing_intrinsics(*_image_size(arr, image_size))
+    size = _image_size(arr, image_size)
+    K_N = normalizing_intrinsics(*size)
     pairs = image_pairs(n, "all")
     route = linear_route(flat, method, K_N, normalized)
+    if priors is not None:
+        route = _with_priors(route, method, priors, size, K_N, normalized)
     lin, inconsistency = route.linear, route.inconsistency
     if batch == () and not lin.valid[0]:
         raise ValueError(refusal(method, lin, inconsistency[0], flat[0], K_N, normalized))
@@ -387,4 +654,5 @@ def calibrate_images(
         inconsistency=inconsistency.reshape(batch),
         gap=lin.gap.reshape(batch),
         start=np.array(lin.start, dtype=str).reshape(batch),
+        priors=() if priors is None else priors.names,
     )

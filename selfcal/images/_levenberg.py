@@ -102,9 +102,11 @@ def apply_steps(
     X: NDArray[np.float64],
     step_c: NDArray[np.float64],
     step_p: NDArray[np.float64],
+    basis: NDArray[np.float64] | None = None,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """Apply gauge-fixed steps of T draws: camera steps (T, P_c) in the fixed gauge's slots
-    (:func:`selfcal.images._schur.free_slots`), point steps (T, N, 3)."""
+    (:func:`selfcal.images._schur.free_slots`), point steps (T, N, 3); the intrinsics' step
+    through ``basis`` (T, 5, 5) where priors hold or tie them."""
     T, n = R.shape[:2]
     slots = np.zeros((T, PARAMS + 6 * n))
     slots[:, free_slots(n, "fixed")] = step_c
@@ -113,6 +115,8 @@ def apply_steps(
     t2 = t[:, 1] + np.einsum("tab,tb->ta", tangent_bases(t[:, 1]), cam[:, 1, 3:5])
     t = t + cam[..., 3:]
     t[:, 1] = t2 / np.linalg.norm(t2, axis=-1, keepdims=True)
+    if basis is not None:
+        return theta + np.einsum("tab,tb->ta", basis, slots[:, :PARAMS]), R, t, X + step_p
     return theta + slots[:, :PARAMS], R, t, X + step_p
 
 
@@ -124,6 +128,7 @@ class Iterates:
     R: NDArray[np.float64]  # (T, n, 3, 3)
     t: NDArray[np.float64]  # (T, n, 3)
     X: NDArray[np.float64]  # (T, N, 3), zero where a point is not kept
+    basis: NDArray[np.float64] | None = None  # (T, 5, 5): the priors' (jacobian_blocks)
 
 
 def residuals(
@@ -139,9 +144,13 @@ def residuals(
     return np.where(seen[..., None], pix - x, 0.0)
 
 
+def _basis(s: Iterates, idx: NDArray[np.intp]) -> NDArray[np.float64] | None:
+    return None if s.basis is None else s.basis[idx]
+
+
 def _system(s: Iterates, idx: NDArray[np.intp], r: NDArray[np.float64], seen: NDArray[np.bool_],
             kept: NDArray[np.bool_]) -> NormalSystem:
-    blocks = jacobian_blocks(s.theta[idx], s.R[idx], s.t[idx], s.X[idx], seen[idx])
+    blocks = jacobian_blocks(s.theta[idx], s.R[idx], s.t[idx], s.X[idx], seen[idx], basis=_basis(s, idx))
     return normal_system(blocks, r[idx], free_slots(s.R.shape[1], "fixed"), kept[idx])
 
 
@@ -150,7 +159,7 @@ def scaled_singular_values(
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Largest and smallest singular values of the column-scaled, gauge-fixed Jacobians of the
     draws ``idx`` at their iterates."""
-    blocks = jacobian_blocks(s.theta[idx], s.R[idx], s.t[idx], s.X[idx], seen[idx])
+    blocks = jacobian_blocks(s.theta[idx], s.R[idx], s.t[idx], s.X[idx], seen[idx], basis=_basis(s, idx))
     free = free_slots(s.R.shape[1], "fixed")
     system = normal_system(blocks, np.zeros(seen[idx].shape + (2,)), free, kept[idx])
     return singular_value_range(square_root(blocks, free, system.dc, system.dp, seen[idx]), kept[idx])
@@ -221,7 +230,7 @@ def levenberg_marquardt(
             step_c[chosen], step_p[chosen] = newton_c[final], newton_p[final]
             converged[act[chosen]] = True
         theta, R, t, X = apply_steps(
-            s.theta[act], s.R[act], s.t[act], s.X[act], step_c / sub.dc, step_p / sub.dp
+            s.theta[act], s.R[act], s.t[act], s.X[act], step_c / sub.dc, step_p / sub.dp, _basis(s, act)
         )
         new_r = residuals(theta, R, t, X, x[act], seen[act])
         new_cost = np.einsum("tkja,tkja->t", new_r, new_r)

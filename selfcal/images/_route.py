@@ -25,13 +25,30 @@ from selfcal.images._linear import (
 from selfcal.images._metric import metric_reconstruction
 from selfcal.images._quadric import quadric_linear
 from selfcal.images._reconstruct import projective_reconstruction, resection_inconsistency
+from selfcal.images._tracks import (
+    PairGeometry,
+    TrackReconstruction,
+    pair_geometry,
+    relative_motion,
+    track_reconstruction,
+    view_inconsistency,
+)
 from selfcal.images._twoview import (
     epipolar_inconsistency,
     epipole_from_fundamental,
     fundamental_from_points,
 )
 
-__all__ = ["LinearRoute", "epipolar_rms", "linear_route", "refusal", "resection_rms"]
+__all__ = [
+    "LinearRoute",
+    "TracksRoute",
+    "epipolar_rms",
+    "linear_route",
+    "nearest_family",
+    "refusal",
+    "resection_rms",
+    "tracks_route",
+]
 
 
 @dataclass(frozen=True)
@@ -86,15 +103,37 @@ def linear_route(
 _UNKNOWN = {"kruppa": "conic", "quadric": "dual quadric", "quadric_rank3": "dual quadric"}
 
 
-def _nearest_family(x: NDArray[np.float64], K: NDArray[np.float64]) -> str:
+def nearest_family(
+    x: NDArray[np.float64], K: NDArray[np.float64], tracks: tuple[PairGeometry, float] | None = None
+) -> dict[str, object] | None:
+    """:func:`selfcal._motions.nearest_motion` of the motion reconstructed with K (None where
+    it cannot be reconstructed); ``tracks`` as for :func:`refusal`."""
+    try:
+        if tracks is None:
+            motion = metric_reconstruction(x, K)
+            R, t = motion.R[1:], motion.t[1:]
+        else:
+            R, t = relative_motion(track_reconstruction(x, tracks[0], K, tracks[1], metric=True))
+    except ValueError:
+        return None
+    return dict(nearest_motion(R, t))
+
+
+def _nearest_family(x: NDArray[np.float64], K: NDArray[np.float64], tracks: tuple[PairGeometry, float] | None = None) -> str:
     """The nearest critical family of the motion reconstructed with K (:func:`selfcal.
     _motions.nearest_motion`), as text; K may be off on a critical capture, which moves the
-    motion only within the family's own ambiguity."""
+    motion only within the family's own ambiguity. ``tracks``: the pairs' robust geometry and
+    the inlier threshold of partial tracks (the motion of :func:`selfcal.images._tracks.
+    track_reconstruction`)."""
     try:
-        motion = metric_reconstruction(x, K)
+        if tracks is None:
+            motion = metric_reconstruction(x, K)
+            R, t = motion.R[1:], motion.t[1:]
+        else:
+            R, t = relative_motion(track_reconstruction(x, tracks[0], K, tracks[1], metric=True))
     except ValueError as error:
         return f"the motion could not be reconstructed ({error})"
-    nearest = nearest_motion(motion.R[1:], motion.t[1:])
+    nearest = nearest_motion(R, t)
     return f"nearest motion family {nearest['motion'].replace('_', ' ')} (departure {nearest['departure']:.2g} rad)"
 
 
@@ -106,15 +145,15 @@ def _focal(solution: NDArray[np.float64], K_N: NDArray[np.float64], normalized: 
 
 def refusal(
     method: str, lin: LinearResult, inconsistency: float, x: NDArray[np.float64],
-    K_N: NDArray[np.float64], normalized: bool,
+    K_N: NDArray[np.float64], normalized: bool, tracks: tuple[PairGeometry, float] | None = None,
 ) -> str:
-    """The one-line reason that one trial has no K."""
+    """The one-line reason that one trial has no K (``tracks`` as for the nearest family)."""
     status = str(lin.status[0])
     what = _UNKNOWN[method]
     if status in ("critical", "near-critical"):
         K, ok = intrinsics_from_conic(unvech(lin.solution[0, :6]))
         K_pixels = (K_N @ K if normalized else K) if bool(ok) else K_N
-        family = _nearest_family(x, K_pixels)
+        family = _nearest_family(x, K_pixels, tracks)
         if status == "critical":
             return (
                 f"x: the capture is critical for the scale-free {method} equations: their"
@@ -179,3 +218,72 @@ def resection_rms(
     x_N = (homogeneous(x[:, 1:]) @ np.linalg.inv(K_N).T)[..., :2]
     X_views = np.broadcast_to(X[:, None], x_N.shape[:2] + X.shape[1:])
     return _rms(resection_inconsistency(X_views, x_N))
+
+
+@dataclass(frozen=True)
+class TracksRoute:
+    """A route's linear step on one capture of partial tracks with outliers.
+
+    Attributes
+    ----------
+    route : LinearRoute
+        The step on the inliers (T = 1; the quadric's cameras are the registered views').
+    geometry : PairGeometry
+        The pairs' robust F.
+    reconstruction : TrackReconstruction or None
+        The projective reconstruction (dual-quadric routes).
+    """
+
+    route: LinearRoute
+    geometry: PairGeometry
+    reconstruction: TrackReconstruction | None
+
+
+def _pairs_text(geometry: PairGeometry) -> str:
+    missing = [f"({i + 1}, {j + 1}): {r}" for (i, j), r in zip(geometry.pairs, geometry.reason, strict=True) if r]
+    return "; ".join(missing) if missing else "none"
+
+
+def tracks_route(
+    x: NDArray[np.float64], method: str, K_N: NDArray[np.float64], normalized: bool, threshold: float,
+    geometry: PairGeometry | None = None,
+) -> TracksRoute:
+    """The linear step of ``method`` on the partial tracks x (n, N, 2) (NaN where unseen): every
+    pair's F by RANSAC on the points both images see, refitted on its inliers
+    (:func:`selfcal.images._tracks.pair_geometry`); Kruppa from the pairs that carry an
+    equation, judged against the root mean square of their inliers' ``sigma_9 / sigma_8``; the
+    dual quadric from the incremental reconstruction of the inliers
+    (:func:`selfcal.images._tracks.track_reconstruction`), judged against its views'
+    resection inconsistency. Raises a ValueError when the pairs or views are too few."""
+    geometry = pair_geometry(x, threshold) if geometry is None else geometry
+    frame = np.eye(3) if normalized else K_N
+    if method == "kruppa":
+        used = geometry.used
+        if int(used.sum()) < 3:
+            raise ValueError(
+                f"x: expected at least 3 pairs of images with 8 consistent common points (the Kruppa"
+                f" equations of 2 per pair for 5 intrinsics) but {int(used.sum())} have them (pairs"
+                f" without: {_pairs_text(geometry)})"
+            )
+        F = geometry.F[used]
+        e = epipole_from_fundamental(F)
+        inconsistency = _rms(geometry.inconsistency[used])[None]
+        if normalized:
+            F = K_N.T @ F @ K_N
+            e = np.asarray(np.linalg.solve(K_N, e[..., None])[..., 0], dtype=np.float64)
+        lin = kruppa_linear(F[None], e[None], frame, inconsistency=inconsistency)
+        route = LinearRoute(lin, inconsistency, F=F[None], e=e[None])
+        return TracksRoute(route, geometry, None)
+    rec = track_reconstruction(x, geometry, K_N, threshold)
+    y = (homogeneous(np.nan_to_num(x)) @ np.linalg.inv(K_N).T)[..., :2]
+    ratios = view_inconsistency(rec, y)[rec.registered][1:]
+    inconsistency = _rms(ratios[np.isfinite(ratios)])[None]
+    P_N = rec.P[rec.registered]
+    T = np.eye(4)
+    T[:3, :3] = np.linalg.inv(K_N)
+    P_pix = K_N @ P_N @ T
+    P_pix = P_pix / np.linalg.norm(P_pix, axis=(-2, -1), keepdims=True)
+    P_pix[0] = np.eye(3, 4)
+    P = P_N if normalized else P_pix
+    lin = quadric_linear(P[None], frame, inconsistency=inconsistency, rank3=method == "quadric_rank3")
+    return TracksRoute(LinearRoute(lin, inconsistency, P=P[None]), geometry, rec)

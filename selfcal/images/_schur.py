@@ -164,6 +164,7 @@ def jacobian_blocks(
     X: NDArray[np.float64],
     seen: NDArray[np.bool_],
     gauge: str = "fixed",
+    basis: NDArray[np.float64] | None = None,
 ) -> JacobianBlocks:
     """The analytic Jacobian blocks of every observation, zero where unseen.
 
@@ -171,7 +172,9 @@ def jacobian_blocks(
     k's six slots and ``Jp`` (T, n, N, 2, 3) in point j's coordinates. ``gauge="fixed"``: camera
     1's slots are zero and camera 2's translation is in the two tangent coordinates
     (:func:`tangent_bases` of ``t_2``; its sixth slot zero); ``gauge="free"``: every camera's
-    rotation increment and translation.
+    rotation increment and translation. ``basis`` (T, 5, 5): the intrinsics move as ``theta +
+    basis @ step`` (priors: a zero column holds its parameter, square pixels tie fy to fx), so
+    ``JK`` becomes ``JK @ basis``; None, every parameter free.
     """
     _, Xc, m = project(theta, R, t, X, seen)
     inv_z = 1.0 / np.where(seen, Xc[..., 2], 1.0)
@@ -192,6 +195,8 @@ def jacobian_blocks(
     JK[..., 1, 1] = m[..., 1]
     JK[..., 1, 4] = 1.0
     JK = np.where(mask, JK, 0.0)
+    if basis is not None:
+        JK = JK @ basis[:, None, None]
     rotated = Xc - t[:, :, None, :]  # R_k X_j
     # d pixel / d omega = -G [R_k X_j]_x: row a is (R_k X_j) x G_a
     d_omega = np.cross(rotated[..., None, :], G)
@@ -305,13 +310,20 @@ def normal_system(
     )
     V = np.swapaxes(Jpj, -1, -2) @ Jpj
     gp = np.einsum("tjmp,tjm->tjp", Jpj, _by_point(r[..., None])[..., 0])
-    dc = _norms(np.diagonal(U, axis1=-2, axis2=-1))
+    diagonal = np.diagonal(U, axis1=-2, axis2=-1)
+    held = diagonal[:, :PARAMS] == 0
+    dc = _norms(diagonal)
     dp = _norms(np.diagonal(V, axis1=-2, axis2=-1))
     U /= dc[:, :, None] * dc[:, None, :]
     W /= dc[:, None, :, None]
     W /= dp[:, :, None, :]
     V /= dp[..., :, None] * dp[..., None, :]
     V[~kept] = np.eye(3)
+    if np.any(held):
+        # an intrinsic the data do not move (held by a prior): a unit diagonal, so that it takes
+        # a zero step, as a point that is not kept does
+        t_held, k_held = np.nonzero(held)
+        U[t_held, k_held, k_held] = 1.0
     return NormalSystem(U=U, W=W, V=V, gc=g / dc, gp=gp / dp, dc=dc, dp=dp)
 
 
@@ -485,6 +497,12 @@ def square_root(
         rows = rest.reshape(T, -1, Pc)
         used = np.repeat(seen[:, :, j0:j1].transpose(0, 2, 1), 2, axis=2).reshape(T, -1)
         rows = rows[:, used[0]] if T == 1 else np.where(used[..., None], rows, 0.0)
+        Rc = np.asarray(np.linalg.qr(np.concatenate([Rc, rows], axis=1), mode="r"), dtype=np.float64)
+    held = ~np.any(blocks.K != 0, axis=(1, 2, 3))  # (T, 5): intrinsics held by a prior
+    if np.any(held):
+        # their unit rows (the unit diagonal of normal_system): a zero step, a zero variance
+        rows = np.zeros((T, PARAMS, Pc))
+        rows[:, np.arange(PARAMS), np.arange(PARAMS)] = held
         Rc = np.asarray(np.linalg.qr(np.concatenate([Rc, rows], axis=1), mode="r"), dtype=np.float64)
     if Rc.shape[1] < Pc:
         Rc = np.concatenate([Rc, np.zeros((T, Pc - Rc.shape[1], Pc))], axis=1)
