@@ -382,14 +382,19 @@ def _bundled_tracks(
     starts = _bundle_starts(route, K_N, normalized)[0]
     candidates = [(K, f"linear {lin.start[0]}") for K in starts if np.all(np.isfinite(K))]
     origin = ""
-    if not candidates:
-        candidates = [(prior_intrinsics(priors, size, f), f"priors alone f={f:g}") for f in FOCAL_PRIORS]
+    if not bool(lin.valid[0]):  # the linear step's candidates, if any, and the priors alone
+        candidates += [(prior_intrinsics(priors, size, f), f"priors alone f={f:g}") for f in FOCAL_PRIORS]
         origin = "the priors alone (the linear step gave no K)"
     best: tuple[BundleAdjustment, str, NDArray[np.bool_]] | None = None
     reasons = []
+    projective = tracks.reconstruction
+    if projective is None:
+        projective = track_reconstruction(x, tracks.geometry, K_N, threshold)
     for K, name in candidates:
         try:
-            rec = track_reconstruction(x, tracks.geometry, K, threshold, metric=True)
+            # the projective reconstruction's inliers, none rejected again: at a start K far
+            # from the truth the metric cameras reproject badly, which says nothing of the matches
+            rec = track_reconstruction(x, tracks.geometry, K, np.inf, metric=True, inliers=projective.use)
             views = rec.registered
             P = rec.P[views]
             X = rec.X
@@ -400,12 +405,14 @@ def _bundled_tracks(
             start = reconstruction_in_gauge(P[:, :, :3], P[:, :, 3], points)
             fit = bundle_adjust(np.where(use[..., None], x[views], np.nan), K, start=start, priors=priors)
         except ValueError as error:
-            reasons.append(str(error))
+            reasons.append(str(error).removeprefix("x: "))
             continue
         if not fit.valid:
             reasons.append(fit.reason)
         elif best is None or fit.rms < best[0].rms:
             best = (fit, name, views)
+    if best is not None and not best[1].startswith("priors"):
+        origin = ""
     if best is None:
         raise ValueError("x: " + "; ".join(sorted(set(reasons))))
     return best[0], best[1], best[2], origin

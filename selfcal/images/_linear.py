@@ -171,7 +171,8 @@ class LinearResult:
     singular_values : ndarray (T, c - 1)
         Singular values of the scale-free residual's Jacobian there (in normalised
         coordinates), largest first: those at the rounding level count the dimensions of a
-        family of solutions (a critical capture).
+        family of solutions (a critical capture). With priors (:mod:`selfcal.images._priors`)
+        the reference and then the free intrinsics' (T, p + 1).
     solution : ndarray (T, c)
         The solution of the scale-free equations (``vech C`` or ``vech Omega*``, the route's
         frame) whose scales were taken.

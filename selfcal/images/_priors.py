@@ -65,6 +65,7 @@ from selfcal.images._scales import (
 )
 
 __all__ = [
+    "MIN_FOCAL",
     "PARAMETER_NAMES",
     "PRIOR_ROW_WEIGHT",
     "Priors",
@@ -87,6 +88,15 @@ PARAMETER_NAMES = ("fx", "fy", "skew", "u0", "v0")
 #: that the null vector satisfies the priors to ~1e-4 of the soft rows' residual, far below
 #: any noise, while the system's conditioning stays ~1e5 (a start, refined exactly after).
 PRIOR_ROW_WEIGHT = 1e3
+
+#: A solution with a focal length below this fraction of ``w + h`` (a horizontal field of view
+#: above ~140 degrees for a 4:3 image) is no camera's that self-calibration can find: measured
+#: on the temple ring and the model house with a known principal point, every start of the
+#: Kruppa equations ends at f = 0.014 and 0.076 (w + h) (true 1.36 and 0.47): the conic tends
+#: to the point conic of the principal point, which solves the equations when the optical axes
+#: (nearly) meet, as the rank-1 conic does without priors
+#: (:data:`selfcal.images._scales.DEGENERATE_CONIC`). Such a minimum is "not definite".
+MIN_FOCAL = 0.1
 
 #: MINPACK's tolerances (relative reduction of the cost, of the step, and the gradient's
 #: cosine): a few eps, the stop of :mod:`selfcal.images._scales` (at zero noise the iteration
@@ -316,13 +326,24 @@ class _Problem:
         return np.asarray(J @ self.derivative(theta), dtype=np.float64)
 
     def singular_values(self, theta: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Of the column-scaled Jacobian (as :func:`selfcal.images._scales.
-        scale_free_singular_values`: a column in which the residual does not move stays 0)."""
-        J = self.jacobian(theta)
-        D = np.linalg.norm(J, axis=0, keepdims=True)
-        alive = D > DEAD_COLUMN * np.sqrt(self.L.shape[0])
-        scaled = np.where(alive, J / np.where(alive, D, 1.0), 0.0)
-        return np.asarray(np.linalg.svd(scaled, compute_uv=False), dtype=np.float64)
+        """The reference and the priors' singular values (p' + 1,): first the largest singular
+        value of the residual's Jacobian over every direction of v (the tangent space of its
+        ray: the residual does not depend on v's scale), then those of the Jacobian over the
+        directions the free intrinsics move v in (orthonormalised, the ray's part removed).
+        Unscaled, in the prior's normalised coordinates (entries of order 1): with one or two
+        free intrinsics, column scaling would make every gap 1 and hide a flat valley."""
+        v = self.vector(theta)
+        _, J = scale_free_residuals(v[None], self.L[None], self.R[None])
+        J = np.nan_to_num(J[0].reshape(-1, J.shape[-1]))
+        ray = v / np.linalg.norm(v)
+        U_full, _, _ = np.linalg.svd(ray[:, None], full_matrices=True)
+        tangent = U_full[:, 1:]
+        D = self.derivative(theta)
+        D = D - ray[:, None] * (ray @ D)[None, :]
+        U, S, _ = np.linalg.svd(D, full_matrices=False)
+        Q = U[:, S > DEAD_COLUMN * S[0]] if S[0] > 0 else U[:, :0]
+        reference = np.linalg.svd(J @ tangent, compute_uv=False)[:1]
+        return np.asarray(np.concatenate([reference, np.linalg.svd(J @ Q, compute_uv=False)]), dtype=np.float64)
 
 
 def _solve(problem: _Problem, start: NDArray[np.float64]) -> tuple[NDArray[np.float64], float, bool, int]:
@@ -475,7 +496,7 @@ def prior_linear(
     admissible = []
     for item in solutions:
         K = _intrinsics(item[1][:p], Z)
-        admissible.append(bool(np.isfinite(item[2]) and K[0, 0] > 0 and K[1, 1] > 0))
+        admissible.append(bool(np.isfinite(item[2]) and K[0, 0] >= MIN_FOCAL and K[1, 1] >= MIN_FOCAL))
     residuals = np.array([np.sqrt(s[2] / m) if a else np.inf for s, a in zip(solutions, admissible, strict=True)])
     if not np.any(np.isfinite(residuals)):
         residuals = np.array([np.sqrt(s[2] / m) for s in solutions])
@@ -505,7 +526,7 @@ def prior_linear(
     noise = np.array([float(inconsistency)])
     consistent = consistent_with(fit, noise)
     K_n = _intrinsics(theta[:p], Z)
-    definite = np.array([bool(K_n[0, 0] > 0 and K_n[1, 1] > 0)])
+    definite = np.array([bool(K_n[0, 0] >= MIN_FOCAL and K_n[1, 1] >= MIN_FOCAL)])
     status, family = judged_status(sv[None], fit, consistent, definite, noise, 0, m, max(dof, 1))
     # the route's frame: K = M K_n; the conic part of the solution likewise
     K_route = M @ K_n

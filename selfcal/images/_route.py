@@ -23,6 +23,7 @@ from selfcal.images._linear import (
     kruppa_linear,
 )
 from selfcal.images._metric import metric_reconstruction
+from selfcal.images._priors import MIN_FOCAL
 from selfcal.images._quadric import quadric_linear
 from selfcal.images._reconstruct import projective_reconstruction, resection_inconsistency
 from selfcal.images._tracks import (
@@ -186,6 +187,14 @@ def refusal(
             f" residual {lin.residual[0]:.1e} exceeds {RESIDUAL_NOISE_FACTOR:g}x the"
             f" inconsistency {inconsistency:.1e} (outliers, or images the model does not"
             " describe)"
+        )
+    if lin.start[0].startswith("priors"):
+        K, ok = intrinsics_from_conic(unvech(lin.solution[0, :6]))
+        focal = f" (focal length {float((K_N @ K if normalized else K)[0, 0]):.4g} px)" if bool(ok) else ""
+        return (
+            f"x: the {method} equations with the priors have no camera's solution: the best{focal} is"
+            f" below {MIN_FOCAL:g} (w + h), the point conic of the principal point that solves them"
+            " when the optical axes (nearly) meet"
         )
     return (
         f"x: the linear {method} step gave no positive definite conic at the estimated scales"

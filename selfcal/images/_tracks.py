@@ -260,6 +260,7 @@ def track_reconstruction(
     threshold: float,
     *,
     metric: bool = False,
+    inliers: NDArray[np.bool_] | None = None,
 ) -> TrackReconstruction:
     """The incremental reconstruction of the tracks x (n, N, 2) (module docstring).
 
@@ -276,6 +277,10 @@ def track_reconstruction(
         ``[R | t]`` in ``K^-1 x``, first registered camera ``[I | 0]``).
     threshold : float
         Reprojection error (px) above which an observation is an outlier.
+    inliers : ndarray (n, N) of bool, optional
+        The observations to use instead of the pairs' consensus (e.g. a projective
+        reconstruction's ``use``, for a metric one at a K that may be far off, with
+        ``threshold`` inf).
 
     Raises
     ------
@@ -292,6 +297,8 @@ def track_reconstruction(
         i, j = geometry.pairs[k]
         support[i] |= geometry.inliers[k]
         support[j] |= geometry.inliers[k]
+    if inliers is not None:
+        support = np.asarray(inliers, dtype=bool)
     use = seen & support
     outliers = (seen & ~support).sum(axis=1).astype(np.int64)
     y = calibrated_points(np.where(seen[..., None], x, 0.0), K)
