@@ -1,4 +1,5 @@
-"""The ``selfcal`` command line: ``audit``, ``experiment``, ``appendix``, ``diagnose``."""
+"""The ``selfcal`` command line: ``audit``, ``experiment``, ``appendix``, ``diagnose``,
+``calibrate``."""
 
 from __future__ import annotations
 
@@ -117,6 +118,30 @@ def _build_parser() -> argparse.ArgumentParser:
     diagnose.add_argument(
         "--pairs", default="all", choices=("first", "all"), help="Kruppa pairs (default: all)"
     )
+    calibrate = sub.add_parser(
+        "calibrate",
+        help="self-calibrate K from tracks (NaN = not seen) with every route and a diagnosis",
+        description="Read tracks x (n_images, n_points, 2) in pixels, NaN where a point is not"
+        " seen (an .npz or .json file, optionally with image_size, or a shipped capture's name)"
+        " and self-calibrate: F of every pair by RANSAC, the reconstruction of partial tracks,"
+        " the linear Kruppa and dual-quadric routes, optionally the priors and the bundle"
+        " adjustment; per method K, its parameters, std, residual and diagnosis.",
+    )
+    calibrate.add_argument("file", metavar="FILE", help="a .npz or .json file, or a dataset name")
+    calibrate.add_argument(
+        "--method", default="all", choices=("kruppa", "quadric", "quadric_rank3", "all"),
+        help="route (default: all)",
+    )
+    calibrate.add_argument(
+        "--prior", action="append", default=[], metavar="PRIOR",
+        help="zero-skew, square-pixels or principal-point=U,V (px); repeatable",
+    )
+    calibrate.add_argument(
+        "--sigma", type=float, default=None, metavar="PX",
+        help="pixel noise (px) for the std of K (the bundle adjustment's maximum-likelihood covariance)",
+    )
+    calibrate.add_argument("--bundle", action="store_true", help="refine by the metric bundle adjustment")
+    calibrate.add_argument("--json", action="store_true", help="print the result as JSON")
     from selfcal._export import add_export_parser
 
     add_export_parser(sub)
@@ -165,6 +190,27 @@ def _diagnose(args: Any) -> int:
     return 0
 
 
+def _calibrate(args: Any) -> int:
+    import math
+
+    from selfcal._io import dumps_json
+    from selfcal._tracks_file import calibration_report, summary_from_report, tracks_from_file
+    from selfcal.images._calibrate import IMAGE_METHODS
+    from selfcal.images._priors import priors_from_text
+
+    if args.sigma is not None and not (math.isfinite(args.sigma) and args.sigma >= 0):
+        raise ValueError(f"--sigma: expected a pixel noise level >= 0 but got {args.sigma!r}")
+    priors = priors_from_text(args.prior)
+    tracks = tracks_from_file(args.file)
+    methods = IMAGE_METHODS if args.method == "all" else (args.method,)
+    report = calibration_report(
+        tracks["x"], methods, priors=None if priors.empty else priors, sigma=args.sigma,
+        bundle=args.bundle, image_size=tracks["image_size"],
+    )
+    sys.stdout.write(dumps_json(report) if args.json else summary_from_report(report))
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = _build_parser().parse_args(argv)
     try:
@@ -178,6 +224,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _appendix(args)
         if args.command == "diagnose":
             return _diagnose(args)
+        if args.command == "calibrate":
+            return _calibrate(args)
         if args.command == "export":
             from selfcal._export import run_export
 

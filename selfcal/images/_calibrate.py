@@ -42,7 +42,15 @@ from selfcal.images._reconstruct import (
     normalizing_intrinsics,
 )
 from selfcal.images._refine import refine_kruppa, refine_quadric
-from selfcal.images._route import LinearRoute, TracksRoute, linear_route, refusal, tracks_route
+from selfcal.images._route import (
+    CalibrationRefused,
+    LinearRoute,
+    TracksRoute,
+    linear_route,
+    nearest_family,
+    refusal,
+    tracks_route,
+)
 from selfcal.images._tracks import (
     TrackReport,
     inlier_threshold,
@@ -436,15 +444,39 @@ def _calibrated_tracks(
         route = _with_priors(route, method, priors, size, K_N, normalized)
     lin = route.linear
     report = track_report(geometry, x, tracks.reconstruction, thr)
+    projective = tracks.reconstruction
+    if projective is None:
+        projective = track_reconstruction(x, geometry, K_N, thr)
+    inliers = (geometry, projective.use)
     reason = "" if bool(lin.valid[0]) else refusal(
-        method, lin, float(route.inconsistency[0]), x, K_N, normalized, tracks=(geometry, thr)
+        method, lin, float(route.inconsistency[0]), x, K_N, normalized, tracks=inliers
     )
+    summary = {
+        "threshold": report.threshold, "pairs": [dict(p, views=list(p["views"])) for p in report.pairs],
+        "views": [dict(v) for v in report.views],
+    }
+
+    def refused(message: str, status: str) -> CalibrationRefused:
+        nearest = None
+        K_sol, definite = intrinsics_from_conic(unvech(np.nan_to_num(lin.solution[0, :6])))
+        if bool(definite):
+            nearest = nearest_family(x, K_N @ K_sol if normalized else K_sol, inliers)
+        return CalibrationRefused(
+            message, status=status, residual=float(lin.residual[0]), gap=float(lin.gap[0]),
+            inconsistency=float(route.inconsistency[0]), start=str(lin.start[0]), nearest=nearest,
+            tracks_summary=summary,
+        )
+
     common = dict(
         method=method, refined=False, residual=lin.residual, inconsistency=route.inconsistency,
         gap=lin.gap, priors=() if priors is None else priors.names, tracks=report,
     )
     if bundle:
-        fit, start, views, origin = _bundled_tracks(x, tracks, lin, K_N, normalized, size, priors, thr)
+        try:
+            fit, start, views, origin = _bundled_tracks(x, tracks, lin, K_N, normalized, size, priors, thr)
+        except ValueError as error:
+            told = str(error) if not reason else f"{reason}; then from the priors alone: {str(error).removeprefix('x: ')}"
+            raise refused(told, "bundle") from None
         covariance = std = jacobian = None
         if noise is not None:
             jac = np.zeros((5, n, N, 2))
@@ -457,7 +489,7 @@ def _calibrated_tracks(
             reason=told, **common,  # type: ignore[arg-type]
         )
     if not bool(lin.valid[0]):
-        raise ValueError(reason)
+        raise refused(reason, str(lin.status[0]))
     K = K_N @ lin.K[0] if normalized else lin.K[0]
     params = np.array([K[0, 0], K[1, 1], K[0, 1], K[0, 2], K[1, 2]])
     covariance = std = jacobian = None

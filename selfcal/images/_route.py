@@ -41,6 +41,7 @@ from selfcal.images._twoview import (
 )
 
 __all__ = [
+    "CalibrationRefused",
     "LinearRoute",
     "TracksRoute",
     "epipolar_rms",
@@ -105,7 +106,7 @@ _UNKNOWN = {"kruppa": "conic", "quadric": "dual quadric", "quadric_rank3": "dual
 
 
 def nearest_family(
-    x: NDArray[np.float64], K: NDArray[np.float64], tracks: tuple[PairGeometry, float] | None = None
+    x: NDArray[np.float64], K: NDArray[np.float64], tracks: tuple[PairGeometry, NDArray[np.bool_]] | None = None
 ) -> dict[str, object] | None:
     """:func:`selfcal._motions.nearest_motion` of the motion reconstructed with K (None where
     it cannot be reconstructed); ``tracks`` as for :func:`refusal`."""
@@ -114,24 +115,28 @@ def nearest_family(
             motion = metric_reconstruction(x, K)
             R, t = motion.R[1:], motion.t[1:]
         else:
-            R, t = relative_motion(track_reconstruction(x, tracks[0], K, tracks[1], metric=True))
+            R, t = relative_motion(
+                track_reconstruction(x, tracks[0], K, np.inf, metric=True, inliers=tracks[1])
+            )
     except ValueError:
         return None
     return dict(nearest_motion(R, t))
 
 
-def _nearest_family(x: NDArray[np.float64], K: NDArray[np.float64], tracks: tuple[PairGeometry, float] | None = None) -> str:
+def _nearest_family(x: NDArray[np.float64], K: NDArray[np.float64], tracks: tuple[PairGeometry, NDArray[np.bool_]] | None = None) -> str:
     """The nearest critical family of the motion reconstructed with K (:func:`selfcal.
     _motions.nearest_motion`), as text; K may be off on a critical capture, which moves the
     motion only within the family's own ambiguity. ``tracks``: the pairs' robust geometry and
-    the inlier threshold of partial tracks (the motion of :func:`selfcal.images._tracks.
+    the observations to use (a projective reconstruction's inliers) of partial tracks (the motion of :func:`selfcal.images._tracks.
     track_reconstruction`)."""
     try:
         if tracks is None:
             motion = metric_reconstruction(x, K)
             R, t = motion.R[1:], motion.t[1:]
         else:
-            R, t = relative_motion(track_reconstruction(x, tracks[0], K, tracks[1], metric=True))
+            R, t = relative_motion(
+                track_reconstruction(x, tracks[0], K, np.inf, metric=True, inliers=tracks[1])
+            )
     except ValueError as error:
         return f"the motion could not be reconstructed ({error})"
     nearest = nearest_motion(R, t)
@@ -146,7 +151,7 @@ def _focal(solution: NDArray[np.float64], K_N: NDArray[np.float64], normalized: 
 
 def refusal(
     method: str, lin: LinearResult, inconsistency: float, x: NDArray[np.float64],
-    K_N: NDArray[np.float64], normalized: bool, tracks: tuple[PairGeometry, float] | None = None,
+    K_N: NDArray[np.float64], normalized: bool, tracks: tuple[PairGeometry, NDArray[np.bool_]] | None = None,
 ) -> str:
     """The one-line reason that one trial has no K (``tracks`` as for the nearest family)."""
     status = str(lin.status[0])
@@ -227,6 +232,24 @@ def resection_rms(
     x_N = (homogeneous(x[:, 1:]) @ np.linalg.inv(K_N).T)[..., :2]
     X_views = np.broadcast_to(X[:, None], x_N.shape[:2] + X.shape[1:])
     return _rms(resection_inconsistency(X_views, x_N))
+
+
+class CalibrationRefused(ValueError):
+    """A capture of partial tracks without a K, with what the linear step found (the message
+    is the one-line reason of :func:`refusal`)."""
+
+    def __init__(
+        self, message: str, *, status: str, residual: float, gap: float, inconsistency: float, start: str,
+        nearest: dict[str, object] | None, tracks_summary: dict[str, object] | None,
+    ) -> None:
+        super().__init__(message)
+        self.status = status
+        self.residual = residual
+        self.gap = gap
+        self.inconsistency = inconsistency
+        self.start = start
+        self.nearest = nearest
+        self.tracks_summary = tracks_summary
 
 
 @dataclass(frozen=True)
