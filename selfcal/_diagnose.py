@@ -3,7 +3,9 @@ well-posed for this capture (critical motion sequences, Sturm 1997, 2000; paper 
 
 The cameras come as relative motions ``R``, ``t`` with ``K``, as metric cameras ``P`` (n, 3, 4)
 ``= lambda_k K [R_k | t_k]`` with one K (a reconstruction in a Euclidean frame, as SfM tools
-write them), or as fundamental matrices ``F`` with epipoles ``e`` and ``K``. The diagnosis
+write them), or as fundamental matrices ``F`` with epipoles ``e`` and ``K``. Projective
+cameras ``P`` (K factors that differ) and tracks ``x`` are what a user has before
+self-calibration: they are diagnosed by :mod:`selfcal._diagnose_projective`. The diagnosis
 builds the exact equations of each method at the cameras' own K (the Kruppa matrix ``A(s)``
 with its scales, the scale-free Kruppa constraints of claim C11, the dual-quadric ``B(s')`` and
 ``B(s')`` with ``det Omega* = 0``) and reads their numerical null spaces, condition numbers and
@@ -142,12 +144,8 @@ def cameras_from_file(path: str | Path) -> dict[str, Any]:
         factors = [_factor_camera(p) for p in P]
         K = factors[0][0]
         spread = max(float(np.max(np.abs(f[0] - K))) for f in factors) / float(np.abs(K).max())
-        if spread > SAME_K_TOL:
-            raise ValueError(
-                f"P: expected metric cameras lambda K [R | t] of one K but their K factors differ"
-                f" by {spread:.3g} relative (> {SAME_K_TOL:g}): a projective frame must be upgraded"
-                " first"
-            )
+        if spread > SAME_K_TOL:  # no one K: a projective frame
+            return {"kind": "projective", "P": P, "image_size": _size(data, "projective cameras P")}
         R1, t1 = factors[0][1], factors[0][2]
         R = np.stack([f[1] @ R1.T for f in factors[1:]])
         t = np.stack([f[2] - (f[1] @ R1.T) @ t1 for f in factors[1:]])
@@ -183,7 +181,29 @@ def cameras_from_file(path: str | Path) -> dict[str, Any]:
                 f"F: expected the pairs of at least 3 cameras ({pairs!r}) but got {m} matrices"
             )
         return {"kind": "fundamental", "K": K, "F": F, "e": e, "pairs": pairs}
-    raise ValueError(f"FILE: expected keys P, or R, t, K, or F, e, K but got {sorted(keys)}")
+    if "x" in keys:
+        x = np.asarray(data["x"], dtype=float) if not isinstance(data["x"], list) else np.asarray(
+            json.loads(json.dumps(data["x"]).replace("null", "NaN")), dtype=float
+        )
+        if x.ndim != 3 or x.shape[-1] != 2 or x.shape[0] < 3:
+            raise ValueError(f"x: expected tracks of shape (n_images >= 3, n_points, 2) but got {x.shape}")
+        if np.all(np.isnan(x)) or np.any(np.isinf(x)):
+            raise ValueError("x: expected finite pixels with NaN where unseen but got none seen, or inf")
+        size = _size(data, None) if "image_size" in keys else None
+        return {"kind": "tracks", "x": x, "image_size": size}
+    raise ValueError(f"FILE: expected keys P, or R, t, K, or F, e, K, or x but got {sorted(keys)}")
+
+
+def _size(data: dict[str, Any], needed_by: str | None) -> tuple[float, float]:
+    if "image_size" not in data:
+        raise ValueError(
+            f"image_size: expected (width, height) in pixels with {needed_by} (their equations are"
+            " judged in Pollefeys' normalised coordinates) but the file has none"
+        )
+    size = _array(np.asarray(data["image_size"], dtype=float).reshape(-1), "image_size", (2,))
+    if not np.all(size > 0):
+        raise ValueError(f"image_size: expected positive sizes but got {size.tolist()}")
+    return float(size[0]), float(size[1])
 
 
 def _linear_entry(M: NDArray[np.float64], name: str, needed_null: int) -> dict[str, Any]:
@@ -310,6 +330,10 @@ def diagnosis_from_cameras(cameras: dict[str, Any], pairs: str = "all") -> dict[
     ``nearest_motion`` and ``departure``, ``verdict`` (``ok``, ``near-critical`` or
     ``critical``) and ``advice``.
     """
+    if cameras["kind"] in ("projective", "tracks"):
+        from selfcal._diagnose_projective import projective_diagnosis
+
+        return projective_diagnosis(cameras)
     K = np.asarray(cameras["K"], dtype=float)
     if cameras["kind"] == "fundamental":
         pairs = cameras["pairs"]
@@ -402,8 +426,22 @@ def summary_from_diagnosis(diagnosis: dict[str, Any]) -> str:
             f" nearest critical family: {nearest['motion']} at departure {nearest['departure']:.3g}"
             if nearest
             else " motion family unknown (F and e fix each rotation only up to the twisted pair)"
+            if diagnosis["input"] == "fundamental"
+            else " motion family unknown (no route gave a K to upgrade the cameras by)"
         )
     ]
+    if diagnosis["input"] in ("projective", "tracks"):
+        for name, entry in diagnosis["methods"].items():
+            motion = (
+                f"nearest family {entry['nearest_motion']} (departure {entry['departure']:.3g})"
+                if entry["nearest_motion"] is not None
+                else entry["why_no_motion"]
+            )
+            lines.append(
+                f"  {name}: {entry['verdict']} (family of dimension {entry['family_dim']}, gap"
+                f" {entry['gap']:.3g}; {motion}): {entry['advice']}"
+            )
+        return "\n".join(lines) + "\n"
     for name, entry in diagnosis["methods"].items():
         cond = entry["effective_condition"]
         cond_text = f", effective condition {cond:.3g}" if cond is not None else ""

@@ -50,6 +50,7 @@ FLOORS: tuple[tuple[str, tuple[str, ...]], ...] = (
             "selfcal._montecarlo",
             "selfcal._executor",
             "selfcal._diagnose",
+            "selfcal._diagnose_projective",
             "selfcal._tracks_file",
             "selfcal._ckernels",
             "selfcal.images.*",
