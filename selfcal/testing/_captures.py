@@ -43,6 +43,7 @@ __all__ = [
     "camera_intrinsics",
     "ImageCapture",
     "image_captures",
+    "image_captures_with_unseen",
 ]
 
 #: Camera distance to the cloud's centre, in cloud radii (log-uniform): from a close
@@ -124,7 +125,8 @@ def _axes_spread(centres: NDArray[np.float64], axes: NDArray[np.float64]) -> flo
     """The largest distance from the optical axes (lines through ``centres`` along ``axes``,
     unit) of the point nearest to all of them in the least-squares sense."""
     projectors = np.eye(3) - axes[:, :, None] * axes[:, None, :]
-    point = np.linalg.solve(projectors.sum(axis=0), np.einsum("kij,kj->i", projectors, centres))
+    # least squares: axes all parallel (a shrunk draw) leave the normal matrix singular
+    point = np.linalg.lstsq(projectors.sum(axis=0), np.einsum("kij,kj->i", projectors, centres), rcond=None)[0]
     return float(np.max(np.linalg.norm(np.einsum("kij,kj->ki", projectors, point - centres), axis=-1)))
 
 
@@ -187,3 +189,27 @@ def image_captures(
     pix = cam @ K.T
     x = pix[..., :2] / pix[..., 2:3]
     return ImageCapture(K=K, R=R_all, t=t_all, X=X, x=x, image_size=size)
+
+
+#: The share of observations a capture with unseen points hides (each drawn independently).
+UNSEEN_SHARE = (0.0, 0.35)
+#: Points every image of such a capture still sees: every pair keeps at least this many in
+#: common (eight for F, the rest so that RANSAC's consensus and the resections have margin).
+ALWAYS_SEEN = 20
+
+
+@st.composite
+def image_captures_with_unseen(
+    draw: st.DrawFn, n_images: int | st.SearchStrategy[int] = IMAGE_COUNTS, *, n_points: int = 100
+) -> ImageCapture:
+    """A capture of :func:`image_captures` whose images each miss a drawn share of the points
+    (NaN in ``x``), all but the first :data:`ALWAYS_SEEN`, which every image sees: every view
+    sees >= 8 points in common with every other."""
+    capture = draw(image_captures(n_images, n_points=n_points))
+    share = draw(st.floats(*UNSEEN_SHARE))
+    seed = draw(st.integers(0, 2**32 - 1))
+    rng = np.random.Generator(np.random.PCG64(seed))
+    hidden = rng.uniform(size=capture.x.shape[:2]) < share
+    hidden[:, :ALWAYS_SEEN] = False
+    x = np.where(hidden[..., None], np.nan, capture.x)
+    return ImageCapture(K=capture.K, R=capture.R, t=capture.t, X=capture.X, x=x, image_size=capture.image_size)

@@ -31,7 +31,7 @@ from hypothesis import strategies as st
 from numpy.typing import NDArray
 
 from selfcal._simulate import PAPER_A, PAPER_D, simulation_from_motion
-from selfcal.testing._captures import ImageCapture, image_captures
+from selfcal.testing._captures import ImageCapture, image_captures, image_captures_with_unseen
 from selfcal.testing._drawn import FundamentalPair, Motion, ProjectiveCamera, Scene
 from selfcal.testing._primitives import (
     ASPECT_RANGE,
@@ -70,6 +70,7 @@ from selfcal.testing._rational import (
 __all__ = [
     "ImageCapture",
     "image_captures",
+    "image_captures_with_unseen",
     "MOTION_FAMILIES",
     "family_simulations",
     "FundamentalPair",

@@ -1,0 +1,119 @@
+"""Partial tracks with outliers (selfcal/images/_tracks.py) through calibrate_images."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import selfcal
+from selfcal.images._tracks import (
+    MIN_COMMON_POINTS,
+    PAIR_REASONS,
+    inlier_threshold,
+    pair_geometry,
+    sampson_distance,
+)
+from selfcal.testing import strategies
+
+#: Zero-noise partial tracks give K to the rounding of the chain, as complete ones do
+#: (tests/test_images.py::EXACT_TOL_NORMALISED: measured up to 2e-12 relative of fx).
+EXACT_TOL = 1e-9
+
+#: Wrong matches put this far (px, relative to w + h) from their true position: far outside
+#: the inlier threshold (1e-3 of w + h).
+OUTLIER_OFFSET = 0.05
+
+
+@pytest.mark.parametrize("method", ["kruppa", "quadric", "quadric_rank3"])
+@settings(deadline=None, max_examples=max(10, settings.default.max_examples // 8),
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
+@given(capture=strategies.image_captures_with_unseen())
+def test_every_route_is_exact_at_zero_noise_on_partial_tracks(method: str, capture: strategies.ImageCapture) -> None:
+    """Drawn captures whose images each miss a share of the points: no refusal and the true K."""
+    res = selfcal.calibrate_images(capture.x, method, image_size=capture.image_size, robust=True)
+    assert res.status == "ok" and res.tracks is not None
+    assert all(p["reason"] == "" and p["outliers"] == 0 for p in res.tracks.pairs)
+    error = np.max(np.abs(res.K - capture.K)) / capture.K[0, 0]
+    assert error <= EXACT_TOL
+
+
+#: A wrong match is an outlier of a pair only when it is off its epipolar line: each is
+#: displaced across every epipolar line through its true position (the direction farthest from
+#: all of them), and it must end at least this many inlier thresholds from each.
+DETECTABLE_MARGIN = 3.0
+
+
+def _displacements(capture: strategies.ImageCapture, view: int, wrong: np.ndarray, length: float) -> np.ndarray:
+    """Offsets (len(wrong), 2) of ``length`` px across the epipolar lines in ``view`` of the
+    points ``wrong`` from every other view (the exact F of the true pixels)."""
+    x = capture.x
+    normals = []
+    for j in range(x.shape[0]):
+        if j == view:
+            continue
+        common = np.flatnonzero(~np.isnan(x[j, :, 0]) & ~np.isnan(x[view, :, 0]))
+        F = selfcal.images.fundamental_from_points(x[j, common], x[view, common])  # x_v^T F x_j = 0
+        lines = np.c_[x[j, wrong], np.ones(wrong.size)] @ F.T
+        normals.append(lines[:, :2] / np.linalg.norm(lines[:, :2], axis=1, keepdims=True))
+    n = np.stack(normals, axis=1)  # (len(wrong), n - 1, 2)
+    angles = np.linspace(0.0, np.pi, 361)
+    u = np.stack([np.cos(angles), np.sin(angles)], axis=-1)  # (361, 2)
+    across = np.min(np.abs(np.einsum("wjc,ac->waj", n, u)), axis=-1)  # (len(wrong), 361)
+    return length * u[np.argmax(across, axis=1)]
+
+
+@settings(deadline=None, max_examples=max(8, settings.default.max_examples // 10),
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
+@given(capture=strategies.image_captures_with_unseen(), data=st.data())
+def test_outliers_are_counted_and_never_used(capture: strategies.ImageCapture, data: st.DataObject) -> None:
+    """Wrong matches in one view, each off its epipolar line in every pair: every pair with the
+    view names them as outliers, the view's outliers are counted, and K is still exact (the
+    linear steps see inliers only)."""
+    x = capture.x.copy()
+    n = x.shape[0]
+    view = data.draw(st.integers(0, n - 1))
+    size = capture.image_size
+    threshold = inlier_threshold(size)
+    wrong = np.arange(2, 8)  # always-seen points
+    x[view, wrong] += _displacements(capture, view, wrong, OUTLIER_OFFSET * (size[0] + size[1]))
+    for j in range(n):  # the construction's premise: far from every epipolar line
+        if j != view:
+            F = selfcal.images.fundamental_from_points(capture.x[j, :20], capture.x[view, :20])
+            assert np.all(sampson_distance(F, capture.x[j, wrong], x[view, wrong]) > DETECTABLE_MARGIN * threshold)
+    for method in ("kruppa", "quadric"):
+        res = selfcal.calibrate_images(x, method, image_size=size, robust=True)
+        assert res.tracks is not None
+        for pair in res.tracks.pairs:
+            if view in pair["views"]:
+                assert pair["outliers"] >= wrong.size
+        assert res.tracks.views[view]["outliers"] >= wrong.size
+        assert np.max(np.abs(res.K - capture.K)) / capture.K[0, 0] <= EXACT_TOL
+
+
+def test_a_pair_without_enough_common_points_carries_no_equation() -> None:
+    rng = np.random.default_rng(4)
+    K = np.array([[700.0, 0.0, 320.0], [0.0, 700.0, 240.0], [0.0, 0.0, 1.0]])
+    X = rng.uniform(-1, 1, (60, 3)) + [0.0, 0.0, 6.0]
+    x = []
+    for angle, c in zip((0.0, 0.2, -0.25, 0.3), ([0, 0, 0], [1, 0.2, 0], [-0.8, 0.5, 0.3], [0.3, -1, 0.2]), strict=True):
+        R = selfcal.geometry.rotation_from_axis_angle(np.array([0.3, 1.0, 0.1]) / np.linalg.norm([0.3, 1.0, 0.1]), angle)
+        p = (X - np.asarray(c, dtype=float)) @ R.T @ K.T
+        x.append(p[:, :2] / p[:, 2:])
+    x = np.array(x)
+    x[0, 30:] = np.nan  # views 0 and 1 share points 25..29; the others share 30 or more
+    x[1, :25] = np.nan
+    geometry = pair_geometry(x, inlier_threshold((640.0, 480.0)))
+    reasons = dict(zip(map(tuple, geometry.pairs.tolist()), geometry.reason, strict=True))
+    assert geometry.common[0] < MIN_COMMON_POINTS and reasons[(0, 1)] == PAIR_REASONS[1]
+    assert geometry.common.tolist() == [5, 30, 30, 35, 35, 60]
+    assert all(r == "" for p, r in reasons.items() if p != (0, 1))
+
+
+def test_ransac_is_repeatable() -> None:
+    rng = np.random.default_rng(1)
+    x = rng.uniform(0, 600, (3, 40, 2))
+    a = pair_geometry(x, 2.0)
+    b = pair_geometry(x, 2.0)
+    assert a.reason == b.reason and np.array_equal(a.inliers, b.inliers)
