@@ -44,6 +44,7 @@ __all__ = [
     "ImageCapture",
     "image_captures",
     "image_captures_with_unseen",
+    "image_captures_on_priors",
 ]
 
 #: Camera distance to the cloud's centre, in cloud radii (log-uniform): from a close
@@ -213,3 +214,20 @@ def image_captures_with_unseen(
     hidden[:, :ALWAYS_SEEN] = False
     x = np.where(hidden[..., None], np.nan, capture.x)
     return ImageCapture(K=capture.K, R=capture.R, t=capture.t, X=capture.X, x=x, image_size=capture.image_size)
+
+
+@st.composite
+def image_captures_on_priors(
+    draw: st.DrawFn, *, zero_skew: bool = False, square_pixels: bool = False,
+    n_images: int | st.SearchStrategy[int] = IMAGE_COUNTS,
+) -> ImageCapture:
+    """A capture of :func:`image_captures` whose K (from :func:`camera_intrinsics`) satisfies
+    the priors asked for: skew 0, ``fy = fx``. Its principal point is the image centre, so a
+    known principal point is ``K[:2, 2]``."""
+    K, _ = draw(camera_intrinsics())
+    K = np.array(K)
+    if zero_skew:
+        K[0, 1] = 0.0
+    if square_pixels:
+        K[1, 1] = K[0, 0]
+    return draw(image_captures(n_images, K=K))

@@ -31,7 +31,12 @@ from hypothesis import strategies as st
 from numpy.typing import NDArray
 
 from selfcal._simulate import PAPER_A, PAPER_D, simulation_from_motion
-from selfcal.testing._captures import ImageCapture, image_captures, image_captures_with_unseen
+from selfcal.testing._captures import (
+    ImageCapture,
+    image_captures,
+    image_captures_on_priors,
+    image_captures_with_unseen,
+)
 from selfcal.testing._drawn import FundamentalPair, Motion, ProjectiveCamera, Scene
 from selfcal.testing._primitives import (
     ASPECT_RANGE,
@@ -71,6 +76,7 @@ __all__ = [
     "ImageCapture",
     "image_captures",
     "image_captures_with_unseen",
+    "image_captures_on_priors",
     "MOTION_FAMILIES",
     "family_simulations",
     "FundamentalPair",
