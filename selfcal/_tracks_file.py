@@ -99,8 +99,12 @@ def tracks_from_file(source: str | Path) -> dict[str, Any]:
 
 
 def _number(value: Any) -> float | None:
-    value = float(value)
-    return value if np.isfinite(value) else None
+    """One finite float of a scalar or a one-entry array (an unbatched result's), else None."""
+    a = np.asarray(value, dtype=np.float64).reshape(-1)
+    if a.size != 1:
+        raise ValueError(f"expected one number but got {a.size}")
+    number = float(a[0])
+    return number if np.isfinite(number) else None
 
 
 def _matrix(value: Any) -> list[Any] | None:
