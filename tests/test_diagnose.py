@@ -178,8 +178,11 @@ def test_three_cameras_are_the_fewest_accepted(count, accepted, tmp_path):
     P = _cameras(sim)[:count]
     R, t = sim.R[0][: count - 1], sim.t[0][: count - 1]
     F, e = sim.F[0][: count - 1], sim.e[0][: count - 1]
+    X = np.random.default_rng(2).uniform(-1, 1, (60, 3)) + [0, 0, 8.0]
+    pix = np.einsum("kij,nj->kni", P, np.hstack([X, np.ones((60, 1))]))
     files = {
         "P": {"P": P},
+        "tracks": {"x": pix[..., :2] / pix[..., 2:], "image_size": np.array([640.0, 480.0])},
         "motion": {"K": K_SMALL, "R": R, "t": t},
         "first": {"K": K_SMALL, "F": F, "e": e, "pairs": "first"},
     }
@@ -188,7 +191,7 @@ def test_three_cameras_are_the_fewest_accepted(count, accepted, tmp_path):
         if accepted:
             assert diagnosis_from_file(path)["n_images"] == count
         else:
-            with pytest.raises(ValueError, match="at least 3|n >= 3"):
+            with pytest.raises(ValueError, match="at least 3|n >= 3|n_images >= 3"):
                 cameras_from_file(path)
 
 
