@@ -74,8 +74,9 @@ def _build_parser() -> argparse.ArgumentParser:
     audit.add_argument(
         "--only",
         default="",
-        help="comma-separated ids: claims C1..C14 and the study beyond the paper B1..B5,"
-        " e.g. C1,C6 or C1,B1 (a B id runs that study and keeps the named findings)",
+        help="comma-separated ids: claims C1..C14, the findings beyond the paper B1..B7 and the"
+        " real captures' R1..R4, e.g. C1,C6 or C1,B1 (a B or R id runs that study and keeps the"
+        " named findings)",
     )
     audit.add_argument(
         "--workers",

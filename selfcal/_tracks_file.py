@@ -30,6 +30,8 @@ from selfcal.images._route import CalibrationRefused, nearest_family
 from selfcal.images._tracks import inlier_threshold, pair_geometry, track_reconstruction
 
 __all__ = [
+    "WITHIN_STD",
+    "calibration_entry",
     "calibration_report",
     "dataset_calibrations",
     "summary_from_report",
@@ -114,11 +116,12 @@ def _matrix(value: Any) -> list[Any] | None:
     return None if not np.all(np.isfinite(a)) else a.tolist()
 
 
-def _entry(
+def calibration_entry(
     x: NDArray[np.float64], method: str, priors: Priors | None, sigma: float | None, bundle: bool,
     image_size: tuple[float, float] | None,
 ) -> dict[str, Any]:
-    """One method's plain-data result (:func:`calibration_report`)."""
+    """One method's plain-data result, an entry of :func:`calibration_report`'s ``methods``
+    (``sigma`` gives a std only with ``bundle``; ``image_size`` None: the points' extent)."""
     size = image_size
     if size is None:
         size = (float(np.ceil(np.nanmax(x[..., 0]))), float(np.ceil(np.nanmax(x[..., 1]))))
@@ -191,7 +194,7 @@ def calibration_report(
     """
     priors = checked_priors(priors)
     arr = np.asarray(x, dtype=np.float64)
-    return {"methods": {m: _entry(arr, m, priors, sigma, bundle, image_size) for m in methods}}
+    return {"methods": {m: calibration_entry(arr, m, priors, sigma, bundle, image_size) for m in methods}}
 
 
 def summary_from_report(report: dict[str, Any]) -> str:
@@ -269,7 +272,7 @@ def dataset_calibrations(
     for prior_name, priors in _prior_sets(K):
         for method in methods:
             for bundle in (False, True):
-                entry = _entry(x, method, priors, sigma, bundle, size)
+                entry = calibration_entry(x, method, priors, sigma, bundle, size)
                 row: dict[str, Any] = {"capture": name, "method": method, "priors": prior_name, "bundle": bundle, **entry}
                 if truth is not None and entry["params"] is not None:
                     error = np.asarray(entry["params"]) - truth

@@ -52,7 +52,8 @@ def test_quick_audit_writes_every_claim(quick_report: Path) -> None:
     for cid in CLAIM_IDS:
         assert f"### {cid}:" in readme
     for section in (
-        "## The printed formulas", "## Conformance", "## Precision ladder", "Beyond the paper"
+        "## The printed formulas", "## Conformance", "## Precision ladder", "Beyond the paper",
+        "## Real captures",
     ):
         assert section in readme
     # the report opens with its bottom line: a sentence per claim and finding, then the answer

@@ -8,7 +8,7 @@ import pytest
 from hypothesis import example, given
 from hypothesis import strategies as st
 
-from selfcal.audit._config import BEYOND_IDS, CLAIM_IDS, COVARIANCE_IDS, CRITICAL_IDS
+from selfcal.audit._config import BEYOND_IDS, CLAIM_IDS, COVARIANCE_IDS, CRITICAL_IDS, REAL_IDS
 from selfcal.audit._decisions import (
     DECISIONS,
     MIRROR_DECISION,
@@ -174,7 +174,7 @@ def test_exact_cells_have_no_tie() -> None:
 
 
 def test_every_claim_and_finding_has_a_rule() -> None:
-    assert list(RULES) == list(CLAIM_IDS + BEYOND_IDS + CRITICAL_IDS + COVARIANCE_IDS)
+    assert list(RULES) == list(CLAIM_IDS + BEYOND_IDS + CRITICAL_IDS + COVARIANCE_IDS + REAL_IDS)
     for rule in RULES.values():
         assert rule.cells and rule.test
 

@@ -30,6 +30,7 @@ from selfcal.audit._stages import (
     covariance_part_stage,
     critical_stage,
     ladder_stage,
+    real_stage,
 )
 
 __all__ = ["one_blas_thread", "process_pool", "PoolConfirmation", "ConcurrentStages"]
@@ -101,7 +102,7 @@ class ConcurrentStages(Stages):
     cfg : AuditConfig
     scratch : Path
         A folder on the report's file system (files are moved, not copied).
-    wanted : set of {"beyond", "critical", "covariance", "conformance", "ladder", "appendix"}
+    wanted : set of {"beyond", "critical", "real", "covariance", "conformance", "ladder", "appendix"}
         The stages the report will ask for; only these are started.
     """
 
@@ -117,6 +118,8 @@ class ConcurrentStages(Stages):
             self._futures["beyond"] = pool.submit(beyond_stage, cfg, self._root / "beyond")
         if "critical" in wanted:
             self._futures["critical"] = pool.submit(critical_stage, cfg, self._root / "critical")
+        if "real" in wanted:
+            self._futures["real"] = pool.submit(real_stage, cfg, self._root / "real")
         if "ladder" in wanted:
             self._futures["ladder"] = pool.submit(ladder_stage, cfg)
         self._covariance: list[Future[Any]] = []
@@ -149,6 +152,11 @@ class ConcurrentStages(Stages):
 
     def ladder(self, cfg: AuditConfig) -> dict[str, Any]:
         return self._result("ladder")
+
+    def real(self, cfg: AuditConfig, folder: Path) -> dict[str, Any]:
+        result = self._result("real")
+        _move_into(self._root / "real", folder)
+        return result
 
     def covariance(self, cfg: AuditConfig) -> dict[str, Any]:
         from selfcal.audit._covariance import covariance_merge

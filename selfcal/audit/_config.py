@@ -19,6 +19,7 @@ __all__ = [
     "BEYOND_IDS",
     "CRITICAL_IDS",
     "COVARIANCE_IDS",
+    "REAL_IDS",
     "CLAIM_TEXT",
 ]
 
@@ -33,6 +34,8 @@ BEYOND_IDS: tuple[str, ...] = tuple(f"B{i}" for i in range(1, 6))
 CRITICAL_IDS: tuple[str, ...] = ("B6",)
 #: The finding of the first-order error prediction (selfcal.audit._covariance).
 COVARIANCE_IDS: tuple[str, ...] = ("B7",)
+#: The findings of the real captures (selfcal.audit._real).
+REAL_IDS: tuple[str, ...] = ("R1", "R2", "R3", "R4")
 
 #: Projective frames (a, d) of H = [[K^-1, 0], [a^T, d]]: the paper's, and others it claims are
 #: equivalent (footnote 2). "random" draws a standard-normal a and d = +-exp(z) per trial.

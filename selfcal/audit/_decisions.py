@@ -392,4 +392,26 @@ RULES: dict[str, Rule] = {
         " Bonferroni level refutes",
         tests=("every",),
     ),
+    "R1": Rule(
+        "(capture, priors, start) of each bundle adjustment that returned K with a std",
+        "exact: |error| of fx and fy within k predicted std shows it, outside refutes",
+        tests=("exact",),
+    ),
+    "R2": Rule(
+        "(capture, priors, route, linear or bundle)",
+        "exact: fx and fy within the stated share of the ground truth shows it; outside, or a"
+        " refusal, refutes",
+        tests=("exact",),
+    ),
+    "R3": Rule(
+        "(capture, priors, route, linear or bundle) whose status is ok",
+        "exact: fx and fy within the stated share of the ground truth shows it, outside refutes",
+        tests=("exact",),
+    ),
+    "R4": Rule(
+        "(capture, priors, linear or bundle, dual quadric)",
+        "exact comparison of the larger relative error of fx and fy (a refusal the worst): Kruppa"
+        " lower shows it, the quadric lower refutes, equal (both refused) is a tie",
+        tests=("side",),
+    ),
 }

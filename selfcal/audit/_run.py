@@ -30,6 +30,7 @@ from selfcal.audit._config import (
     CLAIM_TEXT,
     COVARIANCE_IDS,
     CRITICAL_IDS,
+    REAL_IDS,
     AuditConfig,
 )
 from selfcal.audit._finding import Finding
@@ -254,6 +255,8 @@ def wanted_stages(cfg: AuditConfig) -> set[str]:
         wanted.add("critical")
     if not cfg.only or set(BEYOND_IDS) & set(cfg.only):
         wanted.add("beyond")
+    if not cfg.only or set(REAL_IDS) & set(cfg.only):
+        wanted.add("real")
     if not cfg.only or set(COVARIANCE_IDS) & set(cfg.only):
         wanted.add("covariance")
     if not cfg.only:
@@ -287,6 +290,12 @@ def write_report(
             critical = _critical(cfg, staging / "critical", log, stages)
             if "C14" in findings and critical["c14_note"] not in findings["C14"].summary:
                 findings["C14"].summary += critical["c14_note"]
+        real: dict[str, Any] = {"findings": [], "markdown": ""}
+        if "real" in wanted_stages(cfg):
+            real = stages.real(cfg, staging / "real")
+            log(f"real captures, R1..R4 ({real['seconds']:.1f} s)")
+            if "C14" in findings and real["c14_note"] not in findings["C14"].summary:
+                findings["C14"].summary += real["c14_note"]
         sections = []
         headline = headline_verdicts(findings, cfg.trials, stability) if stability else None
         plotted = stages.plots(findings, staging / "figures")
@@ -328,6 +337,10 @@ def write_report(
         if b7 is not None:
             beyond["findings"].append(b7)
             beyond["markdown"] += "\n" + b7_markdown
+        if real["findings"]:
+            real_ids = [r for r in cfg.only if r in REAL_IDS] if cfg.only else list(REAL_IDS)
+            beyond["findings"] += [f for f in real["findings"] if f["id"] in real_ids]
+            beyond["markdown"] += "\n" + real["markdown"]
         if not cfg.only:
             start = time.perf_counter()
             ladder = stages.ladder(cfg)
@@ -422,7 +435,7 @@ def write_report(
                 path.replace(target)
                 written.append(target)
         keep = set(written)
-        for sub in ("figures", "data", "beyond", "critical"):
+        for sub in ("figures", "data", "beyond", "critical", "real"):
             for old in (out / sub).glob("*") if (out / sub).exists() else []:
                 if old.is_file() and old not in keep:
                     old.unlink()
@@ -503,11 +516,11 @@ def _kept_stability(cfg: AuditConfig, out: Path, findings: dict[str, Finding]) -
 def run_audit(args: Any) -> int:
     """Entry point of ``selfcal audit`` (the argparse namespace of the CLI)."""
     only = tuple(s.strip().upper() for s in (args.only or "").split(",") if s.strip())
-    unknown = [c for c in only if c not in CLAIM_IDS + BEYOND_IDS + CRITICAL_IDS + COVARIANCE_IDS]
+    unknown = [c for c in only if c not in CLAIM_IDS + BEYOND_IDS + CRITICAL_IDS + COVARIANCE_IDS + REAL_IDS]
     if unknown:
         raise ValueError(
             f"--only: unknown id(s) {', '.join(unknown)}; expected ids among"
-            f" {', '.join(CLAIM_IDS + BEYOND_IDS + CRITICAL_IDS + COVARIANCE_IDS)}"
+            f" {', '.join(CLAIM_IDS + BEYOND_IDS + CRITICAL_IDS + COVARIANCE_IDS + REAL_IDS)}"
         )
     cfg = config_from_args(args, only)
     out = Path(args.out)

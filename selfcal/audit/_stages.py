@@ -3,7 +3,8 @@
 The figures of the claims (:func:`selfcal.audit._render.plot_finding`), the study beyond the
 paper (B1..B5, :mod:`selfcal.beyond`), the critical motions (B6,
 :mod:`selfcal.audit._critical`), the predicted error (B7, :mod:`selfcal.audit._covariance`),
-the conformance runs (:mod:`selfcal.audit._conformance`), the precision ladder (:mod:`selfcal.audit._precision`) and the
+the real captures (R1..R4, :mod:`selfcal.audit._real`), the conformance runs
+(:mod:`selfcal.audit._conformance`), the precision ladder (:mod:`selfcal.audit._precision`) and the
 symbolic audit of the printed appendix (:mod:`symbolic.appendix_audit`) read nothing of each other
 or of the claims, so :class:`Stages` may run them anywhere: here, one after another (this class),
 or on other processes (:class:`selfcal.audit._concurrent.ConcurrentStages`) with the same files.
@@ -29,6 +30,7 @@ __all__ = [
     "covariance_stage",
     "covariance_part_stage",
     "conformance_stage",
+    "real_stage",
 ]
 
 
@@ -60,6 +62,14 @@ def critical_stage(cfg: AuditConfig, folder: Path) -> dict[str, Any]:
     start = time.perf_counter()
     result = critical_section(folder, cfg.seed, cfg.quick)
     return dict(result, seconds=time.perf_counter() - start)
+
+
+def real_stage(cfg: AuditConfig, folder: Path) -> dict[str, Any]:
+    """The real captures' section (findings R1..R4), its files in ``folder``
+    (:func:`selfcal.audit._real_report.real_section`)."""
+    from selfcal.audit._real_report import real_section
+
+    return real_section(folder, cfg.seed, cfg.quick)
 
 
 def ladder_stage(cfg: AuditConfig) -> dict[str, Any]:
@@ -106,6 +116,9 @@ class Stages:
 
     def ladder(self, cfg: AuditConfig) -> dict[str, Any]:
         return ladder_stage(cfg)
+
+    def real(self, cfg: AuditConfig, folder: Path) -> dict[str, Any]:
+        return real_stage(cfg, folder)
 
     def appendix(self, folder: Path) -> None:
         appendix_stage(folder)
