@@ -508,10 +508,15 @@ def prior_linear(
     v = v / np.linalg.norm(v[:6])
     rival_residual = np.inf
     rival = np.full(v.shape, np.nan)
-    for i, (_, th, _, ok, _, pr, _) in enumerate(solutions):
+    for i, (_, th, _, ok, _, pr, H_i) in enumerate(solutions):
         if i == best or not ok or not np.isfinite(residuals[i]):
             continue
         u = pr.vector(th)
+        if H is not None and H_i is not None:
+            # each start's dual quadric is solved in its own affine frame: compare them in the
+            # kept one's, Omega*_kept-frame = (H^-1 H_i) Omega*_i (H^-1 H_i)^T
+            T = np.linalg.solve(H, H_i)
+            u = vech(T @ unvech(u) @ T.T)
         u = u / np.linalg.norm(u[:6])
         apart = min(np.linalg.norm(u - v), np.linalg.norm(u + v))
         if apart > DISTINCT_MINIMA and residuals[i] < rival_residual:
