@@ -317,11 +317,15 @@ class _Problem:
         return np.stack(cols, axis=1)
 
     def residual(self, theta: NDArray[np.float64]) -> NDArray[np.float64]:
-        r, _ = scale_free_residuals(self.vector(theta)[None], self.L[None], self.R[None])
+        # an iterate far out (a start that diverges) overflows the blocks' norms: its residuals
+        # are NaN and count as the largest sine, 1
+        with np.errstate(over="ignore", invalid="ignore"):
+            r, _ = scale_free_residuals(self.vector(theta)[None], self.L[None], self.R[None])
         return np.asarray(np.nan_to_num(r[0].reshape(-1), nan=1.0), dtype=np.float64)
 
     def jacobian(self, theta: NDArray[np.float64]) -> NDArray[np.float64]:
-        _, J = scale_free_residuals(self.vector(theta)[None], self.L[None], self.R[None])
+        with np.errstate(over="ignore", invalid="ignore"):
+            _, J = scale_free_residuals(self.vector(theta)[None], self.L[None], self.R[None])
         J = np.nan_to_num(J[0].reshape(-1, J.shape[-1]))
         return np.asarray(J @ self.derivative(theta), dtype=np.float64)
 
@@ -512,13 +516,17 @@ def prior_linear(
         if i == best or not ok or not np.isfinite(residuals[i]):
             continue
         u = pr.vector(th)
-        if H is not None and H_i is not None:
-            # each start's dual quadric is solved in its own affine frame: compare them in the
-            # kept one's, Omega*_kept-frame = (H^-1 H_i) Omega*_i (H^-1 H_i)^T
-            T = np.linalg.solve(H, H_i)
-            u = vech(T @ unvech(u) @ T.T)
-        u = u / np.linalg.norm(u[:6])
-        apart = min(np.linalg.norm(u - v), np.linalg.norm(u + v))
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            if H is not None and H_i is not None:
+                # each start's dual quadric is solved in its own affine frame: compare them in
+                # the kept one's, Omega*_kept-frame = (H^-1 H_i) Omega*_i (H^-1 H_i)^T
+                T = np.linalg.solve(H, H_i)
+                u = vech(T @ unvech(u) @ T.T)
+            u = u / np.linalg.norm(u[:6])
+            # a conic part vanishing against the plane's: as far apart as can be (inf)
+            apart = min(np.linalg.norm(u - v), np.linalg.norm(u + v))
+        if not np.all(np.isfinite(u)):  # a start's frame at infinity: no minimum to compare
+            continue
         if apart > DISTINCT_MINIMA and residuals[i] < rival_residual:
             rival_residual, rival = float(residuals[i]), u
     sv = problem.singular_values(theta)
