@@ -63,9 +63,9 @@ CAPTURES: tuple[tuple[str, str, tuple[int, ...] | None, str], ...] = (
 QUICK_CAPTURES = ("temple-ring",)
 
 #: Points kept per capture (:func:`subsample`): the bundle adjustment's cost grows with them,
-#: and the section must fit the audit's budget of about 40 s on two cores (measured 71 s on
-#: one loaded core for the five captures at 60 points, 52 to 100 s at 100; most of it in the
-#: bundle adjustments).
+#: and the section must fit the audit's budget of about 40 s on two cores (measured 24 s for
+#: the five captures at 60 points on one core, 71 s on a core shared with other work; 52 to
+#: 100 s at 100 points; most of it in the bundle adjustments).
 REAL_POINTS = 60
 #: Points kept per capture in a quick run.
 QUICK_POINTS = 40
