@@ -3,7 +3,8 @@
 The figures of the claims (:func:`selfcal.audit._render.plot_finding`), the study beyond the
 paper (B1..B5, :mod:`selfcal.beyond`), the critical motions (B6,
 :mod:`selfcal.audit._critical`), the predicted error (B7, :mod:`selfcal.audit._covariance`),
-the conformance runs (:mod:`selfcal.audit._conformance`), the precision ladder (:mod:`selfcal.audit._precision`) and the
+the real captures (R1..R4, :mod:`selfcal.audit._real`), the conformance runs
+(:mod:`selfcal.audit._conformance`), the precision ladder (:mod:`selfcal.audit._precision`) and the
 symbolic audit of the printed appendix (:mod:`symbolic.appendix_audit`) read nothing of each other
 or of the claims, so :class:`Stages` may run them anywhere: here, one after another (this class),
 or on other processes (:class:`selfcal.audit._concurrent.ConcurrentStages`) with the same files.
@@ -31,6 +32,7 @@ __all__ = [
     "covariance_stage",
     "covariance_part_stage",
     "conformance_stage",
+    "real_stage",
 ]
 
 
@@ -38,6 +40,7 @@ __all__ = [
 STAGE_NAMES = {
     "beyond": "beyond the paper (B1-B5)",
     "critical": "critical motions (B6)",
+    "real": "real captures (R1-R4)",
     "covariance": "predicted error (B7): data",
     "ladder": "precision ladder",
     "appendix": "appendix audit",
@@ -74,6 +77,14 @@ def critical_stage(cfg: AuditConfig, folder: Path) -> dict[str, Any]:
     start = time.perf_counter()
     result = critical_section(folder, cfg.seed, cfg.quick)
     return dict(result, seconds=time.perf_counter() - start)
+
+
+def real_stage(cfg: AuditConfig, folder: Path) -> dict[str, Any]:
+    """The real captures' section (findings R1..R4), its files in ``folder``
+    (:func:`selfcal.audit._real_report.real_section`)."""
+    from selfcal.audit._real_report import real_section
+
+    return real_section(folder, cfg.seed, cfg.quick)
 
 
 def ladder_stage(cfg: AuditConfig) -> dict[str, Any]:
@@ -124,6 +135,10 @@ class Stages:
     def ladder(self, cfg: AuditConfig) -> dict[str, Any]:
         with CLOCK.measure(STAGE_NAMES["ladder"]):
             return ladder_stage(cfg)
+
+    def real(self, cfg: AuditConfig, folder: Path) -> dict[str, Any]:
+        with CLOCK.measure(STAGE_NAMES["real"]):
+            return real_stage(cfg, folder)
 
     def appendix(self, folder: Path) -> None:
         with CLOCK.measure(STAGE_NAMES["appendix"]):
