@@ -24,6 +24,7 @@ from selfcal.audit._real import (
     subsample,
 )
 from selfcal.audit._real_report import FIGURE, real_markdown, real_section
+from selfcal.images._calibrate import PRIORS_ALONE
 
 SEED = 20060104
 #: The quick run must stay a smoke test: well under the audit's budget for the section.
@@ -110,6 +111,11 @@ def test_every_number_of_the_markdown_comes_from_the_json(section):
     allowed: set[str] = set()
     _numbers_of(data, allowed)
     allowed |= {str(len(c["views"])) for c in data["captures"]} | {str(len(data["captures"]))}
+    # how many starts from the priors alone a refused bundle adjustment tried: its reasons
+    allowed |= {
+        str(len(r["reason"].partition(PRIORS_ALONE)[2].split("; ")))
+        for r in data["rows"] if r["reason"] and PRIORS_ALONE in r["reason"]
+    }
     text = markdown.replace("real/" + FIGURE, "")
     found = NUMBER.findall(text)
     assert found, "the section prints numbers"
@@ -128,6 +134,30 @@ def test_a_changed_json_changes_the_rendering(section):
     assert after != before
     assert "123 (4.32 %)" in after and "-7.89 (-0.5 %)" in after
     assert "**R1** (ill-posed)" in after
+
+
+def test_a_refused_bundle_adjustment_shows_its_own_reason(section):
+    """A bundle adjustment that fell back on the priors alone is shown with the reason its
+    starts failed, not only the linear step's."""
+    data = copy.deepcopy(section["data"])
+    row = next(r for r in data["rows"] if r["bundle"])
+    row["status"], row["params"], row["std"] = "bundle", None, None
+    row["error_px"] = row["error_percent"] = row["within_std"] = row["std_ratio"] = None
+    row["reason"] = (
+        "x: the capture is near-critical for the scale-free kruppa equations; nearest motion family"
+        f" orbital{PRIORS_ALONE}the bundle adjustment did not converge (start one);"
+        " the bundle adjustment did not converge (start two)"
+    )
+    markdown = real_markdown(data, FIGURE)
+    assert (
+        "x: the capture is near-critical for the scale-free kruppa equations; then from the priors"
+        " alone (the first of 2 starts): the bundle adjustment did not converge (start one)"
+    ) in markdown
+    assert "(start two)" not in markdown and "nearest motion family orbital" not in markdown
+    # control: a linear refusal alone keeps its first clause
+    row["reason"] = "x: no positive definite conic; the second clause"
+    markdown = real_markdown(data, FIGURE)
+    assert "x: no positive definite conic" in markdown and "the second clause" not in markdown
 
 
 def test_same_seed_gives_byte_identical_json(section):

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from selfcal._io import dumps_json, write_text_atomic
+from selfcal.images._calibrate import PRIORS_ALONE
 
 __all__ = ["FIGURE", "plot_real", "real_markdown", "real_section"]
 
@@ -50,13 +51,25 @@ def _within_cell(row: dict[str, Any]) -> str:
     return "yes" if row["within_std"] else "no"
 
 
+def _reason_cell(reason: str) -> str:
+    """The first clause of a refusal; for a bundle adjustment that also started from the
+    priors alone, the first of those starts' reasons and how many starts there were."""
+    linear, _, bundled = reason.partition(PRIORS_ALONE)
+    cell = linear.split("; ")[0]
+    if bundled:
+        starts = bundled.split("; ")
+        more = f" (the first of {len(starts)} starts)" if len(starts) > 1 else ""
+        cell += f"; then from the priors alone{more}: {starts[0]}"
+    return cell
+
+
 def _diagnosis_cell(row: dict[str, Any]) -> str:
     parts = []
     if row["nearest_motion"] is not None:
         nm = row["nearest_motion"]
         parts.append(f"nearest family {nm['motion']} ({_g(nm['departure'])} rad)")
     if row["status"] != "ok" and row["reason"]:
-        parts.append(row["reason"].replace("|", "/").split("; ")[0])
+        parts.append(_reason_cell(row["reason"].replace("|", "/")))
     if row["shared"] is not None:
         parts.append(f"the same start as {row['shared']}")
     return "; ".join(parts) or "-"

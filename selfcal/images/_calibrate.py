@@ -59,7 +59,11 @@ from selfcal.images._tracks import (
     track_report,
 )
 
-__all__ = ["IMAGE_METHODS", "ImageCalibration", "calibrate_images"]
+__all__ = ["IMAGE_METHODS", "PRIORS_ALONE", "ImageCalibration", "calibrate_images"]
+
+#: Joins a refused linear step's reason to those of the bundle adjustments started from the
+#: priors alone (each start's reason after it, separated by "; ").
+PRIORS_ALONE = "; then from the priors alone: "
 
 
 #: The routes :func:`calibrate_images` accepts. ``"quadric_rank3"`` is the dual quadric whose
@@ -475,7 +479,7 @@ def _calibrated_tracks(
         try:
             fit, start, views, origin = _bundled_tracks(x, tracks, lin, K_N, normalized, size, priors, thr)
         except ValueError as error:
-            told = str(error) if not reason else f"{reason}; then from the priors alone: {str(error).removeprefix('x: ')}"
+            told = str(error) if not reason else f"{reason}{PRIORS_ALONE}{str(error).removeprefix('x: ')}"
             raise refused(told, "bundle") from None
         covariance = std = jacobian = None
         if noise is not None:
