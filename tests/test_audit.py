@@ -15,7 +15,7 @@ from selfcal._io import dumps_json
 from selfcal.audit import _render as render_module
 from selfcal.audit import config_from_args, run_claims
 from selfcal.audit._agreement import disagreements
-from selfcal.audit._config import BEYOND_IDS, CLAIM_IDS, COVARIANCE_IDS, CRITICAL_IDS
+from selfcal.audit._config import BEYOND_IDS, CLAIM_IDS, COVARIANCE_IDS, CRITICAL_IDS, REAL_IDS
 
 VERDICTS = {"confirmed", "refuted", "conditional", "ill-posed", "inconclusive"}
 REPO = Path(__file__).resolve().parent.parent
@@ -259,7 +259,9 @@ def test_committed_findings_are_current(tmp_path: Path) -> None:
     report is checked by the thorough run (test_committed_report_is_current)."""
     committed_path = REPO / "audit_reports" / "claims.json"
     assert committed_path.is_file(), "run `make audit` and commit audit_reports/"
-    only = [i for i in (*CLAIM_IDS, *BEYOND_IDS, *CRITICAL_IDS) if i not in COSTLIEST_FINDINGS]
+    only = [
+        i for i in (*CLAIM_IDS, *BEYOND_IDS, *CRITICAL_IDS, *REAL_IDS) if i not in COSTLIEST_FINDINGS
+    ]
     result = _cli("audit", "--quiet", "--only", ",".join(only), "--out", str(tmp_path))
     assert result.returncode == 0, result.stderr
     committed = json.loads(committed_path.read_text())

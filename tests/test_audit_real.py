@@ -61,7 +61,9 @@ def test_findings_are_decided_by_the_decision_table(section):
         assert set(counts) == set(DECISIONS)
         assert sum(counts.values()) == len(f["evidence"]["cells"])
         assert f["verdict"] == verdict_from_tally(counts)
-        assert f["evidence"]["deciding"]["text"].startswith(f["statement"])
+        # the bottom line's sentence: the statement's short form and the counts, in 30 words
+        text = f["evidence"]["deciding"]["text"]
+        assert text.endswith(": " + f["summary"]) and len(text.split()) <= 30
 
 
 def test_refusals_are_counted_not_dropped(section):

@@ -17,6 +17,7 @@ from selfcal.audit._bottom_line import (
     finding_sentence,
     headline_paragraph,
 )
+from selfcal.audit._config import REAL_IDS
 
 REPO = Path(__file__).resolve().parent.parent
 #: The committed default audit: real evidence of every finding, C1..C14 and B1..B5.
@@ -25,7 +26,7 @@ MAX_WORDS = 30
 
 # a number not glued to a name (C1, sigma_3, float32), a multiplier "x1.4" counts as 1.4
 _NUMBER = re.compile(r"(?<![A-Za-z_\d.])\d+(?:\.\d+)?(?:e[+-]\d+)?")
-_BULLET = re.compile(r"^- \*\*\[(?P<id>[CB]\d+)\]\(#(?P<anchor>[cb]\d+)\)\*\* (?P<verdict>[a-z-]+): (?P<text>.*)\.$")
+_BULLET = re.compile(r"^- \*\*\[(?P<id>[CBR]\d+)\]\(#(?P<anchor>[cbr]\d+)\)\*\* (?P<verdict>[a-z-]+): (?P<text>.*)\.$")
 
 
 def _numbers(text: str) -> list[str]:
@@ -73,9 +74,11 @@ def test_one_sentence_per_finding_in_report_order(findings) -> None:
     assert markdown.startswith("## Bottom line\n")
     bullets = _bullets(markdown)
     assert list(bullets) == [f["id"] for f in findings]
-    # every claim C1..C14 and finding B1..B5 has a builder; B6 and B7 bring their deciding text
-    assert set(bullets) - {"B6", "B7"} == set(SENTENCES)
-    assert all(f["evidence"]["deciding"]["text"] for f in findings if f["id"] in ("B6", "B7"))
+    # every claim C1..C14 and finding B1..B5 has a builder; B6, B7 and R1.. bring their
+    # deciding text
+    deciding = {"B6", "B7", *REAL_IDS}
+    assert set(bullets) - deciding == set(SENTENCES)
+    assert all(f["evidence"]["deciding"]["text"] for f in findings if f["id"] in deciding)
     for f in findings:
         m = bullets[f["id"]]
         assert m["anchor"] == f["id"].lower()

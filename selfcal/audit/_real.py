@@ -207,25 +207,29 @@ def _cells_r4(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return out
 
 
-#: The findings: id -> (title, statement, cells).
+#: The findings: id -> (title, statement, the bottom line's short form of it, cells).
 FINDINGS = {
     "R1": ("Real captures: the predicted std",
            f"The bundle adjustment's predicted std (at {SIGMA:g} px) covers its error on real captures"
-           f" (|error| <= {WITHIN_STD:g} std for fx and fy)", _cells_r1),
+           f" (|error| <= {WITHIN_STD:g} std for fx and fy)",
+           f"the bundle adjustment's error within {WITHIN_STD:g} predicted std", _cells_r1),
     "R2": ("Real captures: accuracy",
            f"Every route returns fx and fy within {100 * ACCURATE_SHARE:.0f} % of the ground truth on"
-           " real captures (a refusal counts as a miss)", _cells_r2),
+           " real captures (a refusal counts as a miss)",
+           f"fx and fy within {100 * ACCURATE_SHARE:.0f} % of the ground truth, a refusal a miss", _cells_r2),
     "R3": ("Real captures: what is reported valid",
            f"A K that selfcal reports valid on a real capture lies within {100 * ACCURATE_SHARE:.0f} % of"
-           " the ground truth in fx and fy", _cells_r3),
+           " the ground truth in fx and fy",
+           f"a K reported valid within {100 * ACCURATE_SHARE:.0f} % of the ground truth", _cells_r3),
     "R4": ("Real captures: C14",
            "C14 on real captures: the Kruppa route's K is closer to the ground truth than the dual"
-           " quadric's (a refusal the worst outcome)", _cells_r4),
+           " quadric's (a refusal the worst outcome)",
+           "Kruppa closer to the ground truth than the quadric, a refusal the worst", _cells_r4),
 }
 
 
 def _finding(fid: str, rows: list[dict[str, Any]]) -> dict[str, Any]:
-    title, statement, cells_of = FINDINGS[fid]
+    title, statement, short, cells_of = FINDINGS[fid]
     cells = cells_of(rows)
     decisions = [c["decision"] for c in cells]
     counts = tally(decisions)
@@ -237,7 +241,7 @@ def _finding(fid: str, rows: list[dict[str, Any]]) -> dict[str, Any]:
     return {
         "id": fid, "title": title, "statement": statement, "claim": statement, "verdict": verdict,
         "summary": text,
-        "evidence": {"decisions": counts, "deciding": {"text": f"{statement}: {text}"}, "cells": cells},
+        "evidence": {"decisions": counts, "deciding": {"text": f"{short}: {text}"}, "cells": cells},
         "figures": [],
     }
 
