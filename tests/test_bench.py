@@ -12,19 +12,32 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-BENCH = Path(__file__).resolve().parent.parent / "bench" / "run.py"
+BENCH_FOLDER = Path(__file__).resolve().parent.parent / "bench"
+BENCH = BENCH_FOLDER / "run.py"
 #: A printed ratio and the quotient of the two printed times differ by the rounding of scaling
 #: both to microseconds and of the two divisions: four roundings of eps / 2 each.
 RATIO_TOL = 4 * float(np.finfo(np.float64).eps)
 
 
-def test_quick_bench_prints_one_json_line_with_every_figure() -> None:
+def _quick_report(script: Path) -> dict:
+    """Run a benchmark with ``--quick``: it prints exactly one JSON line, returned parsed."""
     done = subprocess.run(
-        [sys.executable, str(BENCH), "--quick"], capture_output=True, text=True, check=True
+        [sys.executable, str(script), "--quick"], capture_output=True, text=True, check=True
     )
     lines = done.stdout.strip().splitlines()
     assert len(lines) == 1
-    report = json.loads(lines[0])
+    return json.loads(lines[0])
+
+
+def _needs_c(reason: str) -> None:
+    """Skip unless the C kernels can be built and loaded here."""
+    if shutil.which("cc") is None:
+        pytest.skip("no system C compiler `cc` on PATH")
+    pytest.importorskip("cffi", reason=reason)
+
+
+def test_quick_bench_prints_one_json_line_with_every_figure() -> None:
+    report = _quick_report(BENCH)
     assert report["quick"] is True and isinstance(report["seed"], int)
     for n in ("3", "6"):
         figures = report["images"][n]
@@ -50,19 +63,12 @@ def test_quick_bench_prints_one_json_line_with_every_figure() -> None:
     }
 
 
-KERNEL_BENCH = Path(__file__).resolve().parent.parent / "bench" / "kernels.py"
+KERNEL_BENCH = BENCH_FOLDER / "kernels.py"
 
 
 def test_quick_kernel_bench_prints_every_ratio_and_the_c_kernels_do_numpys_work() -> None:
-    if shutil.which("cc") is None:
-        pytest.skip("no system C compiler `cc` on PATH")
-    pytest.importorskip("cffi", reason="cffi (test extra) loads the C kernels")
-    done = subprocess.run(
-        [sys.executable, str(KERNEL_BENCH), "--quick"], capture_output=True, text=True, check=True
-    )
-    lines = done.stdout.strip().splitlines()
-    assert len(lines) == 1
-    report = json.loads(lines[0])
+    _needs_c("cffi (test extra) loads the C kernels")
+    report = _quick_report(KERNEL_BENCH)
     assert report["quick"] is True and report["blocks"] > 0
     for name in ("kruppa_block", "quadric_block"):
         row = report[name]
@@ -73,16 +79,11 @@ def test_quick_kernel_bench_prints_every_ratio_and_the_c_kernels_do_numpys_work(
         assert row["same_values"] is True
 
 
-BUNDLE_BENCH = Path(__file__).resolve().parent.parent / "bench" / "bundle.py"
+BUNDLE_BENCH = BENCH_FOLDER / "bundle.py"
 
 
 def test_quick_bundle_bench_prints_every_figure_and_the_routes_reach_the_same_minima() -> None:
-    done = subprocess.run(
-        [sys.executable, str(BUNDLE_BENCH), "--quick"], capture_output=True, text=True, check=True
-    )
-    lines = done.stdout.strip().splitlines()
-    assert len(lines) == 1
-    report = json.loads(lines[0])
+    report = _quick_report(BUNDLE_BENCH)
     assert report["blas_threads"] == 1
     for rig in ("paper", "other"):
         row = report["draws"][rig]
@@ -97,19 +98,12 @@ def test_quick_bundle_bench_prints_every_figure_and_the_routes_reach_the_same_mi
     assert capture["valid"] is True and capture["adjust_s"] > 0 and capture["adjust_peak_mib"] > 0
 
 
-CHAIN_BENCH = Path(__file__).resolve().parent.parent / "bench" / "chain.py"
+CHAIN_BENCH = BENCH_FOLDER / "chain.py"
 
 
 def test_quick_chain_bench_prints_every_ratio_and_the_chain_does_the_svds_work() -> None:
-    if shutil.which("cc") is None:
-        pytest.skip("no system C compiler `cc` on PATH")
-    pytest.importorskip("cffi", reason="cffi loads the fused chain")
-    done = subprocess.run(
-        [sys.executable, str(CHAIN_BENCH), "--quick"], capture_output=True, text=True, check=True
-    )
-    lines = done.stdout.strip().splitlines()
-    assert len(lines) == 1
-    report = json.loads(lines[0])
+    _needs_c("cffi loads the fused chain")
+    report = _quick_report(CHAIN_BENCH)
     assert report["quick"] is True and report["trials"] > 0 and report["lanes"] > 0
     for key in ("chain_s", "svd_s", "chain_1_s", "svd_1_s", "monte_carlo_c_s", "monte_carlo_numpy_s"):
         assert report[key] > 0, key
@@ -122,19 +116,11 @@ def test_quick_chain_bench_prints_every_ratio_and_the_chain_does_the_svds_work()
     assert report["met"]["agree"] is True
 
 
-RESAMPLING_BENCH = Path(__file__).resolve().parent.parent / "bench" / "resampling.py"
+RESAMPLING_BENCH = BENCH_FOLDER / "resampling.py"
 
 
 def test_quick_resampling_bench_prints_every_ratio_and_the_counts_agree_with_gathering() -> None:
-    done = subprocess.run(
-        [sys.executable, str(RESAMPLING_BENCH), "--quick"],
-        capture_output=True,
-        text=True,
-        check=True,
-    )
-    lines = done.stdout.strip().splitlines()
-    assert len(lines) == 1
-    report = json.loads(lines[0])
+    report = _quick_report(RESAMPLING_BENCH)
     assert report["quick"] is True
     cells = [v for k, v in report.items() if k.startswith("trials_")]
     assert cells

@@ -106,16 +106,22 @@ def settings(draw: st.DrawFn) -> dict[str, Any]:
     return out
 
 
-@given(
-    n_images=st.integers(3, 6),
-    trials=st.integers(1, 40),
-    seed=SEEDS,
-    first_trial=st.integers(0, 3000),
-    options=settings(),
-)
-@example(n_images=3, trials=1, seed=0, first_trial=0, options={})
-# a run that straddles a random block (BLOCK_TRIALS = 1024) and a chunk boundary
-@example(n_images=6, trials=40, seed=1, first_trial=1010, options={"pairs": "all"})
+def _pipeline_runs(test: Any) -> Any:
+    """The runs both backends are checked on against the reference pipeline: any image count,
+    trial count, seed, first trial and settings, with the smallest run and one that straddles
+    a random block (BLOCK_TRIALS = 1024) and a chunk boundary pinned."""
+    test = example(n_images=6, trials=40, seed=1, first_trial=1010, options={"pairs": "all"})(test)
+    test = example(n_images=3, trials=1, seed=0, first_trial=0, options={})(test)
+    return given(
+        n_images=st.integers(3, 6),
+        trials=st.integers(1, 40),
+        seed=SEEDS,
+        first_trial=st.integers(0, 3000),
+        options=settings(),
+    )(test)
+
+
+@_pipeline_runs
 def test_matches_reference_pipeline_bitwise(
     n_images: int, trials: int, seed: int, first_trial: int, options: dict[str, Any]
 ) -> None:
@@ -136,15 +142,7 @@ def test_matches_reference_pipeline_bitwise(
         np.testing.assert_array_equal(got[key], value, err_msg=key)
 
 
-@given(
-    n_images=st.integers(3, 6),
-    trials=st.integers(1, 40),
-    seed=SEEDS,
-    first_trial=st.integers(0, 3000),
-    options=settings(),
-)
-@example(n_images=3, trials=1, seed=0, first_trial=0, options={})
-@example(n_images=6, trials=40, seed=1, first_trial=1010, options={"pairs": "all"})
+@_pipeline_runs
 def test_fused_chain_matches_reference_pipeline_to_its_conditioning(
     n_images: int, trials: int, seed: int, first_trial: int, options: dict[str, Any]
 ) -> None:
