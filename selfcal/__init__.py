@@ -122,7 +122,8 @@ _MOVED = {
             "condition_enclosure", "condition_enclosures", "condition_number_precise",
             "condition_numbers_precise", "confirm_monte_carlo", "confirm_orderings",
             "confirm_summaries", "gram_eigenvalue_enclosures", "json_from_confirmation",
-            "monte_carlo_certified", "monte_carlo_precise", "plot_precision_ladder",
+            "monte_carlo_certified", "monte_carlo_precise", "monte_carlo_screened",
+            "plot_precision_ladder",
             "precision_ladder", "simulate_certified", "simulate_precise",
             "singular_values_precise", "summary_enclosure", "working_precision",
         )

@@ -46,8 +46,9 @@ def test_confirm_summaries_flags_a_flipped_mean():
 
 def test_confirm_monte_carlo_recomputes_the_same_trials():
     runs = [paper_runs()[0.0][0], paper_runs()[0.7][0]]
-    result = selfcal.precise.confirm_monte_carlo(runs)
-    assert set(result) == {*KINDS, "certified"}
+    result = selfcal.precise.confirm_monte_carlo(runs, screen=False)
+    assert set(result) == {*KINDS, "certified", "screening"}
+    assert result["screening"] == {"trials": 12, "sent_to_arb": 12, "screened": False}
     for kind in KINDS:
         entry = result[kind]
         per_trial = entry["per_trial"]
@@ -64,7 +65,7 @@ def test_confirm_monte_carlo_recomputes_the_same_trials():
     same = result["certified"][1]["quadric_effective"]
     assert np.array_equal(same.lower, paper_runs()[0.7][2]["quadric_effective"].lower)
     data = selfcal.precise.json_from_confirmation(result)
-    assert set(data) == set(KINDS) and len(data["plain"]["per_level"]) == 2
+    assert set(data) == {*KINDS, "screening"} and len(data["plain"]["per_level"]) == 2
     assert json.loads(dumps_json(data))["effective"]["per_trial"]["certified_confirmed"] == 12
     # reuse without recomputation, and bad input
     again = selfcal.precise.confirm_monte_carlo(runs, kinds=["effective"], certified=result["certified"])
@@ -75,6 +76,50 @@ def test_confirm_monte_carlo_recomputes_the_same_trials():
         selfcal.precise.confirm_monte_carlo(runs, second="kruppa")
     with pytest.raises(ValueError, match="expected a non-empty sequence"):
         selfcal.precise.confirm_monte_carlo(runs[0])
+
+
+def _counts(result):
+    data = selfcal.precise.json_from_confirmation(result)
+    data.pop("screening")
+    return json.loads(dumps_json(data))
+
+
+def test_the_screen_gives_the_counts_of_arb_on_every_trial():
+    runs = [paper_runs()[0.0][0], paper_runs()[0.7][0]]
+    everything = selfcal.precise.confirm_monte_carlo(runs, screen=False)
+    screened = selfcal.precise.confirm_monte_carlo(runs)
+    assert _counts(screened) == _counts(everything)
+    # the paper's setting: every comparison is decided by the float64 bounds (the exact-scale
+    # plain numbers are [inf, inf] by theorem, which arb could not narrow either)
+    assert screened["screening"] == {"trials": 12, "sent_to_arb": 0, "screened": True}
+    assert all(np.all(c[k].prec == 53) for c in screened["certified"] for k in c if k.endswith("_effective"))
+
+
+def test_comparisons_the_screen_leaves_open_go_to_arb(monkeypatch):
+    # a screen 100 times too coarse (still rigorous: each interval widened around itself)
+    # decides nothing of the noisy level's per-trial orderings: those trials go to arb, and the
+    # counts are arb's
+    from selfcal.precise import _confirm
+
+    real = _confirm.monte_carlo_screened
+
+    def coarse(**kw):
+        out = real(**kw)
+        for key, enc in out.items():
+            if isinstance(enc, selfcal.precise.ConditionEnclosure):
+                finite = np.isfinite(enc.upper) & (enc.lower < enc.upper)
+                lower = np.where(finite, np.maximum(enc.lower / 100, 1.0), enc.lower)
+                upper = np.where(finite, enc.upper * 100, enc.upper)
+                out[key] = selfcal.precise.ConditionEnclosure(lower, upper, enc.prec)
+        return out
+
+    monkeypatch.setattr(_confirm, "monte_carlo_screened", coarse)
+    runs = [paper_runs()[0.0][0], paper_runs()[0.7][0]]
+    screened = selfcal.precise.confirm_monte_carlo(runs)
+    assert 0 < screened["screening"]["sent_to_arb"] <= 12
+    assert _counts(screened) == _counts(selfcal.precise.confirm_monte_carlo(runs, screen=False))
+    sent = screened["certified"][1]["quadric_effective"].prec
+    assert np.any(sent >= 128)
 
 
 @pytest.mark.thorough

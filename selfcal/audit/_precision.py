@@ -95,16 +95,25 @@ def apply_confirmation(
             continue
         per_run: dict[str, Any] = {}
         totals: dict[str, dict[str, int]] = {}
+        screening = {"trials": 0, "sent_to_arb": 0}
         for label, runs in finding.confirm_runs.items():
             counts = results[(cid, label)]
             per_run[label] = counts
             keys = ("per_trial",) if len(runs) == 1 else ("mean", "spread")
             for kind, c in counts.items():
+                if kind == "screening":
+                    for name in screening:
+                        screening[name] += int(c[name])
+                    continue
                 t = _totals(c, keys)
                 acc = totals.setdefault(kind, dict.fromkeys(t, 0))
                 for name, value in t.items():
                     acc[name] += value
-        finding.evidence["high_precision"] = {"runs": per_run, "totals": totals}
+        finding.evidence["high_precision"] = {
+            "runs": per_run,
+            "totals": totals,
+            "screening": screening,
+        }
         what = (
             "per-trial orderings"
             if all(len(r) == 1 for r in finding.confirm_runs.values())
@@ -129,6 +138,8 @@ def apply_confirmation(
                 f" {t['undecided']} undecided, {t['certified']} certified"
                 for kind, t in totals.items()
             )
+            + f" (arb recomputed {screening['sent_to_arb']} of the {screening['trials']} trials;"
+            " the float64 screen's rigorous bounds decided the rest)"
         )
 
 

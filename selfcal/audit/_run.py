@@ -414,7 +414,11 @@ def write_report(
                 " least-squares problem of a linear calibration with K33 = 1). Every open choice of"
                 " the paper is swept one at a time around the default on the same motions; a cell is a"
                 " (setting, kind) pair. 'Certified recomputation': the comparisons at the paper's"
-                " setting recomputed from the same draws with python-flint arb enclosures;"
+                " setting recomputed from the same draws in python-flint arb ball arithmetic;"
+                " each condition number is first bounded rigorously from one float64 SVD of its"
+                " arb matrix (Weyl's inequality with the rounding of every product bounded), and"
+                " arb's eigenvalue enclosures are computed only for the trials those bounds leave"
+                " undecided (the count is stated);"
                 " `confirmed` = same order as double, `flipped` = opposite, `undecided` = the"
                 " intervals overlap or both exact values are +inf, `certified` = intervals disjoint.",
                 "",

@@ -3,8 +3,9 @@
 Which of the paper's double-precision numbers mean anything? This subpackage recomputes the
 whole chain of section 3 (motions, F, e', P, the scales, A(s), B(s'), row normalisation,
 singular values) at a chosen number of decimal digits with mpmath, encloses the condition
-numbers in certified arb intervals, climbs the precision ladder, and confirms (or flips) the
-double-precision comparisons of claims C1-C4.
+numbers in certified arb intervals (first screened by rigorous float64 bounds, so that arb's
+eigenvalue enclosures are computed only where those leave a comparison open), climbs the
+precision ladder, and confirms (or flips) the double-precision comparisons of claims C1-C4.
 """
 
 from selfcal.precise._arb import (
@@ -15,7 +16,11 @@ from selfcal.precise._arb import (
     gram_eigenvalue_enclosures,
     summary_enclosure,
 )
-from selfcal.precise._certified import monte_carlo_certified, simulate_certified
+from selfcal.precise._certified import (
+    monte_carlo_certified,
+    monte_carlo_screened,
+    simulate_certified,
+)
 from selfcal.precise._confirm import (
     OrderingCounts,
     confirm_monte_carlo,
@@ -49,6 +54,7 @@ __all__ = [
     "json_from_confirmation",
     "monte_carlo_certified",
     "monte_carlo_precise",
+    "monte_carlo_screened",
     "plot_precision_ladder",
     "precision_ladder",
     "simulate_certified",

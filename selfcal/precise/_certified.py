@@ -17,6 +17,7 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from selfcal._simulate import Simulation
 from selfcal.precise._arb import (
@@ -37,10 +38,12 @@ from selfcal.precise._chain import (
     _precisions,
     _simulation,
 )
+from selfcal.precise._screen import ball_bounds, screened_condition_bounds
 
 __all__ = [
     "simulate_certified",
     "monte_carlo_certified",
+    "monte_carlo_screened",
 ]
 
 
@@ -59,6 +62,7 @@ def monte_carlo_certified(
     prec: int = CERTIFY_PREC,
     max_prec: int = CERTIFY_MAX_PREC,
     rtol: float = CERTIFY_RTOL,
+    only: Sequence[int] | NDArray[np.integer[Any]] | None = None,
     **motion: Any,
 ) -> dict[str, Any]:
     """Certified intervals of :func:`selfcal.monte_carlo`'s condition numbers, same trials.
@@ -75,6 +79,9 @@ def monte_carlo_certified(
     smallest singular value is 0 and the plain condition number is +inf: its interval is
     ``[inf, inf]``, after checking that the certified enclosure of that eigenvalue contains 0
     (a ``RuntimeError`` if not, which would mean the chain is wrong).
+
+    ``only`` (trial offsets into the run) encloses just those trials; the others are left NaN
+    with ``prec`` -1 (a caller that decided them otherwise, :func:`monte_carlo_screened`).
 
     Returns
     -------
@@ -101,7 +108,16 @@ def monte_carlo_certified(
     out_lo = {key: np.full(plan.trials, np.nan) for key in keys}
     out_hi = {key: np.full(plan.trials, np.nan) for key in keys}
     out_p = {key: np.full(plan.trials, -1, dtype=np.int64) for key in keys}
-    pending = {key: np.ones(plan.trials, dtype=bool) for key in keys}
+    wanted_trials = np.ones(plan.trials, dtype=bool)
+    if only is not None:
+        index = np.asarray(only, dtype=np.int64).ravel()
+        if index.size and (index.min() < 0 or index.max() >= plan.trials):
+            raise ValueError(
+                f"only: expected trial offsets in [0, {plan.trials}) but got {index.tolist()}"
+            )
+        wanted_trials = np.zeros(plan.trials, dtype=bool)
+        wanted_trials[index] = True
+    pending = {key: wanted_trials.copy() for key in keys}
     exact_scales = plan.scale_noise == 0
     p = prec
     while any(v.any() for v in pending.values()):
@@ -121,12 +137,9 @@ def monte_carlo_certified(
                         lo, hi, tight, bits = found[kind]
                         out_p[key][trial] = p
                         if kind == "plain" and exact_scales and np.isfinite(lo):
-                            if found["_plain_lambda_min_lower"][0] > 0:
-                                raise RuntimeError(
-                                    f"{method} trial {plan.first_trial + trial}: the certified"
-                                    " smallest eigenvalue of M^T M excludes 0, but at exact"
-                                    " scales M has an exact null vector; the chain is wrong"
-                                )
+                            _check_null_vector(
+                                found["_plain_lambda_min_lower"][0], method, plan, int(trial)
+                            )
                             lo, hi, tight = np.inf, np.inf, True
                         out_lo[key][trial], out_hi[key][trial] = lo, hi
                         if tight:
@@ -148,6 +161,78 @@ def monte_carlo_certified(
         "max_prec": max_prec,
         "rtol": rtol,
     }
+    return out
+
+
+def _check_null_vector(lower: float, method: str, plan: Any, trial: int) -> None:
+    """At exact scales M has an exact null vector: a certified lower bound of its smallest
+    singular value (or eigenvalue of M^T M) above 0 means the chain is wrong."""
+    if lower > 0:
+        raise RuntimeError(
+            f"{method} trial {plan.first_trial + trial}: the certified smallest singular value"
+            " excludes 0, but at exact scales M has an exact null vector; the chain is wrong"
+        )
+
+
+def monte_carlo_screened(
+    n_images: int,
+    trials: int,
+    seed: int,
+    *,
+    experiment: str = "monte_carlo",
+    scale_noise: float = 0.0,
+    noise_law: str = "std",
+    normalize: bool = True,
+    kinds: Sequence[str] = ("plain", "effective"),
+    methods: Sequence[str] = METHODS,
+    first_trial: int = 0,
+    prec: int = CERTIFY_PREC,
+    **motion: Any,
+) -> dict[str, Any]:
+    """Rigorous intervals of :func:`selfcal.monte_carlo`'s condition numbers from one float64
+    SVD per matrix: the matrices are the arb chain's balls (``prec`` bits, as
+    :func:`monte_carlo_certified` builds them), their singular values are bounded by Weyl's
+    inequality around a float64 SVD (:mod:`selfcal.precise._screen`), with no arb eigenvalue
+    enclosure. Each interval contains the exact value, as the certified one does, but is wider
+    (relative width about ``u sqrt(r c) kappa``); :func:`confirm_monte_carlo` sends to
+    :func:`monte_carlo_certified` only the trials whose comparisons these cannot decide.
+
+    Same arguments and keys as :func:`monte_carlo_certified` (every interval's ``prec`` is
+    :data:`~selfcal.precise._screen.SCREEN_PREC`); at exact scales the plain condition
+    number is ``[inf, inf]`` after the same check of the null vector.
+    """
+    prec = _bits(prec)
+    plan = _plan(
+        n_images,
+        trials,
+        seed,
+        experiment,
+        first_trial,
+        scale_noise,
+        noise_law,
+        normalize,
+        kinds,
+        methods,
+        motion,
+    )
+    inputs = _inputs(plan.n_images, plan.trials, plan.seed, experiment, plan.first_trial, motion)
+    with _arb_precision(prec):
+        mats = _matrices(plan, inputs, np.arange(plan.trials), "arb")
+    out: dict[str, Any] = {}
+    for method in plan.methods:
+        Mc, Mr = ball_bounds(mats[method])
+        found = screened_condition_bounds(Mc, Mr, plan.kinds)
+        for kind in plan.kinds:
+            enc = found[kind]
+            if kind == "plain" and plan.scale_noise == 0:
+                for trial, lower in enumerate(found["_plain_sigma_min_lower"]):
+                    _check_null_vector(float(lower), method, plan, trial)
+                enc = ConditionEnclosure(
+                    np.full(plan.trials, np.inf), np.full(plan.trials, np.inf), enc.prec
+                )
+            out[f"{method}_{kind}"] = enc
+    out["seed"] = plan.seed
+    out["settings"] = {**plan.settings(), "certified": True, "screened": True, "prec": prec}
     return out
 
 

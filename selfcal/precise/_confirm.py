@@ -26,7 +26,7 @@ from selfcal.precise._arb import (
     certify_order,
     summary_enclosure,
 )
-from selfcal.precise._certified import monte_carlo_certified
+from selfcal.precise._certified import monte_carlo_certified, monte_carlo_screened
 from selfcal.precise._chain import _SIMULATE_MOTION, KINDS, METHODS, _names
 
 __all__ = [
@@ -208,6 +208,9 @@ def json_from_confirmation(result: Mapping[str, Any]) -> dict[str, Any]:
     for kind, entry in result.items():
         if kind == "certified":
             continue
+        if kind == "screening":
+            out[kind] = dict(entry)
+            continue
         out[kind] = {
             name: [c.to_json() for c in value] if isinstance(value, list) else value.to_json()
             for name, value in entry.items()
@@ -233,6 +236,7 @@ def confirm_monte_carlo(
     max_prec: int = CERTIFY_MAX_PREC,
     rtol: float = CERTIFY_RTOL,
     certified: Sequence[Mapping[str, Any]] | None = None,
+    screen: bool = True,
 ) -> dict[str, Any]:
     """Recompute every comparison of double-precision Monte Carlo runs with certified numbers.
 
@@ -250,6 +254,13 @@ def confirm_monte_carlo(
     certified : sequence of dict, optional
         Already computed :func:`monte_carlo_certified` outputs matching ``results`` (reused,
         not recomputed).
+    screen : bool
+        First enclose every trial with the float64 screen (:func:`monte_carlo_screened`:
+        rigorous, wider intervals from one SVD per matrix), and recompute with arb only the
+        trials that some comparison needs: a per-trial ordering the screen leaves undecided,
+        or every trial of a level whose mean or spread it leaves undecided (trials whose
+        intervals are exactly ``[inf, inf]`` are never sent: arb gives the same). Every
+        interval is rigorous either way; with ``screen=False`` arb encloses every trial.
 
     Returns
     -------
@@ -283,39 +294,43 @@ def confirm_monte_carlo(
     kinds = _names(
         list(kinds) if kinds is not None else list(results[0]["settings"]["kinds"]), "kinds", KINDS
     )
+    total = sum(int(r["settings"]["trials"]) for r in results)
     if certified is None:
-        certified = []
-        for r in results:
-            st = dict(r["settings"])
-            missing = [
-                k for kind in kinds for k in (f"{first}_{kind}", f"{second}_{kind}") if k not in r
+        keywords = [_certified_keywords(r, kinds, first, second) for r in results]
+        if screen:
+            screened = [monte_carlo_screened(**kw, prec=prec) for kw in keywords]
+            need = _trials_to_certify(screened, kinds, first, second)
+            certified = []
+            for kw, run, wanted in zip(keywords, screened, need, strict=True):
+                certified.append(
+                    _merged(
+                        run,
+                        monte_carlo_certified(
+                            **kw,
+                            prec=prec,
+                            max_prec=max_prec,
+                            rtol=rtol,
+                            only=np.flatnonzero(wanted),
+                        )
+                        if wanted.any()
+                        else None,
+                        wanted,
+                    )
+                )
+            sent = int(sum(int(w.sum()) for w in need))
+        else:
+            certified = [
+                monte_carlo_certified(**kw, prec=prec, max_prec=max_prec, rtol=rtol)
+                for kw in keywords
             ]
-            if missing:
-                raise ValueError(
-                    f"results: expected keys {missing} in every run (its kinds and methods)"
-                )
-            certified.append(
-                monte_carlo_certified(
-                    int(st["n_images"]),
-                    int(st["trials"]),
-                    int(r["seed"]),
-                    experiment=st["experiment"],
-                    scale_noise=st["scale_noise"],
-                    noise_law=st["noise_law"],
-                    normalize=st["normalize"],
-                    kinds=kinds,
-                    methods=(first, second),
-                    first_trial=int(st.get("first_trial", 0)),
-                    prec=prec,
-                    max_prec=max_prec,
-                    rtol=rtol,
-                    **{k: st[k] for k in _SIMULATE_MOTION if k in st},
-                )
-            )
+            sent = total
+        screening = {"trials": total, "sent_to_arb": sent, "screened": bool(screen)}
     elif len(certified) != len(results):
         raise ValueError(
             f"certified: expected {len(results)} outputs (one per run) but got {len(certified)}"
         )
+    else:
+        screening = {"trials": total, "sent_to_arb": 0, "screened": False}
     out: dict[str, Any] = {}
     for kind in kinds:
         key_f, key_s = f"{first}_{kind}", f"{second}_{kind}"
@@ -334,4 +349,77 @@ def confirm_monte_carlo(
             entry["spread"] = confirm_summaries(df, ds, ef, es, "std")
         out[kind] = entry
     out["certified"] = list(certified)
+    out["screening"] = screening
+    return out
+
+
+def _certified_keywords(
+    run: Mapping[str, Any], kinds: Sequence[str], first: str, second: str
+) -> dict[str, Any]:
+    """The arguments of :func:`monte_carlo_certified` that redo ``run``'s trials."""
+    st = dict(run["settings"])
+    missing = [k for kind in kinds for k in (f"{first}_{kind}", f"{second}_{kind}") if k not in run]
+    if missing:
+        raise ValueError(f"results: expected keys {missing} in every run (its kinds and methods)")
+    return dict(
+        n_images=int(st["n_images"]),
+        trials=int(st["trials"]),
+        seed=int(run["seed"]),
+        experiment=st["experiment"],
+        scale_noise=st["scale_noise"],
+        noise_law=st["noise_law"],
+        normalize=st["normalize"],
+        kinds=kinds,
+        methods=(first, second),
+        first_trial=int(st.get("first_trial", 0)),
+        **{k: st[k] for k in _SIMULATE_MOTION if k in st},
+    )
+
+
+def _settled(enc: ConditionEnclosure) -> NDArray[np.bool_]:
+    """Intervals that no precision narrows: exactly ``[inf, inf]`` (or a point)."""
+    return np.asarray(enc.lower == enc.upper, dtype=bool)
+
+
+def _trials_to_certify(
+    screened: Sequence[Mapping[str, Any]], kinds: Sequence[str], first: str, second: str
+) -> list[NDArray[np.bool_]]:
+    """Per run, the trials whose screened intervals leave a comparison undecided: its own
+    ordering, or the mean or spread of its level (then every unsettled trial of the level)."""
+    levels, trials = len(screened), int(screened[0]["settings"]["trials"])
+    need = np.zeros((levels, trials), dtype=bool)
+    for kind in kinds:
+        ef = _stack_enclosures([c[f"{first}_{kind}"] for c in screened])
+        es = _stack_enclosures([c[f"{second}_{kind}"] for c in screened])
+        unsettled = ~(_settled(ef) & _settled(es))
+        need |= (certify_order(es, ef) == 0) & unsettled
+        if trials >= 2:
+            for statistic in ("mean", "std"):
+                summaries = [
+                    ConditionEnclosure(
+                        *summary_enclosure(e, statistic), np.zeros(levels, dtype=np.int64)
+                    )
+                    for e in (ef, es)
+                ]
+                open_level = certify_order(summaries[1], summaries[0]) == 0
+                need |= open_level[:, None] & unsettled
+    return list(need)
+
+
+def _merged(
+    screened: Mapping[str, Any], certified: Mapping[str, Any] | None, wanted: NDArray[np.bool_]
+) -> dict[str, Any]:
+    """The screened run with the trials ``wanted`` replaced by their arb intervals."""
+    if certified is None:
+        return dict(screened)
+    out = dict(screened)
+    for key, enc in screened.items():
+        if isinstance(enc, ConditionEnclosure):
+            arb = certified[key]
+            out[key] = ConditionEnclosure(
+                np.where(wanted, arb.lower, enc.lower),
+                np.where(wanted, arb.upper, enc.upper),
+                np.where(wanted, arb.prec, enc.prec),
+            )
+    out["settings"] = {**screened["settings"], "sent_to_arb": int(wanted.sum())}
     return out
