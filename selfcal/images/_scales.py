@@ -178,6 +178,20 @@ def block_scales(v: NDArray[np.float64], L: NDArray[np.float64], R: NDArray[np.f
     return np.einsum("...ki,...ki->...k", a, b) / np.einsum("...ki,...ki->...k", b, b)
 
 
+def _unit_sides(
+    v: NDArray[np.float64], L: NDArray[np.float64], R: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], ...]:
+    """The unit sides ``a_k / |a_k|``, ``b_k / |b_k|``, their norms, cosines and the
+    residuals ``r_k`` (see :func:`scale_free_residuals`)."""
+    a, b = _sides(v, L, R)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        na = np.linalg.norm(a, axis=-1, keepdims=True)
+        nb = np.linalg.norm(b, axis=-1, keepdims=True)
+        ah, bh = a / na, b / nb
+    cos = np.sum(ah * bh, axis=-1, keepdims=True)
+    return ah, bh, na, nb, cos, ah - cos * bh
+
+
 def scale_free_residuals(
     v: NDArray[np.float64], L: NDArray[np.float64], R: NDArray[np.float64]
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -196,13 +210,7 @@ def scale_free_residuals(
     J : ndarray (..., m, 6, c)
         ``d r / d v``.
     """
-    a, b = _sides(v, L, R)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        na = np.linalg.norm(a, axis=-1, keepdims=True)
-        nb = np.linalg.norm(b, axis=-1, keepdims=True)
-        ah, bh = a / na, b / nb
-    cos = np.sum(ah * bh, axis=-1, keepdims=True)
-    r = ah - cos * bh
+    ah, bh, na, nb, cos, r = _unit_sides(v, L, R)
     WL = L * ISO[:, None]
     WR = R * ISO[:, None]
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -250,13 +258,14 @@ def _flat(r: NDArray[np.float64], J: NDArray[np.float64]) -> tuple[NDArray[np.fl
 def _trial(
     v: NDArray[np.float64], B: NDArray[np.float64], scaled: NDArray[np.float64],
     D: NDArray[np.float64], L: NDArray[np.float64], R: NDArray[np.float64],
-) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-    """The point after a step (column-scaled variables) and its residuals, Jacobian and cost."""
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """The point after a step (column-scaled variables), its residuals and cost (the Jacobian
+    is computed only where the step is kept)."""
     scaled = np.where(np.isfinite(scaled), scaled, 0.0)
     v_new = _normalised(v + np.einsum("pab,pb->pa", B, scaled / D))
-    r_new, J_new = _flat(*scale_free_residuals(v_new, L, R))
+    r_new = _unit_sides(v_new, L, R)[-1].reshape(v_new.shape[0], -1)
     cost_new = np.sum(r_new * r_new, axis=-1)
-    return v_new, r_new, J_new, np.where(np.isfinite(cost_new), cost_new, np.inf)
+    return v_new, r_new, np.where(np.isfinite(cost_new), cost_new, np.inf)
 
 
 def _levenberg_marquardt(
@@ -304,8 +313,8 @@ def _levenberg_marquardt(
         gn = _trial(v[idx], B, gauss_newton, D, L[idx], R[idx])
         dm = _trial(v[idx], B, damped, D, L[idx], R[idx])
         rounding = COST_ROUNDING_FACTOR * EPS * (np.sqrt(cost[idx]) + EPS)
-        take_gn = last | (gn[3] <= dm[3])
-        v_new, r_new, J_new, cost_new = (
+        take_gn = last | (gn[2] <= dm[2])
+        v_new, r_new, cost_new = (
             np.where(take_gn[(slice(None),) + (None,) * (a.ndim - 1)], a, b) for a, b in zip(gn, dm, strict=True)
         )
         accept = cost_new <= cost[idx] + rounding
@@ -313,14 +322,16 @@ def _levenberg_marquardt(
         moved = S * np.einsum("pij,pj->pi", Vt, np.where(np.isfinite(damped), damped, 0.0))
         predicted = -(2 * np.sum(Ur * moved, axis=-1) + np.sum(moved**2, axis=-1))
         with np.errstate(divide="ignore", invalid="ignore"):
-            gain = (cost[idx] - dm[3]) / predicted
-        good = (dm[3] <= cost[idx] + rounding) & (predicted > 0) & (gain > 0)
+            gain = (cost[idx] - dm[2]) / predicted
+        good = (dm[2] <= cost[idx] + rounding) & (predicted > 0) & (gain > 0)
         factor = np.maximum(1 / 3, 1 - (2 * np.where(good, gain, 0.0) - 1) ** 3)
         mu_idx = np.where(accept & take_gn, mu[idx] / 3, np.where(good, mu[idx] * factor, mu[idx] * nu[idx]))
         nu[idx] = np.where(accept, 2.0, nu[idx] * 2)
         mu[idx] = mu_idx
         keep = idx[accept]
-        v[keep], r[keep], J[keep], cost[keep] = v_new[accept], r_new[accept], J_new[accept], cost_new[accept]
+        v[keep], r[keep], cost[keep] = v_new[accept], r_new[accept], cost_new[accept]
+        if keep.size:
+            J[keep] = _flat(*scale_free_residuals(v[keep], L[keep], R[keep]))[1]
         converged[idx[last]] = True
         stopped[idx[~last & ~accept & (mu_idx > DAMPING_MAX)]] = True
     return v, cost, converged, iterations
