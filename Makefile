@@ -5,6 +5,8 @@ PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.selfcal-installed
+# pytest-xdist workers of `make test`: one per core by default
+TEST_WORKERS ?= auto
 
 .PHONY: test audit bench codegen check-codegen lint docs clean
 
@@ -18,7 +20,7 @@ test: $(STAMP)
 	$(PY) -m symbolic.codegen --check
 	$(PY) -m ruff check selfcal symbolic tests bench
 	$(PY) -m mypy
-	$(PY) -m pytest
+	$(PY) -m pytest -n $(TEST_WORKERS) --dist loadgroup
 
 audit: $(STAMP)
 	$(PY) -m selfcal audit --out audit_reports

@@ -29,6 +29,7 @@ from selfcal._calibrate import (
     null_space_dimension,
     rank3_candidates,
 )
+from selfcal._diagnosis_thresholds import CAMERA_FILE_PRECISION, NEAR_CRITICAL_GAP
 from selfcal._linalg import condition_number
 from selfcal._motions import nearest_motion
 from selfcal._simulate import image_pairs, simulation_from_motion
@@ -46,17 +47,6 @@ __all__ = [
 
 #: The methods diagnosed, with their unknown counts.
 DIAGNOSED_METHODS = ("kruppa", "kruppa_scale_free", "quadric", "quadric_rank3")
-
-#: A method is near-critical when the singular value that separates its solution from the rest
-#: of the null space is below this fraction of the largest (row-equilibrated matrix): image
-#: noise of 0.5 px in a 1000 px image perturbs the equations by ~5e-4 relative, so a gap below
-#: 1e-3 (a factor 2 of margin) can be closed by the noise of an ordinary capture.
-NEAR_CRITICAL_GAP = 1e-3
-
-#: Relative spread of the K factors of metric cameras below which they are one K: seven digits,
-#: the precision of a camera file written with %.7g (the factors of exact cameras agree to
-#: ~1e-14).
-SAME_K_TOL = 1e-6
 
 _LABEL = {
     "kruppa": "Kruppa (known scales)",
@@ -144,7 +134,7 @@ def cameras_from_file(path: str | Path) -> dict[str, Any]:
         factors = [_factor_camera(p) for p in P]
         K = factors[0][0]
         spread = max(float(np.max(np.abs(f[0] - K))) for f in factors) / float(np.abs(K).max())
-        if spread > SAME_K_TOL:  # no one K: a projective frame
+        if spread > CAMERA_FILE_PRECISION:  # no one K: a projective frame
             return {"kind": "projective", "P": P, "image_size": _size(data, "projective cameras P")}
         R1, t1 = factors[0][1], factors[0][2]
         R = np.stack([f[1] @ R1.T for f in factors[1:]])

@@ -23,6 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from selfcal._calibrate import intrinsics_from_conic
+from selfcal._diagnosis_thresholds import CAMERA_FILE_PRECISION, NEAR_CRITICAL_GAP
 from selfcal._motions import nearest_motion
 from selfcal._simulate import image_pairs
 from selfcal._vech import unvech
@@ -37,17 +38,7 @@ from selfcal.images._reconstruct import (
 from selfcal.images._route import nearest_family, tracks_route
 from selfcal.images._tracks import inlier_threshold, pair_geometry, track_reconstruction
 
-__all__ = ["CAMERA_PRECISION", "PROJECTIVE_NEAR_CRITICAL_GAP", "projective_diagnosis"]
-
-#: The relative precision of cameras read from a file, the inconsistency their equations are
-#: judged against: seven digits, as :data:`selfcal._diagnose.SAME_K_TOL` (a camera file written
-#: with %.7g; exact cameras fit to ~1e-14).
-CAMERA_PRECISION = 1e-6
-
-#: A route is near-critical when the gap of its scale-free equations is below this (the
-#: threshold of the metric diagnosis, :data:`selfcal._diagnose.NEAR_CRITICAL_GAP`: noise of 0.5 px
-#: in a 1000 px image perturbs the equations by ~5e-4 relative).
-PROJECTIVE_NEAR_CRITICAL_GAP = 1e-3
+__all__ = ["projective_diagnosis"]
 
 _LABEL = {
     "kruppa": "Kruppa (unknown scales)",
@@ -63,7 +54,7 @@ def _normalised_cameras(P: NDArray[np.float64], K_N: NDArray[np.float64]) -> NDA
 
 def _linear_of_cameras(P_N: NDArray[np.float64], method: str) -> LinearResult:
     n = P_N.shape[0]
-    noise = np.array([CAMERA_PRECISION])
+    noise = np.array([CAMERA_FILE_PRECISION])
     if method == "kruppa":
         pairs = image_pairs(n, "all")
         i = [p[0] - 1 for p in pairs]
@@ -114,7 +105,7 @@ def _verdict(lin: LinearResult) -> str:
     status = str(lin.status[0])
     if status == "critical":
         return "critical"
-    if status == "near-critical" or float(lin.gap[0]) < PROJECTIVE_NEAR_CRITICAL_GAP:
+    if status == "near-critical" or float(lin.gap[0]) < NEAR_CRITICAL_GAP:
         return "near-critical"
     return "ok"
 

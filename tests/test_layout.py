@@ -49,6 +49,7 @@ FLOORS: tuple[tuple[str, tuple[str, ...]], ...] = (
             "selfcal._calibrate",
             "selfcal._montecarlo",
             "selfcal._executor",
+            "selfcal._diagnosis_thresholds",
             "selfcal._diagnose",
             "selfcal._diagnose_projective",
             "selfcal._tracks_file",
