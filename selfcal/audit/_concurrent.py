@@ -12,7 +12,7 @@ from __future__ import annotations
 import multiprocessing
 import shutil
 import tempfile
-from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -20,6 +20,7 @@ from typing import Any
 from selfcal.audit._config import AuditConfig
 from selfcal.audit._finding import Finding
 from selfcal.audit._precision import apply_confirmation, confirmation_tasks
+from selfcal.audit._priority import PriorityPool
 from selfcal.audit._render import plot_finding
 from selfcal.audit._stages import (
     STAGE_NAMES,
@@ -78,7 +79,7 @@ class PoolConfirmation:
     """Certified recomputations submitted as soon as their claim is measured, folded in at the
     end in the order :func:`~selfcal.audit._precision.confirmation_tasks` gives."""
 
-    def __init__(self, pool: ProcessPoolExecutor) -> None:
+    def __init__(self, pool: Executor) -> None:
         self._pool = pool
         self._pending: list[tuple[tuple[str, str], Future[Any]]] = []
 
@@ -109,7 +110,8 @@ class ConcurrentStages(Stages):
 
     Parameters
     ----------
-    pool : ProcessPoolExecutor
+    pool : PriorityPool
+        The stages go to its background queue; the figures ahead of them.
     cfg : AuditConfig
     scratch : Path
         A folder on the report's file system (files are moved, not copied).
@@ -118,7 +120,7 @@ class ConcurrentStages(Stages):
     """
 
     def __init__(
-        self, pool: ProcessPoolExecutor, cfg: AuditConfig, scratch: Path, wanted: set[str]
+        self, pool: PriorityPool, cfg: AuditConfig, scratch: Path, wanted: set[str]
     ) -> None:
         scratch.mkdir(parents=True, exist_ok=True)
         self._pool = pool
@@ -126,29 +128,29 @@ class ConcurrentStages(Stages):
         self._futures: dict[str, Future[Any]] = {}
         # longest first, so the pool's last task is a short one
         if "beyond" in wanted:
-            self._futures["beyond"] = pool.submit(
+            self._futures["beyond"] = pool.submit_background(
                 timed_call, beyond_stage, cfg, self._root / "beyond"
             )
         if "critical" in wanted:
-            self._futures["critical"] = pool.submit(
+            self._futures["critical"] = pool.submit_background(
                 timed_call, critical_stage, cfg, self._root / "critical"
             )
         if "real" in wanted:
-            self._futures["real"] = pool.submit(timed_call, real_stage, cfg, self._root / "real")
+            self._futures["real"] = pool.submit_background(timed_call, real_stage, cfg, self._root / "real")
         if "ladder" in wanted:
-            self._futures["ladder"] = pool.submit(timed_call, ladder_stage, cfg)
+            self._futures["ladder"] = pool.submit_background(timed_call, ladder_stage, cfg)
         self._covariance: list[Future[Any]] = []
         if "covariance" in wanted:
             from selfcal.audit._covariance import covariance_parts
 
             self._covariance = [
-                pool.submit(timed_call, covariance_part_stage, cfg, part)
+                pool.submit_background(timed_call, covariance_part_stage, cfg, part)
                 for part in covariance_parts(cfg.quick)
             ]
         if "conformance" in wanted:
-            self._futures["conformance"] = pool.submit(timed_call, conformance_stage, cfg)
+            self._futures["conformance"] = pool.submit_background(timed_call, conformance_stage, cfg)
         if "appendix" in wanted:
-            self._futures["appendix"] = pool.submit(
+            self._futures["appendix"] = pool.submit_background(
                 timed_call, appendix_stage, self._root / "appendix"
             )
 

@@ -10,7 +10,7 @@ import sys
 import tempfile
 import time
 from collections.abc import Callable, Iterator
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import Executor
 from pathlib import Path
 from typing import Any
 
@@ -36,6 +36,7 @@ from selfcal.audit._config import (
 )
 from selfcal.audit._finding import Finding
 from selfcal.audit._precision import confirm_findings, ladder_markdown
+from selfcal.audit._priority import PriorityPool
 from selfcal.audit._progress import AuditProgress
 from selfcal.audit._render import finding_markdown, intervals_markdown, write_raw
 from selfcal.audit._stability import (
@@ -104,7 +105,7 @@ def run_claims(
     log: Log = _quiet,
     *,
     workers: int | None = None,
-    pool: ProcessPoolExecutor | None = None,
+    pool: Executor | None = None,
 ) -> dict[str, Finding]:
     """Run the experiments of the selected claims (all by default); C14 reads the others.
 
@@ -567,8 +568,9 @@ def run_audit(args: Any) -> int:
         write_report(cfg, findings, out, log, stability=stability or None)
     else:
         scheduler = getattr(args, "scheduler", None)
-        with process_pool(workers) as pool:
-            # the longest stage first; the claims' sweep points queue behind it on the pool
+        with process_pool(workers) as processes, PriorityPool(processes, workers) as pool:
+            # the stages in the background, longest first; the claims' sweep points, their
+            # recomputations and the figures ahead of them
             stages = ConcurrentStages(pool, cfg, out, wanted_stages(cfg))
             try:
                 with _cluster(scheduler) if scheduler else execution(pool):
