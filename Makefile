@@ -20,7 +20,7 @@ test: $(STAMP)
 	$(PY) -m symbolic.codegen --check
 	$(PY) -m ruff check selfcal symbolic tests bench
 	$(PY) -m mypy
-	$(PY) -m pytest -n $(TEST_WORKERS) --dist loadgroup
+	$(PY) -m pytest -n $(TEST_WORKERS) --dist loadgroup --durations=25
 
 audit: $(STAMP)
 	$(PY) -m selfcal audit --out audit_reports
