@@ -17,7 +17,7 @@ from hypothesis import strategies as st
 import selfcal
 from selfcal._validation import EPS
 from selfcal.audit._covariance import RATIO_BAND
-from selfcal.audit._covariance_report import ratio_record
+from selfcal.audit._covariance_findings import ratio_record
 from selfcal.beyond._scene import (
     OTHER_RIG,
     PAPER_RIG,

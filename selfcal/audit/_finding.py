@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-__all__ = ["Finding", "fmt_g", "fmt_pct", "fmt_rate", "fmt_interval"]
+__all__ = ["Finding", "fmt_count", "fmt_g", "fmt_pct", "fmt_rate", "fmt_interval"]
 
 
 @dataclass
@@ -57,6 +57,11 @@ def fmt_rate(x: float) -> str:
     if x >= 0.01 or x == 0:
         return fmt_pct(x)
     return f"{100 * x:.2g} %"
+
+
+def fmt_count(n: int, one: str, many: str) -> str:
+    """``n`` with its noun: "1 geometry", "20 geometries"."""
+    return f"{n} {one if n == 1 else many}"
 
 
 def fmt_interval(interval: list[float] | tuple[float, float] | None, digits: int = 2) -> str:
