@@ -201,7 +201,7 @@ def _calibrate(args: Any) -> int:
 
     from selfcal._io import dumps_json
     from selfcal._tracks_file import calibration_report, summary_from_report, tracks_from_file
-    from selfcal.images._calibrate import IMAGE_METHODS
+    from selfcal.images._calibration import IMAGE_METHODS
     from selfcal.images._priors import priors_from_text
 
     if args.sigma is not None and not (math.isfinite(args.sigma) and args.sigma >= 0):

@@ -27,7 +27,7 @@ from selfcal._diagnosis_thresholds import CAMERA_FILE_PRECISION, NEAR_CRITICAL_G
 from selfcal._motions import nearest_motion
 from selfcal._simulate import image_pairs
 from selfcal._vech import unvech
-from selfcal.images._calibrate import IMAGE_METHODS
+from selfcal.images._calibration import IMAGE_METHODS
 from selfcal.images._linear import LinearResult, kruppa_linear
 from selfcal.images._quadric import dual_quadric_from_conic, plane_from_dual_quadric, quadric_linear
 from selfcal.images._reconstruct import (

@@ -23,7 +23,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from selfcal.images._calibrate import IMAGE_METHODS, calibrate_images
+from selfcal.images._calibrate import calibrate_images
+from selfcal.images._calibration import IMAGE_METHODS
 from selfcal.images._priors import Priors, checked_priors
 from selfcal.images._reconstruct import normalizing_intrinsics
 from selfcal.images._route import CalibrationRefused, nearest_family

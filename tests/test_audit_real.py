@@ -24,7 +24,7 @@ from selfcal.audit._real import (
     subsample,
 )
 from selfcal.audit._real_report import FIGURE, real_markdown, real_section
-from selfcal.images._calibrate import PRIORS_ALONE
+from selfcal.images._calibration import PRIORS_ALONE
 
 SEED = 20060104
 #: The quick run must stay a smoke test: well under the audit's budget for the section.

@@ -84,6 +84,8 @@ IMAGE_PIPELINE: tuple[str, ...] = (
     "selfcal.images._bundle_reference",
     "selfcal.images._tangents",
     "selfcal.images._covariance",
+    "selfcal.images._calibration",
+    "selfcal.images._calibrate_tracks",
     "selfcal.images._calibrate",
     "selfcal.images",
 )

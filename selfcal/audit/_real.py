@@ -34,7 +34,7 @@ from selfcal.audit._decisions import (
     tally,
     verdict_from_decisions,
 )
-from selfcal.images._calibrate import IMAGE_METHODS
+from selfcal.images._calibration import IMAGE_METHODS
 from selfcal.images._priors import Priors
 
 __all__ = [

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from selfcal._io import dumps_json, write_text_atomic
-from selfcal.images._calibrate import PRIORS_ALONE
+from selfcal.images._calibration import PRIORS_ALONE
 
 __all__ = ["FIGURE", "plot_real", "real_markdown", "real_section"]
 

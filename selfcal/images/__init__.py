@@ -22,7 +22,8 @@ The modules follow the data, each importing only the ones before it:
 from __future__ import annotations
 
 from selfcal.images._bundle import BundleAdjustment, bundle_adjust
-from selfcal.images._calibrate import IMAGE_METHODS, ImageCalibration, calibrate_images
+from selfcal.images._calibrate import calibrate_images
+from selfcal.images._calibration import IMAGE_METHODS, ImageCalibration
 from selfcal.images._linear import LinearResult, intrinsics_error, kruppa_linear
 from selfcal.images._quadric import quadric_linear
 from selfcal.images._reconstruct import normalizing_intrinsics, projective_reconstruction
