@@ -52,15 +52,11 @@ def quick_report(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return out
 
 
-#: The files whose tests read the quick audit report (:func:`quick_report`).
-QUICK_REPORT_FILES = frozenset({"test_audit.py", "test_audit_concurrent.py", "test_bench.py"})
-
-
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
     """Under pytest-xdist (``make test`` runs ``--dist loadgroup``) the tests of one file run on
-    one worker, so that a module's fixtures are computed once, and the files that read the
-    quick report share one, so that it is written once."""
+    one worker, so that a module's fixtures are computed once, and the tests that read the
+    quick report (:func:`quick_report`, directly or through another fixture) share one, so
+    that it is written once."""
     for item in items:
-        name = item.path.name
-        group = "quick_report" if name in QUICK_REPORT_FILES else name
-        item.add_marker(pytest.mark.xdist_group(group))
+        uses_report = "quick_report" in getattr(item, "fixturenames", ())
+        item.add_marker(pytest.mark.xdist_group("quick_report" if uses_report else item.path.name))
