@@ -2,12 +2,20 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import pytest
 
 from selfcal._cli import main
+from selfcal._io import dumps_json
 from tests.conftest import QUICK_REPORT_ARGS
+
+#: The findings the default run recomputes on one process: one claim with its certified
+#: recomputation and figures, and one finding of every stage the pool runs (the study beyond
+#: the paper, the critical motions, B7's parts, the real captures). The thorough run compares
+#: the whole report.
+ONE_OF_EACH_STAGE = "C1,B2,B6,B7,R1"
 
 
 def _files(folder: Path) -> dict[str, bytes]:
@@ -17,13 +25,36 @@ def _files(folder: Path) -> dict[str, bytes]:
 
 
 @pytest.fixture(scope="module")
+def one_of_each(tmp_path_factory: pytest.TempPathFactory, quick_report: Path) -> dict[int, Path]:
+    """The quick report on two processes (tests/conftest.py) and :data:`ONE_OF_EACH_STAGE` of
+    the same run on one."""
+    folder = tmp_path_factory.mktemp("workers1")
+    argv = [*QUICK_REPORT_ARGS, "--workers", "1", "--only", ONE_OF_EACH_STAGE, "--out", str(folder)]
+    assert main(argv) == 0
+    return {1: folder, 2: quick_report}
+
+
+def test_one_worker_writes_the_files_and_findings_of_two(one_of_each: dict[int, Path]) -> None:
+    one, two = _files(one_of_each[1]), _files(one_of_each[2])
+    written = sorted(set(one) - {"README.md", "claims.json"})
+    # every stage wrote its files: data, figures and the stages' folders
+    assert {name.split("/")[0] for name in written} >= {"beyond", "critical", "data", "figures", "real"}
+    assert [name for name in written if one.get(name) != two.get(name)] == []
+    fresh = json.loads(one["claims.json"])["claims"]
+    committed = {c["id"]: c for c in json.loads(two["claims.json"])["claims"]}
+    assert [c["id"] for c in fresh] == ONE_OF_EACH_STAGE.split(",")
+    assert [c["id"] for c in fresh if dumps_json(c) != dumps_json(committed[c["id"]])] == []
+
+
+@pytest.fixture(scope="module")
 def reports(tmp_path_factory: pytest.TempPathFactory, quick_report: Path) -> dict[int, Path]:
     """The quick report on two processes (tests/conftest.py) and the same run on one."""
-    folder = tmp_path_factory.mktemp("workers1")
+    folder = tmp_path_factory.mktemp("workers1-all")
     assert main([*QUICK_REPORT_ARGS, "--workers", "1", "--out", str(folder)]) == 0
     return {1: folder, 2: quick_report}
 
 
+@pytest.mark.thorough
 def test_two_workers_write_the_report_of_one(reports: dict[int, Path]) -> None:
     one, two = _files(reports[1]), _files(reports[2])
     assert "claims.json" in one and any(name.startswith("data/") for name in one)
@@ -32,8 +63,8 @@ def test_two_workers_write_the_report_of_one(reports: dict[int, Path]) -> None:
     assert differing == []
 
 
-def test_no_scratch_folder_is_left_behind(reports: dict[int, Path]) -> None:
-    for folder in reports.values():
+def test_no_scratch_folder_is_left_behind(one_of_each: dict[int, Path]) -> None:
+    for folder in one_of_each.values():
         assert [p.name for p in folder.iterdir() if p.name.startswith(".")] == []
 
 
