@@ -33,6 +33,7 @@ bench: $(STAMP)
 	$(PY) bench/covariance.py
 	$(PY) bench/bundle.py
 	$(PY) bench/resampling.py
+	$(PY) bench/certified.py
 	$(PY) bench/audit.py
 
 codegen: $(STAMP)

@@ -132,3 +132,19 @@ def test_quick_resampling_bench_prints_every_ratio_and_the_counts_agree_with_gat
         assert cell["medians_identical"] is True
     # the one assertion on numbers, not time: the statistics are the gathered ones
     assert report["agree"] is True
+
+
+CERTIFIED_BENCH = BENCH_FOLDER / "certified.py"
+
+
+def test_quick_certified_bench_prints_every_ratio_and_the_screen_gives_arbs_counts() -> None:
+    report = _quick_report(CERTIFIED_BENCH)
+    assert report["quick"] is True and report["trials"] > 0
+    for name in ("fig1", "fig2"):
+        row = report[name]
+        assert row["screened_s"] > 0 and row["arb_s"] > 0
+        assert row["arb_over_screened"] == pytest.approx(row["arb_s"] / row["screened_s"], rel=RATIO_TOL)
+        assert 0 <= row["sent_to_arb"] <= row["trials"] == row["runs"] * report["trials"]
+        # the one assertion on numbers, not time: the screen gives arb's counts
+        assert row["same_counts"] is True
+    assert report["agree"] is True
