@@ -58,9 +58,8 @@ from selfcal.images._bundle import (  # noqa: E402
     BundleAdjustment,
     bundle_adjust,
     bundle_adjust_batch,
-    ml_covariance,
-    ml_jacobian,
 )
+from selfcal.images._bundle_covariance import ml_covariance, ml_jacobian  # noqa: E402
 from selfcal.images._bundle_reference import dense_bundle_adjust  # noqa: E402
 from selfcal.images._metric import metric_reconstruction  # noqa: E402
 from selfcal.testing._arc import arc_capture  # noqa: E402

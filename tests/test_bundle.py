@@ -26,6 +26,7 @@ from selfcal.beyond._scene import (
     scene_from_config,
 )
 from selfcal.images import _bundle as ba
+from selfcal.images import _bundle_covariance as bc
 from selfcal.images import _bundle_reference as ref
 from selfcal.images import _levenberg as lev
 from selfcal.images import _schur as sc
@@ -231,7 +232,7 @@ def test_the_ml_covariance_is_gauge_invariant_and_the_linear_one_is_not(
     K0 = np.asarray(rig.K) @ np.array([[0.96, -0.01, 0.02], [0, 1.05, -0.03], [0, 0, 1]])
     perturbed = ba.bundle_adjust(x, K0)
     assert perturbed.valid, perturbed.reason
-    variants["perturbed start"] = ba.ml_covariance(perturbed, SIGMA)
+    variants["perturbed start"] = bc.ml_covariance(perturbed, SIGMA)
     changes = {name: _rel(cov, base) for name, cov in variants.items()}
     assert max(changes.values()) < INVARIANCE_REL_TOL, changes
     # control: the linear steps on the same images
@@ -248,10 +249,10 @@ def test_the_ml_covariance_is_the_same_in_every_gauge(rig: RigConfig) -> None:
     """K is estimable: the K-block of the fixed gauge's inverse normal matrix equals that of the
     pseudo-inverse of the full J^T J; and sigma^2 jac jac^T (calibrate_images) is that block."""
     fit = _fit(rig, SIGMA, 0)
-    fixed = ba.ml_covariance(fit, SIGMA)
-    pinv = ba.ml_covariance(fit, SIGMA, gauge="pseudo-inverse")
+    fixed = bc.ml_covariance(fit, SIGMA)
+    pinv = bc.ml_covariance(fit, SIGMA, gauge="pseudo-inverse")
     assert _rel(pinv, fixed) < GAUGE_REL_TOL
-    jac = ba.ml_jacobian(fit)
+    jac = bc.ml_jacobian(fit)
     assert _rel(SIGMA**2 * jac @ jac.T, fixed) < PRODUCT_FACTOR * EPS * fit.kappa
     res = selfcal.calibrate_images(_images(rig, SIGMA)[0], "kruppa", sigma=SIGMA,
                                    image_size=_size(rig), bundle=True)
@@ -274,7 +275,7 @@ def test_ml_jacobian_is_the_derivative_of_the_estimate() -> None:
         return out.params
 
     fd = (params(x + ESTIMATE_H * direction) - params(x - ESTIMATE_H * direction)) / (2 * ESTIMATE_H)
-    assert _rel(ba.ml_jacobian(fit) @ direction.reshape(-1), fd) < ESTIMATE_FD_REL_TOL
+    assert _rel(bc.ml_jacobian(fit) @ direction.reshape(-1), fd) < ESTIMATE_FD_REL_TOL
 
 
 def _monte_carlo_ratio(draws: int) -> tuple[float, float, float, int]:
@@ -284,7 +285,7 @@ def _monte_carlo_ratio(draws: int) -> tuple[float, float, float, int]:
     miss its basin."""
     scene = scene_from_config(OTHER_RIG, 1, SEED)
     K = np.asarray(OTHER_RIG.K)
-    predicted = ba.ml_covariance(ba.bundle_adjust(scene.x[0], K), SIGMA)
+    predicted = bc.ml_covariance(ba.bundle_adjust(scene.x[0], K), SIGMA)
     x = np.stack([pixels_with_noise(scene, SIGMA, SEED, experiment=f"bundle/{r}")[0] for r in range(draws)])
     errors = [fit.params[0] - K[0, 0] for fit in ba.bundle_adjust_batch(x, K) if fit.valid]
     # the ratio's percentile bootstrap interval over the draws (no Gaussian assumption)
@@ -314,7 +315,7 @@ def test_non_convergence_and_degenerate_input_are_reported() -> None:
     assert not capped.valid and "did not converge" in capped.reason
     assert np.all(np.isnan(capped.params))
     with pytest.raises(ValueError, match="valid bundle adjustment"):
-        ba.ml_covariance(capped)
+        bc.ml_covariance(capped)
     # two images do not determine K: three directions of K leave the cost unchanged
     two = ba.bundle_adjust(x[:2], np.asarray(OTHER_RIG.K))
     assert not two.valid and ("singular" in two.reason or "did not converge" in two.reason)
@@ -405,10 +406,10 @@ def test_the_schur_route_reaches_the_minimum_of_the_dense_reference(rig: RigConf
     assert np.all(np.abs(new.params - old.params) <= bound), (new.params - old.params, bound)
     assert abs(new.kappa - old.kappa) <= AGREE_KAPPA_FACTOR * EPS * old.kappa**2
     tol = AGREE_INVERSE_FACTOR * EPS * old.kappa
-    assert _rel(ba.ml_covariance(old, SIGMA), ref.dense_ml_covariance(old, SIGMA)) < tol
-    assert _rel(ba.ml_jacobian(old), ref.dense_ml_jacobian(old)) < tol
+    assert _rel(bc.ml_covariance(old, SIGMA), ref.dense_ml_covariance(old, SIGMA)) < tol
+    assert _rel(bc.ml_jacobian(old), ref.dense_ml_jacobian(old)) < tol
     pinv = ref.dense_ml_covariance(old, SIGMA, gauge="pseudo-inverse")
-    assert _rel(ba.ml_covariance(old, SIGMA, gauge="pseudo-inverse"), pinv) < GAUGE_REL_TOL
+    assert _rel(bc.ml_covariance(old, SIGMA, gauge="pseudo-inverse"), pinv) < GAUGE_REL_TOL
 
 
 def _partial_capture(seed: int, sigma: float, n_views: int = 6, n_points: int = 60,
@@ -431,7 +432,7 @@ def test_noise_free_partial_tracks_give_the_true_intrinsics(seed: int) -> None:
     seen_count = (~np.isnan(x[..., 0])).sum(axis=0)
     assert fit.dropped == int(np.sum(seen_count < ba.MIN_VIEWS))
     assert np.all(np.isnan(fit.reconstruction.X[seen_count < ba.MIN_VIEWS]))
-    jac = ba.ml_jacobian(fit).reshape(5, *x.shape)
+    jac = bc.ml_jacobian(fit).reshape(5, *x.shape)
     assert np.all(jac[:, np.isnan(x)] == 0)
 
 
@@ -485,7 +486,7 @@ def test_points_seen_in_fewer_than_two_images_are_dropped() -> None:
     bound = _floor_bound(fit, x) + _floor_bound(without, x[:, 4:])
     assert np.all(np.abs(fit.params - without.params) <= bound)
     assert without.dropped == 0 and without.seen is None
-    assert _rel(ba.ml_covariance(fit), ba.ml_covariance(without)) < AGREE_INVERSE_FACTOR * EPS * fit.kappa
+    assert _rel(bc.ml_covariance(fit), bc.ml_covariance(without)) < AGREE_INVERSE_FACTOR * EPS * fit.kappa
     # a start need not have points where they are dropped
     nan_start = MetricReconstruction(R=start.R, t=start.t, X=np.where(np.arange(40)[:, None] < 4, np.nan, start.X))
     assert ba.bundle_adjust(x, K0, start=nan_start).valid
@@ -561,8 +562,8 @@ def test_a_real_sized_capture_adjusts_to_within_its_covariance() -> None:
     assert fit.valid and fit.converged, fit.reason
     seen_count = (~np.isnan(capture.x[..., 0])).sum(axis=0)
     assert fit.dropped == int(np.sum(seen_count < ba.MIN_VIEWS))
-    cov = ba.ml_covariance(fit, SIGMA)
+    cov = bc.ml_covariance(fit, SIGMA)
     z = (fit.params - ba._params(capture.K)) / np.sqrt(np.diag(cov))
     assert np.all(np.abs(z) < 5), z
-    jac = ba.ml_jacobian(fit)
+    jac = bc.ml_jacobian(fit)
     assert _rel(SIGMA**2 * jac @ jac.T, cov) < PRODUCT_FACTOR * EPS * fit.kappa

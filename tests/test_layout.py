@@ -81,6 +81,7 @@ IMAGE_PIPELINE: tuple[str, ...] = (
     "selfcal.images._schur",
     "selfcal.images._levenberg",
     "selfcal.images._bundle",
+    "selfcal.images._bundle_covariance",
     "selfcal.images._bundle_reference",
     "selfcal.images._tangents",
     "selfcal.images._covariance",

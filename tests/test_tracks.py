@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 import selfcal
@@ -81,7 +81,10 @@ def test_outliers_are_counted_and_never_used(capture: strategies.ImageCapture, d
     for j in range(n):  # the construction's premise: far from every epipolar line
         if j != view:
             F = selfcal.images.fundamental_from_points(capture.x[j, :20], capture.x[view, :20])
-            assert np.all(sampson_distance(F, capture.x[j, wrong], x[view, wrong]) > DETECTABLE_MARGIN * threshold)
+            # where the epipolar lines of the other views cross at a point at wide angles, no
+            # displacement of that length leaves it far from all of them: such a draw carries no
+            # detectable wrong match and says nothing of the routes (excluded, not failed)
+            assume(np.all(sampson_distance(F, capture.x[j, wrong], x[view, wrong]) > DETECTABLE_MARGIN * threshold))
     for method in ("kruppa", "quadric"):
         res = selfcal.calibrate_images(x, method, image_size=size, robust=True)
         assert res.tracks is not None

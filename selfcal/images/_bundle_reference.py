@@ -24,7 +24,6 @@ from selfcal._geometry import cross_matrix
 from selfcal._validation import EPS, as_array, positive_int
 from selfcal.images._bundle import (
     GAUGE_DIMENSION,
-    NULL_RTOL,
     PARAMS,
     SINGULAR_RTOL,
     BundleAdjustment,
@@ -35,6 +34,7 @@ from selfcal.images._bundle import (
     _tangent_basis,
     _validated_start,
 )
+from selfcal.images._bundle_covariance import NULL_RTOL
 from selfcal.images._levenberg import (
     COST_ROUNDING_FACTOR,
     DAMPING_MAX,

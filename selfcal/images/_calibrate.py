@@ -24,8 +24,8 @@ from selfcal._simulate import image_pairs
 from selfcal.images._bundle import (
     BundleAdjustment,
     bundle_adjust_batch,
-    ml_jacobian,
 )
+from selfcal.images._bundle_covariance import ml_jacobian
 from selfcal.images._calibrate_tracks import calibrated_tracks
 from selfcal.images._calibration import (
     IMAGE_METHODS,

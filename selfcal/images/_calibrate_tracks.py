@@ -19,9 +19,9 @@ from selfcal._vech import unvech
 from selfcal.images._bundle import (
     BundleAdjustment,
     bundle_adjust,
-    ml_jacobian,
     reconstruction_in_gauge,
 )
+from selfcal.images._bundle_covariance import ml_jacobian
 from selfcal.images._calibration import (
     PRIORS_ALONE,
     ImageCalibration,
