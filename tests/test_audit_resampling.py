@@ -154,7 +154,21 @@ def test_a_sample_with_non_finite_or_huge_values_is_gathered(value: float) -> No
     assert np.array_equal(std[:, 1], want_std, equal_nan=True)
 
 
-def test_a_median_outside_the_window_is_gathered(monkeypatch: pytest.MonkeyPatch) -> None:
+@pytest.fixture
+def gathered_calls(monkeypatch: pytest.MonkeyPatch) -> list[int]:
+    """The resamples of every call to the gathered median (a spy on the fallback)."""
+    calls: list[int] = []
+    original = resampling._median_of_gathered
+
+    def spy(col: np.ndarray, rows_idx: np.ndarray) -> np.ndarray:
+        calls.append(rows_idx.shape[0])
+        return original(col, rows_idx)
+
+    monkeypatch.setattr(resampling, "_median_of_gathered", spy)
+    return calls
+
+
+def test_a_median_outside_the_window_is_gathered(gathered_calls: list[int]) -> None:
     """The window of ranks serves nearly every resample; one drawn from the smallest trials
     only has its median far below it and is recomputed, with np.median's bits either way."""
     n = 2000
@@ -162,32 +176,16 @@ def test_a_median_outside_the_window_is_gathered(monkeypatch: pytest.MonkeyPatch
     x = rng.lognormal(size=(n, 2))
     idx = rng.integers(0, n, size=(ROWS, n))
     idx[5] = np.argsort(x[:, 0])[rng.integers(0, 10, size=n)]
-    calls: list[int] = []
-    original = resampling._median_of_gathered
-
-    def spy(col: np.ndarray, rows_idx: np.ndarray) -> np.ndarray:
-        calls.append(rows_idx.shape[0])
-        return original(col, rows_idx)
-
-    monkeypatch.setattr(resampling, "_median_of_gathered", spy)
     got = resampled_medians(x, idx)
-    assert calls and sum(calls) < ROWS  # the other resamples came from the window
+    assert gathered_calls and sum(gathered_calls) < ROWS  # the other resamples came from the window
     assert np.array_equal(got, _gathered_medians(x, idx))
 
 
-def test_a_small_sample_is_gathered_whole(monkeypatch: pytest.MonkeyPatch) -> None:
-    calls: list[int] = []
-    original = resampling._median_of_gathered
-
-    def spy(col: np.ndarray, rows_idx: np.ndarray) -> np.ndarray:
-        calls.append(rows_idx.shape[0])
-        return original(col, rows_idx)
-
-    monkeypatch.setattr(resampling, "_median_of_gathered", spy)
+def test_a_small_sample_is_gathered_whole(gathered_calls: list[int]) -> None:
     x = np.arange(20.0)[:, None]
     idx = np.random.default_rng(0).integers(0, 20, size=(ROWS, 20))
     assert np.array_equal(resampled_medians(x, idx), _gathered_medians(x, idx))
-    assert calls == [ROWS]
+    assert gathered_calls == [ROWS]
 
 
 def test_resample_counts_count_every_draw() -> None:

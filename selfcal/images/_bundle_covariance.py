@@ -23,7 +23,7 @@ from selfcal.images._schur import (
     square_root,
 )
 
-__all__ = ["NULL_RTOL", "ml_covariance", "ml_jacobian"]
+__all__ = ["NULL_RTOL", "check_gauge_null_space", "ml_covariance", "ml_jacobian"]
 
 #: The full (gauge-free) Jacobian has exactly 7 singular values at the rounding floor (the
 #: similarity), and so has the square-root factor of its reduced camera system (the points
@@ -35,6 +35,19 @@ __all__ = ["NULL_RTOL", "ml_covariance", "ml_jacobian"]
 #: 8th 5.4e-7 .. 5.3e-6 of the largest for the unscaled reduced factor, 5.3e-7 .. 5.1e-6 for
 #: the unscaled J, four noisy draws of each rig).
 NULL_RTOL = float(np.sqrt(EPS))
+
+
+def check_gauge_null_space(S: NDArray[np.float64], of: str = "") -> int:
+    """The number of singular values (descending ``S``) outside the gauge's null space, or a
+    ValueError when exactly :data:`GAUGE_DIMENSION` are not at the rounding level
+    (:data:`NULL_RTOL` of the largest) with the others above it. ``of`` names the matrix."""
+    kept = S.size - GAUGE_DIMENSION
+    if not (S[kept - 1] > NULL_RTOL * S[0] and S[kept] <= NULL_RTOL * S[0]):
+        raise ValueError(
+            f"J: expected a {GAUGE_DIMENSION}-dimensional null space (the similarity) but the"
+            f" singular values{of} around it are {S[kept - 1]:.3g}, {S[kept]:.3g} of {S[0]:.3g}"
+        )
+    return kept
 
 
 def _estimate_blocks(
@@ -110,12 +123,5 @@ def ml_covariance(result: BundleAdjustment, sigma: float = 1.0, *, gauge: str = 
     N = seen.shape[1]
     root = square_root(blocks, free, np.ones((1, free.size)), np.ones((1, N, 3)), seen[None])
     cov, S = covariance_from_square_root(root.Rc, np.ones((1, PARAMS)), null=GAUGE_DIMENSION)
-    S = S[0]
-    kept_values = S.size - GAUGE_DIMENSION
-    if not (S[kept_values - 1] > NULL_RTOL * S[0] and S[kept_values] <= NULL_RTOL * S[0]):
-        raise ValueError(
-            f"J: expected a {GAUGE_DIMENSION}-dimensional null space (the similarity) but the"
-            f" singular values of the reduced camera system's factor around it are"
-            f" {S[kept_values - 1]:.3g}, {S[kept_values]:.3g} of {S[0]:.3g}"
-        )
+    check_gauge_null_space(S[0], " of the reduced camera system's factor")
     return np.asarray(sigma**2 * cov[0], dtype=np.float64)

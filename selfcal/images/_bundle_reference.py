@@ -23,7 +23,6 @@ from numpy.typing import NDArray
 from selfcal._geometry import cross_matrix
 from selfcal._validation import EPS, as_array, positive_int
 from selfcal.images._bundle import (
-    GAUGE_DIMENSION,
     PARAMS,
     SINGULAR_RTOL,
     BundleAdjustment,
@@ -34,7 +33,7 @@ from selfcal.images._bundle import (
     _tangent_basis,
     _validated_start,
 )
-from selfcal.images._bundle_covariance import NULL_RTOL
+from selfcal.images._bundle_covariance import check_gauge_null_space
 from selfcal.images._levenberg import (
     COST_ROUNDING_FACTOR,
     DAMPING_MAX,
@@ -351,12 +350,7 @@ def dense_ml_covariance(result: BundleAdjustment, sigma: float = 1.0, *, gauge: 
     if gauge == "pseudo-inverse":
         J = dense_jacobian(theta, rec, gauge="free")
         _, S, Vt = np.linalg.svd(J, full_matrices=False)
-        kept = S.size - GAUGE_DIMENSION
-        if not (S[kept - 1] > NULL_RTOL * S[0] and S[kept] <= NULL_RTOL * S[0]):
-            raise ValueError(
-                f"J: expected a {GAUGE_DIMENSION}-dimensional null space (the similarity) but the"
-                f" singular values around it are {S[kept - 1]:.3g}, {S[kept]:.3g} of {S[0]:.3g}"
-            )
+        kept = check_gauge_null_space(S)
         V = Vt[:kept, :PARAMS].T
         return np.asarray(sigma**2 * (V / S[:kept] ** 2) @ V.T, dtype=np.float64)
     raise ValueError(f"gauge: expected 'fixed' or 'pseudo-inverse' but got {gauge!r}")

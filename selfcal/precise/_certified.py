@@ -34,7 +34,8 @@ from selfcal.precise._chain import (
     _bits,
     _inputs,
     _matrices,
-    _plan,
+    _Plan,
+    _planned_run,
     _precisions,
     _simulation,
 )
@@ -90,20 +91,10 @@ def monte_carlo_certified(
         ``"settings"`` (with ``"certified": True`` and the precision bounds).
     """
     prec, max_prec = _precisions(prec, max_prec)
-    plan = _plan(
-        n_images,
-        trials,
-        seed,
-        experiment,
-        first_trial,
-        scale_noise,
-        noise_law,
-        normalize,
-        kinds,
-        methods,
-        motion,
+    plan, inputs = _planned_run(
+        n_images, trials, seed, experiment, first_trial, scale_noise, noise_law, normalize,
+        kinds, methods, motion,
     )
-    inputs = _inputs(plan.n_images, plan.trials, plan.seed, experiment, plan.first_trial, motion)
     keys = [(m, k) for m in plan.methods for k in plan.kinds]
     out_lo = {key: np.full(plan.trials, np.nan) for key in keys}
     out_hi = {key: np.full(plan.trials, np.nan) for key in keys}
@@ -164,7 +155,7 @@ def monte_carlo_certified(
     return out
 
 
-def _check_null_vector(lower: float, method: str, plan: Any, trial: int) -> None:
+def _check_null_vector(lower: float, method: str, plan: _Plan, trial: int) -> None:
     """At exact scales M has an exact null vector: a certified lower bound of its smallest
     singular value (or eigenvalue of M^T M) above 0 means the chain is wrong."""
     if lower > 0:
@@ -202,20 +193,10 @@ def monte_carlo_screened(
     number is ``[inf, inf]`` after the same check of the null vector.
     """
     prec = _bits(prec)
-    plan = _plan(
-        n_images,
-        trials,
-        seed,
-        experiment,
-        first_trial,
-        scale_noise,
-        noise_law,
-        normalize,
-        kinds,
-        methods,
-        motion,
+    plan, inputs = _planned_run(
+        n_images, trials, seed, experiment, first_trial, scale_noise, noise_law, normalize,
+        kinds, methods, motion,
     )
-    inputs = _inputs(plan.n_images, plan.trials, plan.seed, experiment, plan.first_trial, motion)
     with _arb_precision(prec):
         mats = _matrices(plan, inputs, np.arange(plan.trials), "arb")
     out: dict[str, Any] = {}

@@ -268,6 +268,30 @@ def _plan(
     )
 
 
+def _planned_run(
+    n_images: int,
+    trials: int,
+    seed: int,
+    experiment: str,
+    first_trial: int,
+    scale_noise: Any,
+    noise_law: str,
+    normalize: bool,
+    kinds: Sequence[str],
+    methods: Sequence[str],
+    motion: Mapping[str, Any],
+) -> tuple[_Plan, _Inputs]:
+    """A monte_carlo run's validated settings and the float64 inputs of its trials, as the
+    high-precision and certified tiers redo them."""
+    plan = _plan(
+        n_images, trials, seed, experiment, first_trial, scale_noise, noise_law, normalize,
+        kinds, methods, motion,
+    )
+    return plan, _inputs(
+        plan.n_images, plan.trials, plan.seed, experiment, plan.first_trial, motion
+    )
+
+
 def _matrices(
     plan: _Plan, inputs: _Inputs, index: NDArray[np.intp], arithmetic: Arithmetic
 ) -> dict[str, NDArray[Any]]:

@@ -36,7 +36,7 @@ from selfcal.precise._chain import (
     _matrices,
     _names,
     _objects,
-    _plan,
+    _planned_run,
     _simulation,
 )
 
@@ -284,20 +284,10 @@ def monte_carlo_precise(
     digits = _digits(digits)
     if singular not in ("mpmath", "flint"):
         raise ValueError(f"singular: expected 'mpmath' or 'flint' but got {singular!r}")
-    plan = _plan(
-        n_images,
-        trials,
-        seed,
-        experiment,
-        first_trial,
-        scale_noise,
-        noise_law,
-        normalize,
-        kinds,
-        methods,
-        motion,
+    plan, inputs = _planned_run(
+        n_images, trials, seed, experiment, first_trial, scale_noise, noise_law, normalize,
+        kinds, methods, motion,
     )
-    inputs = _inputs(plan.n_images, plan.trials, plan.seed, experiment, plan.first_trial, motion)
     out: dict[str, Any] = {}
     with working_precision(digits):
         mats = _matrices(plan, inputs, np.arange(plan.trials), "mpmath")
