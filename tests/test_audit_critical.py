@@ -11,12 +11,8 @@ import numpy as np
 import pytest
 
 from selfcal._io import dumps_json
-from selfcal.audit._critical import (
-    _returned_markdown,
-    critical_data,
-    critical_finding,
-    critical_section,
-)
+from selfcal.audit._critical import critical_data, critical_finding
+from selfcal.audit._critical_report import _returned_markdown, critical_section
 
 TABLE_KEYS = {
     "motion",

@@ -72,7 +72,7 @@ def beyond_stage(cfg: AuditConfig, folder: Path) -> dict[str, Any]:
 
 def critical_stage(cfg: AuditConfig, folder: Path) -> dict[str, Any]:
     """The critical-motions section (finding B6), its files in ``folder``."""
-    from selfcal.audit._critical import critical_section
+    from selfcal.audit._critical_report import critical_section
 
     start = time.perf_counter()
     result = critical_section(folder, cfg.seed, cfg.quick)
