@@ -29,7 +29,7 @@ from selfcal.images import _bundle as ba
 from selfcal.images import _bundle_covariance as bc
 from selfcal.images import _bundle_reference as ref
 from selfcal.images import _levenberg as lev
-from selfcal.images import _schur as sc
+from selfcal.images import _schur_root as sr
 from selfcal.images._metric import MetricReconstruction
 from selfcal.testing._arc import ArcCapture, arc_capture
 
@@ -438,10 +438,10 @@ def test_noise_free_partial_tracks_give_the_true_intrinsics(seed: int) -> None:
 
 def test_a_capture_above_the_dense_condition_size_gives_the_true_intrinsics() -> None:
     """8 views, 250 points: the condition numbers by Lanczos (more than
-    :data:`selfcal.images._schur.DENSE_CONDITION_PARAMS` columns), the true K at zero noise."""
+    :data:`selfcal.images._schur_root.DENSE_CONDITION_PARAMS` columns), the true K at zero noise."""
     x, K0, start, capture = _partial_capture(4, 0.0, 8, 250)
     fit = ba.bundle_adjust(x, K0, start=start)
-    assert 3 * (250 - fit.dropped) + 5 + 5 + 6 * 6 > sc.DENSE_CONDITION_PARAMS
+    assert 3 * (250 - fit.dropped) + 5 + 5 + 6 * 6 > sr.DENSE_CONDITION_PARAMS
     assert fit.valid, fit.reason
     truth = ba._params(capture.K)
     assert np.all(np.abs(fit.params - truth) <= _floor_bound(fit, x))

@@ -79,6 +79,7 @@ IMAGE_PIPELINE: tuple[str, ...] = (
     "selfcal.images._priors",
     "selfcal.images._route",
     "selfcal.images._schur",
+    "selfcal.images._schur_root",
     "selfcal.images._levenberg",
     "selfcal.images._bundle",
     "selfcal.images._bundle_covariance",

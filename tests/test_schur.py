@@ -27,6 +27,7 @@ from selfcal.beyond._scene import (
 from selfcal.images import _bundle as ba
 from selfcal.images import _bundle_reference as ref
 from selfcal.images import _schur as sc
+from selfcal.images import _schur_root as sr
 from selfcal.testing._arc import arc_capture
 
 SEED = 5
@@ -165,11 +166,11 @@ def test_the_square_root_factor_is_that_of_the_jacobian(rig: RigConfig, trial: i
     n = seen.shape[0]
     free = sc.free_slots(n, "fixed")
     blocks = _blocks(fit, seen)
-    root = sc.square_root(blocks, free, system.dc, system.dp, seen[None])
+    root = sr.square_root(blocks, free, system.dc, system.dp, seen[None])
     S, _, _ = sc._reduced(system, np.zeros(1))
     assert _rel(np.swapaxes(root.Rc, -1, -2) @ root.Rc, S) < GRAM_REL_TOL
     S_dense = np.linalg.svd(Js, compute_uv=False)
-    largest, smallest = sc.singular_value_range(root, np.ones((1, seen.shape[1]), dtype=bool))
+    largest, smallest = sr.singular_value_range(root, np.ones((1, seen.shape[1]), dtype=bool))
     assert abs(largest[0] - S_dense[0]) < SINGULAR_REL_TOL * S_dense[0]
     assert abs(smallest[0] - S_dense[-1]) < SINGULAR_REL_TOL * S_dense[0]
     kappa = S_dense[0] / S_dense[-1]
@@ -177,8 +178,8 @@ def test_the_square_root_factor_is_that_of_the_jacobian(rig: RigConfig, trial: i
     VK = Vt.T[:5] / d[:5, None]
     cov_dense = (VK / Sv**2) @ VK.T
     jac_dense = VK @ (U / Sv).T
-    cov, _ = sc.covariance_from_square_root(root.Rc, system.dc[:, :5])
-    jac = sc.jacobian_from_square_root(blocks, free, root, seen[None])[0].reshape(5, -1)
+    cov, _ = sr.covariance_from_square_root(root.Rc, system.dc[:, :5])
+    jac = sr.jacobian_from_square_root(blocks, free, root, seen[None])[0].reshape(5, -1)
     tol = INVERSE_FACTOR * EPS * kappa
     assert _rel(cov[0], cov_dense) < tol
     assert _rel(jac, jac_dense) < tol
@@ -191,9 +192,9 @@ def test_the_chunks_do_not_change_the_factor(monkeypatch: pytest.MonkeyPatch) ->
     system = _system(fit, x, seen)
     free = sc.free_slots(seen.shape[0], "fixed")
     blocks = _blocks(fit, seen)
-    whole = sc.square_root(blocks, free, system.dc, system.dp, seen[None])
-    monkeypatch.setattr(sc, "CHUNK_ELEMENTS", 1)
-    chunked = sc.square_root(blocks, free, system.dc, system.dp, seen[None])
+    whole = sr.square_root(blocks, free, system.dc, system.dp, seen[None])
+    monkeypatch.setattr(sr, "CHUNK_ELEMENTS", 1)
+    chunked = sr.square_root(blocks, free, system.dc, system.dp, seen[None])
     gram = np.swapaxes(whole.Rc, -1, -2) @ whole.Rc
     assert _rel(np.swapaxes(chunked.Rc, -1, -2) @ chunked.Rc, gram) < GRAM_REL_TOL
     assert np.array_equal(chunked.Tp, whole.Tp)
@@ -211,13 +212,13 @@ def test_lanczos_gives_the_singular_values_of_the_dense_factor(monkeypatch: pyte
     x = np.nan_to_num(capture.x)
     system = _system(fit, x, seen)
     free = sc.free_slots(seen.shape[0], "fixed")
-    root = sc.square_root(_blocks(fit, seen), free, system.dc, system.dp, seen[None])
+    root = sr.square_root(_blocks(fit, seen), free, system.dc, system.dp, seen[None])
     kept = np.ones((1, N), dtype=bool)
-    (largest,), (smallest,) = sc.singular_value_range(root, kept)
-    monkeypatch.setattr(sc, "DENSE_CONDITION_PARAMS", 0)
-    (big,), (small,) = sc.singular_value_range(root, kept)
-    assert abs(big - largest) <= (sc.LANCZOS_RTOL + SINGULAR_REL_TOL) * largest
-    assert abs(small - smallest) <= sc.LANCZOS_RTOL * smallest + SINGULAR_REL_TOL * largest
+    (largest,), (smallest,) = sr.singular_value_range(root, kept)
+    monkeypatch.setattr(sr, "DENSE_CONDITION_PARAMS", 0)
+    (big,), (small,) = sr.singular_value_range(root, kept)
+    assert abs(big - largest) <= (sr.LANCZOS_RTOL + SINGULAR_REL_TOL) * largest
+    assert abs(small - smallest) <= sr.LANCZOS_RTOL * smallest + SINGULAR_REL_TOL * largest
 
 
 @settings(max_examples=20, deadline=None)

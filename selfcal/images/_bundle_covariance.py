@@ -15,11 +15,13 @@ from selfcal.images._bundle import GAUGE_DIMENSION, BundleAdjustment, _require_v
 from selfcal.images._schur import (
     PARAMS,
     JacobianBlocks,
-    covariance_from_square_root,
     free_slots,
     jacobian_blocks,
-    jacobian_from_square_root,
     normal_system,
+)
+from selfcal.images._schur_root import (
+    covariance_from_square_root,
+    jacobian_from_square_root,
     square_root,
 )
 
@@ -69,7 +71,7 @@ def ml_jacobian(result: BundleAdjustment) -> NDArray[np.float64]:
     At the minimum ``J^T r = 0`` with ``r = f(p) - x``; to first order (Gauss-Newton: the
     residuals' curvature neglected, exact at zero noise) ``dp = (J^T J)^-1 J^T dx`` in the
     fixed gauge; its K rows, from the reduced camera system in square-root form
-    (:func:`selfcal.images._schur.jacobian_from_square_root`; no matrix of the size of the
+    (:func:`selfcal.images._schur_root.jacobian_from_square_root`; no matrix of the size of the
     points). Columns in the order of ``x.reshape(-1)``; zero for an unseen or dropped point.
     """
     _require_valid(result)
@@ -88,7 +90,7 @@ def ml_covariance(result: BundleAdjustment, sigma: float = 1.0, *, gauge: str = 
     ``sigma`` (H&Z sec. 5.2), J the reprojection Jacobian at the estimate. With the points
     eliminated this is the K block of the inverse of the reduced camera system ``S``, taken
     from the SVD of its square-root factor ``R_c`` (``R_c^T R_c = S``,
-    :func:`selfcal.images._schur.square_root`). K is estimable (invariant under the similarity
+    :func:`selfcal.images._schur_root.square_root`). K is estimable (invariant under the similarity
     gauge), so this block is the same for every gauge fixing: ``gauge="fixed"`` inverts the
     reduced system of the fixed gauge (camera 1 = ``[I | 0]``, ``|t_2| = 1``, column-scaled);
     ``gauge="pseudo-inverse"`` takes the Moore-Penrose pseudo-inverse of the reduced system of

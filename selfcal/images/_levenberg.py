@@ -29,9 +29,11 @@ from selfcal.images._schur import (
     quadratic_form,
     rotations_from_vectors,
     schur_step,
+    tangent_bases,
+)
+from selfcal.images._schur_root import (
     singular_value_range,
     square_root,
-    tangent_bases,
 )
 
 __all__ = [
