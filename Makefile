@@ -34,6 +34,7 @@ bench: $(STAMP)
 	$(PY) bench/bundle.py
 	$(PY) bench/resampling.py
 	$(PY) bench/certified.py
+	$(PY) bench/svd.py
 	$(PY) bench/audit.py
 
 codegen: $(STAMP)

@@ -206,7 +206,7 @@ class FusedChain:
         self, M: Any
     ) -> tuple[NDArray[np.float64], NDArray[np.intc], NDArray[np.intc]]:
         """The chain's singular values of float64 matrices ``M`` (..., r, c), ``r >= c``,
-        ``2 <= c <= 10``, taken as they are (no normalisation): descending (..., c), the
+        ``2 <= c <= MAX_COLS``, taken as they are (no normalisation): descending (..., c), the
         status and the Jacobi sweeps of each matrix's group (..., ).
 
         Raises
@@ -233,6 +233,44 @@ class FusedChain:
                 self._buffer(sweeps),
             )
         return sv.reshape(*lead, cols), status.reshape(lead), sweeps.reshape(lead)
+
+    def svd(
+        self, M: Any, *, compute_u: bool = True
+    ) -> tuple[NDArray[np.float64] | None, NDArray[np.float64], NDArray[np.float64], NDArray[np.intc]]:
+        """The chain's thin SVD ``M = U diag(s) Vt`` of float64 matrices ``M`` (..., r, c),
+        ``r >= c``, ``2 <= c <= MAX_COLS``: U (..., r, c) (None unless ``compute_u``; a zero
+        column for a zero singular value), s (..., c) descending, Vt (..., c, c), and the
+        status of each matrix (0: computed; else ``STATUS`` of :mod:`selfcal._generated_chain`).
+        The singular values are those of :meth:`singular_values` bit for bit.
+
+        Raises
+        ------
+        ValueError
+            On a shape the chain does not take.
+        """
+        M = as_array(M, "M", (None, None), allow_object=False)
+        rows, cols = M.shape[-2:]
+        if not (2 <= cols <= chain.MAX_COLS and rows >= cols):
+            raise ValueError(
+                f"M: expected matrices (..., r, c) with r >= c and 2 <= c <= {chain.MAX_COLS}"
+                f" but got shape {M.shape}"
+            )
+        lead = M.shape[:-2]
+        n = int(np.prod(lead, dtype=int))
+        flat = np.ascontiguousarray(M.reshape(n, rows, cols), dtype=np.float64)
+        s = np.empty((n, cols))
+        Vt = np.empty((n, cols, cols))
+        U = np.empty((n, rows, cols)) if compute_u else None
+        status = np.zeros(n, dtype=np.intc)
+        if n:
+            self.lib.selfcal_chain_svd(
+                n, rows, cols, self._buffer(flat), self._buffer(s), self._buffer(Vt),
+                self._out(U), self._buffer(status), self.ffi.NULL,
+            )
+        return (
+            None if U is None else U.reshape(*lead, rows, cols),
+            s.reshape(*lead, cols), Vt.reshape(*lead, cols, cols), status.reshape(lead),
+        )
 
     @staticmethod
     def _outputs(

@@ -58,8 +58,9 @@ VECTOR = (("__AVX512F__", 8), ("__AVX__", 4), (None, 2))
 #: 2, 3 and 4 vectors a group, the whole chain of A(s) and B(s') 2.2, 1.9 and 2.0 us with 2,
 #: 3 and 4; one chain waits on the latency of its sums, roots and divisions).
 UNROLL = 3
-#: The widest matrix the chain takes: B(s')'s ten unknowns.
-MAX_COLS = 10
+#: The widest matrix the chain takes: the resection's twelve unknowns (its DLT system, whose
+#: thin SVD :func:`selfcal._svd.thin_svd` takes from the chain; B(s') has ten).
+MAX_COLS = 12
 #: Sweeps after which a group that still rotates is flagged (LAPACK's xGESVJ allows 30).
 MAX_SWEEPS = 30
 
@@ -88,6 +89,8 @@ void selfcal_chain_quadric(size_t n, size_t m, const double *P, const double *s,
                            int fixed, double *sv, double *sv_fixed, int *status);
 void selfcal_chain_singular_values(size_t n, size_t rows, int cols, const double *A,
                                    double *sv, int *status, int *sweeps);
+void selfcal_chain_svd(size_t n, size_t rows, int cols, const double *A, double *sv,
+                       double *Vt, double *Um, int *status, int *sweeps);
 """
 
 #: The families printed as lane kernels: (C function, family).

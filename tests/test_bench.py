@@ -148,3 +148,26 @@ def test_quick_certified_bench_prints_every_ratio_and_the_screen_gives_arbs_coun
         # the one assertion on numbers, not time: the screen gives arb's counts
         assert row["same_counts"] is True
     assert report["agree"] is True
+
+
+SVD_BENCH = BENCH_FOLDER / "svd.py"
+
+
+def test_quick_svd_bench_prints_every_ratio_and_the_chain_factorises_within_its_bound() -> None:
+    _needs_c("cffi loads the fused chain")
+    report = _quick_report(SVD_BENCH)
+    assert report["quick"] is True and report["matrices"] > 0
+    for name in ("triangulation", "resection", "eight_point", "levenberg_marquardt_24x9",
+                 "levenberg_marquardt_60x5"):
+        row = report[name]
+        assert row["chain_us"] > 0 and row["lapack_us"] > 0, name
+        # the times are printed to 3 decimals, the ratio to 2: half a unit of each, relative
+        printed = 5e-4 / row["chain_us"] + 5e-4 / row["lapack_us"] + 5e-3 / row["lapack_over_chain"]
+        assert row["lapack_over_chain"] == pytest.approx(
+            row["lapack_us"] / row["chain_us"], rel=printed
+        ), name
+        # the one assertion on numbers, not time: tests/test_svd.py's backward-error bound
+        assert 0 <= row["backward_error"] <= 4.0, name
+    cell = report["validation_cell"]
+    assert cell["c_s"] > 0 and cell["numpy_s"] > 0
+    assert cell["same_fx"] + cell["different_fx"] + cell["k_from_one_backend_only"] <= cell["draws"]

@@ -201,6 +201,12 @@ def test_a_matrixs_values_do_not_depend_on_its_neighbours(chain, seed: int, coun
     np.testing.assert_array_equal(bits(shuffled), bits(together[order]))
     alone = np.stack([chain.singular_values(M[k])[0] for k in range(min(count, 5))])
     np.testing.assert_array_equal(bits(alone), bits(together[: len(alone)]))
+    # and the thin SVD: vectors too, its values those of singular_values
+    U, sv, Vt, _ = chain.svd(M)
+    np.testing.assert_array_equal(bits(sv), bits(together))
+    U_s, sv_s, Vt_s, _ = chain.svd(M[order])
+    for got, want in ((U_s, U), (sv_s, sv), (Vt_s, Vt)):
+        np.testing.assert_array_equal(bits(got), bits(want[order]))
 
 
 def test_every_level_the_cpu_runs_gives_the_same_bits(tmp_path) -> None:
@@ -217,13 +223,14 @@ def test_every_level_the_cpu_runs_gives_the_same_bits(tmp_path) -> None:
             sim.F, sim.e, sim.s, normalize=True, full=True, fixed=None,
             pure_translation_tol=PURE_TRANSLATION_TOL,
         )
-        results[level] = (bits(built.singular_values(M)[0]), bits(sv_a), built.lanes)
+        U, _, Vt, _ = built.svd(M)
+        results[level] = (bits(built.singular_values(M)[0]), bits(sv_a), bits(U), bits(Vt), built.lanes)
     base = results["baseline"]
-    for level, (values, kruppa, _) in results.items():
-        np.testing.assert_array_equal(values, base[0], err_msg=level)
-        np.testing.assert_array_equal(kruppa, base[1], err_msg=level)
+    for level, result in results.items():
+        for got, want in zip(result[:-1], base[:-1], strict=True):
+            np.testing.assert_array_equal(got, want, err_msg=level)
     # the levels are different SIMD widths (trials per group), not one build under two names
-    assert len({lanes for _, _, lanes in results.values()}) == len(results)
+    assert len({result[-1] for result in results.values()}) == len(results)
     # the widest level is what the process runs
     assert fused_chain().level == levels[0]
 
@@ -291,8 +298,13 @@ def test_degenerate_trials_are_flagged_and_the_others_computed(chain) -> None:
 
 
 def test_singular_values_refuse_what_the_chain_does_not_take(chain) -> None:
-    with pytest.raises(ValueError, match=r"r >= c and 2 <= c <= 10"):
-        chain.singular_values(np.ones((2, 12, 11)))
+    wide = chain_source.MAX_COLS + 1
+    with pytest.raises(ValueError, match=rf"r >= c and 2 <= c <= {chain_source.MAX_COLS}"):
+        chain.singular_values(np.ones((2, wide + 1, wide)))
+    with pytest.raises(ValueError, match=rf"r >= c and 2 <= c <= {chain_source.MAX_COLS}"):
+        chain.svd(np.ones((2, wide + 1, wide)))
+    with pytest.raises(ValueError, match=r"r >= c"):
+        chain.svd(np.ones((5, 6)))
     with pytest.raises(ValueError, match=r"r >= c"):
         chain.singular_values(np.ones((5, 6)))
     with pytest.raises(ValueError, match="finite"):

@@ -38,6 +38,7 @@ FLOORS: tuple[tuple[str, tuple[str, ...]], ...] = (
             "selfcal._io",
             "selfcal._figure_ticks",
             "selfcal._fused",
+            "selfcal._svd",
         ),
     ),
     ("datasets", ("selfcal.datasets.*",)),

@@ -6,7 +6,7 @@
 functions and the constants it was printed with."""
 
 SOURCE_NAME = 'chain.c'
-MAX_COLS = 10
+MAX_COLS = 12
 MAX_SWEEPS = 30
 
 CDEF = """\
@@ -19,6 +19,8 @@ void selfcal_chain_quadric(size_t n, size_t m, const double *P, const double *s,
                            int fixed, double *sv, double *sv_fixed, int *status);
 void selfcal_chain_singular_values(size_t n, size_t rows, int cols, const double *A,
                                    double *sv, int *status, int *sweeps);
+void selfcal_chain_svd(size_t n, size_t rows, int cols, const double *A, double *sv,
+                       double *Vt, double *Um, int *status, int *sweeps);
 """
 
 #: status code -> what it means
@@ -29,7 +31,7 @@ STATUS = {
     3: 'a row of the coefficient matrix is zero',
     4: 'an input or a coefficient is not finite',
     5: 'the Jacobi sweeps did not converge in 30 sweeps',
-    6: 'the matrix is not rows x cols with rows >= cols, 2 <= cols <= 10',
+    6: 'the matrix is not rows x cols with rows >= cols, 2 <= cols <= 12',
     7: 'the work arrays could not be allocated',
 }
 

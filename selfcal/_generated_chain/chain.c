@@ -34,7 +34,7 @@
 #endif
 /* vectors in one group of trials: independent instruction chains */
 #define SELFCAL_CHAIN_UNROLL 3
-#define SELFCAL_CHAIN_MAX_COLS 10
+#define SELFCAL_CHAIN_MAX_COLS 12
 #define SELFCAL_CHAIN_MAX_SWEEPS 30
 /* a pair is orthogonal when |cos| <= sqrt(n) * this (LAPACK xGESVJ's criterion) */
 #define SELFCAL_CHAIN_JACOBI_TOL DBL_EPSILON
@@ -44,7 +44,7 @@
 #define SELFCAL_CHAIN_ZERO_ROW 3 /* a row of the coefficient matrix is zero */
 #define SELFCAL_CHAIN_NOT_FINITE 4 /* an input or a coefficient is not finite */
 #define SELFCAL_CHAIN_NO_CONVERGENCE 5 /* the Jacobi sweeps did not converge in 30 sweeps */
-#define SELFCAL_CHAIN_BAD_SHAPE 6 /* the matrix is not rows x cols with rows >= cols, 2 <= cols <= 10 */
+#define SELFCAL_CHAIN_BAD_SHAPE 6 /* the matrix is not rows x cols with rows >= cols, 2 <= cols <= 12 */
 #define SELFCAL_CHAIN_NO_MEMORY 7 /* the work arrays could not be allocated */
 
 int selfcal_chain_lanes(void);
@@ -56,6 +56,8 @@ void selfcal_chain_quadric(size_t n, size_t m, const double *P, const double *s,
                            int fixed, double *sv, double *sv_fixed, int *status);
 void selfcal_chain_singular_values(size_t n, size_t rows, int cols, const double *A,
                                    double *sv, int *status, int *sweeps);
+void selfcal_chain_svd(size_t n, size_t rows, int cols, const double *A, double *sv,
+                       double *Vt, double *Um, int *status, int *sweeps);
 
 #if defined(__GNUC__) && !defined(__clang__)
 /* vectors pass between the static functions of this file only: no ABI is involved */
@@ -225,6 +227,11 @@ static void chain_quadric_block(const chain_vd *restrict in_P, const chain_vd *r
  * Appl. 13 (1992) 1204-1245), never worse than a backward-stable bidiagonal SVD's
  * eps * sigma_1 / sigma_i.
  *
+ * Singular vectors. The same steps with the pivoting, the reflectors and the rotations kept
+ * give the thin SVD (chain_svd, selfcal_chain_svd) of the small systems of the image routes
+ * (triangulation, resection, the eight-point F, the scale-free Levenberg-Marquardt): LAPACK
+ * costs 5 to 40 microseconds a matrix there, most of it per-call overhead.
+ *
  * Bits. No floating-point contraction, no reassociation (compile with -ffp-contract=off and
  * without -ffast-math): every value is a fixed sequence of correctly rounded IEEE operations
  * (+ - * / sqrt, frexp, ldexp), so a trial's numbers do not depend on its lane, on the other
@@ -378,12 +385,20 @@ static void chain_scale(chain_vd *restrict M, int size, chain_vd *restrict undo)
 /* Householder QR of the rows x cols matrix A (rows >= cols, in place), with column pivoting
  * (largest remaining column first, the first of equal ones) when pivot is set; the
  * cols x cols factor R, zeros below the diagonal, goes to R. Column norms are summed afresh
- * at every step (no downdating). */
-static void chain_qr(chain_vd *restrict A, int rows, int cols, int pivot, chain_vd *restrict R)
+ * at every step (no downdating). Where order is not NULL, order[k] is the column of A that
+ * became column k (A P = Q R); where head is not NULL, reflector k of Q = H_0 ... H_{cols-1},
+ * H_k = I - v v^T / beta[k], is v = (0, ..., 0, head[k], A(k + 1.., k)) (chain_apply_q). */
+static void chain_qr(chain_vd *restrict A, int rows, int cols, int pivot, chain_vd *restrict R,
+                     chain_vd *restrict order, chain_vd *restrict head, chain_vd *restrict beta_out)
 {
     chain_vd norm2[MAXC * U], w[U];
     int i, j, k, u;
 #define A_(i, j) A[((size_t)(i) * cols + (j)) * U + u]
+    if (order != NULL) {
+        for (j = 0; j < cols; ++j) {
+            EACH order[j * U + u] = chain_splat((double)j);
+        }
+    }
     for (k = 0; k < cols; ++k) {
         const int last = pivot ? cols : k + 1; /* unpivoted: column k's norm only */
         chain_vd x0[U], norm[U], alpha[U], v0[U], beta[U];
@@ -430,6 +445,13 @@ static void chain_qr(chain_vd *restrict A, int rows, int cols, int pivot, chain_
                     norm2[k * U + u] = chain_select(swap[u], b, a);
                     norm2[j * U + u] = chain_select(swap[u], a, b);
                 }
+                if (order != NULL) {
+                    EACH {
+                        const chain_vd a = order[k * U + u], b = order[j * U + u];
+                        order[k * U + u] = chain_select(swap[u], b, a);
+                        order[j * U + u] = chain_select(swap[u], a, b);
+                    }
+                }
             }
         }
         /* reflector I - v v^T / beta, v = x - alpha e_1, beta = |alpha| (|alpha| + |x_1|) */
@@ -455,6 +477,12 @@ static void chain_qr(chain_vd *restrict A, int rows, int cols, int pivot, chain_
             }
         }
         EACH A_(k, k) = alpha[u];
+        if (head != NULL) {
+            EACH {
+                head[k * U + u] = v0[u];
+                beta_out[k * U + u] = beta[u];
+            }
+        }
     }
     for (i = 0; i < cols; ++i) {
         for (j = 0; j < cols; ++j) {
@@ -468,9 +496,11 @@ static void chain_qr(chain_vd *restrict A, int rows, int cols, int pivot, chain_
  * rotations in cyclic row order until, in one sweep, no pair (i, j) of any lane has
  * (x_i . x_j)^2 > n eps^2 |x_i|^2 |x_j|^2; d[j] = |x_j|^2 on return. Returns the sweeps done
  * (the last one rotates nothing), or SELFCAL_CHAIN_MAX_SWEEPS + 1 when the group did not
- * converge; rotated says which lanes still rotated in the last sweep. */
+ * converge; rotated says which lanes still rotated in the last sweep. Where acc is not NULL,
+ * its rows (an n x n matrix) get the same rotations: an identity becomes the orthogonal G
+ * with X_out = G X_in. */
 static int chain_jacobi(chain_vd *restrict X, int n, chain_vd *restrict d,
-                        chain_vm *restrict rotated)
+                        chain_vm *restrict rotated, chain_vd *restrict acc)
 {
     const double tol2 = DBL_EPSILON * DBL_EPSILON * (double)n;
     int i, j, k, u, sweep;
@@ -533,6 +563,16 @@ static int chain_jacobi(chain_vd *restrict X, int n, chain_vd *restrict d,
                     d[i * U + u] = si[u];
                     d[j * U + u] = sj[u];
                 }
+                if (acc != NULL) {
+                    chain_vd *gi = acc + (size_t)i * n * U, *gj = acc + (size_t)j * n * U;
+                    for (k = 0; k < n; ++k) {
+                        EACH {
+                            const chain_vd a = gi[k * U + u], b = gj[k * U + u];
+                            gi[k * U + u] = c[u] * a - s[u] * b;
+                            gj[k * U + u] = s[u] * a + c[u] * b;
+                        }
+                    }
+                }
             }
         }
         EACH {
@@ -546,36 +586,74 @@ static int chain_jacobi(chain_vd *restrict X, int n, chain_vd *restrict d,
     return SELFCAL_CHAIN_MAX_SWEEPS + 1;
 }
 
-/* Singular values (descending) of each lane's rows x cols matrix A (rows >= cols, at most
- * MAXC columns), destroyed, into sv[j * U + u]; A is first scaled by a power of two when
- * `scale` is set (rows of norm 1 need none). Flags a lane that did not converge. Returns the
- * sweeps done. */
-static int chain_singular_values(chain_vd *restrict A, int rows, int cols, int scale,
-                                 chain_vd *restrict sv, int *restrict status)
+/* Q y = H_0 (H_1 (... H_{cols-1} y)) for the reflectors chain_qr left in A (rows x cols) and in
+ * head, beta: y (rows entries of each lane) in place. */
+static void chain_apply_q(const chain_vd *restrict A, int rows, int cols,
+                          const chain_vd *restrict head, const chain_vd *restrict beta,
+                          chain_vd *restrict y)
 {
-    chain_vd R[MAXC * MAXC * U], T[MAXC * MAXC * U], X[MAXC * MAXC * U], d[MAXC * U], undo[U];
+    int i, k, u;
+#define A_(i, j) A[((size_t)(i) * cols + (j)) * U + u]
+    for (k = cols - 1; k >= 0; --k) {
+        chain_vd w[U];
+        EACH w[u] = head[k * U + u] * y[k * U + u];
+        for (i = k + 1; i < rows; ++i) {
+            EACH w[u] += A_(i, k) * y[i * U + u];
+        }
+        EACH {
+            w[u] = w[u] / beta[k * U + u];
+            y[k * U + u] -= w[u] * head[k * U + u];
+        }
+        for (i = k + 1; i < rows; ++i) {
+            EACH y[i * U + u] -= w[u] * A_(i, k);
+        }
+    }
+#undef A_
+}
+
+/* The thin SVD A = U diag(sv) V^T of each lane's rows x cols matrix A (rows >= cols, at most
+ * MAXC columns), destroyed; A is first scaled by a power of two when `scale` is set (rows of
+ * norm 1 need none). From A P = Q R, R^T = Q2 R2 and the rotations G that make the rows of
+ * X = G R2 orthogonal (row j of X is sv_j w_j^T): the singular values sv[j * U + u],
+ * descending, the rows' norms; where Vt is not NULL, V = P Q2 G^T as Vt[(j * cols + k) * U + u]
+ * = V[k, j]; where Um is not NULL too, U = Q [W; 0] as Um[(i * cols + j) * U + u] = U[i, j],
+ * a column of zeros for a zero singular value. y is work of rows * U vectors (unused without
+ * Vt). The values do not depend on whether the vectors are asked for. Flags a lane that did
+ * not converge. Returns the sweeps done. */
+static int chain_svd(chain_vd *restrict A, int rows, int cols, int scale, chain_vd *restrict sv,
+                     chain_vd *restrict Vt, chain_vd *restrict Um, chain_vd *restrict y,
+                     int *restrict status)
+{
+    chain_vd R[MAXC * MAXC * U], T[MAXC * MAXC * U], X[MAXC * MAXC * U], G[MAXC * MAXC * U];
+    chain_vd d[MAXC * U], undo[U], order[MAXC * U];
+    chain_vd head[MAXC * U], beta[MAXC * U], head2[MAXC * U], beta2[MAXC * U];
     chain_vm rotated[U];
-    int i, j, u, sweeps;
+    const int vectors = Vt != NULL;
+    int i, j, k, r, u, sweeps;
     if (scale) {
         chain_scale(A, rows * cols, undo);
     } else {
         EACH undo[u] = chain_splat(1.0);
     }
-    chain_qr(A, rows, cols, 1, R);
+    chain_qr(A, rows, cols, 1, R, vectors ? order : NULL, vectors ? head : NULL, beta);
     for (i = 0; i < cols; ++i) {
         for (j = 0; j < cols; ++j) {
             EACH T[(i * cols + j) * U + u] = R[(j * cols + i) * U + u];
+            for (u = 0; vectors && u < U; ++u) {
+                G[(i * cols + j) * U + u] = chain_splat(i == j ? 1.0 : 0.0);
+            }
         }
     }
-    chain_qr(T, cols, cols, 0, X);
-    sweeps = chain_jacobi(X, cols, d, rotated);
+    chain_qr(T, cols, cols, 0, X, NULL, vectors ? head2 : NULL, beta2);
+    sweeps = chain_jacobi(X, cols, d, rotated, vectors ? G : NULL);
     if (sweeps > SELFCAL_CHAIN_MAX_SWEEPS) {
         chain_flag(status, rotated, SELFCAL_CHAIN_NO_CONVERGENCE);
     }
     for (j = 0; j < cols; ++j) {
         EACH d[j * U + u] = chain_sqrt(d[j * U + u]);
     }
-    /* descending order: bubble passes of compare-exchanges, lane by lane */
+    /* descending order: bubble passes of compare-exchanges, lane by lane, the rows of G and X
+     * with their values when the vectors are asked for */
     for (i = 0; i < cols - 1; ++i) {
         for (j = cols - 1; j > i; --j) {
             EACH {
@@ -583,12 +661,59 @@ static int chain_singular_values(chain_vd *restrict A, int rows, int cols, int s
                 const chain_vm larger = a > b;
                 d[(j - 1) * U + u] = chain_select(larger, a, b);
                 d[j * U + u] = chain_select(larger, b, a);
+                for (k = 0; vectors && k < cols; ++k) {
+                    chain_vd *gp = G + ((size_t)(j - 1) * cols + k) * U + u;
+                    chain_vd *gq = G + ((size_t)j * cols + k) * U + u;
+                    chain_vd *xp = X + ((size_t)(j - 1) * cols + k) * U + u;
+                    chain_vd *xq = X + ((size_t)j * cols + k) * U + u;
+                    const chain_vd g0 = *gp, g1 = *gq, x0 = *xp, x1 = *xq;
+                    *gp = chain_select(larger, g0, g1);
+                    *gq = chain_select(larger, g1, g0);
+                    *xp = chain_select(larger, x0, x1);
+                    *xq = chain_select(larger, x1, x0);
+                }
             }
         }
     }
     /* undo the scaling: a product with a power of two is exact (or correctly rounded) */
     for (j = 0; j < cols; ++j) {
         EACH sv[j * U + u] = d[j * U + u] * undo[u];
+    }
+    for (j = 0; vectors && j < cols; ++j) {
+        /* column j of V: P Q2 g_j, g_j the row j of G */
+        for (k = 0; k < cols; ++k) {
+            EACH {
+                y[k * U + u] = G[(j * cols + k) * U + u];
+                Vt[(j * cols + k) * U + u] = chain_zero;
+            }
+        }
+        chain_apply_q(T, cols, cols, head2, beta2, y);
+        for (k = 0; k < cols; ++k) {
+            for (r = 0; r < cols; ++r) {
+                EACH {
+                    chain_vd *out = Vt + ((size_t)j * cols + r) * U + u;
+                    *out = chain_select(order[k * U + u] == (double)r, y[k * U + u], *out);
+                }
+            }
+        }
+        if (Um == NULL) {
+            continue;
+        }
+        /* column j of U: Q (w_j, 0), w_j the row j of X over its norm */
+        for (k = 0; k < cols; ++k) {
+            EACH {
+                const chain_vm positive = d[j * U + u] > chain_zero;
+                const chain_vd norm = chain_select(positive, d[j * U + u], chain_splat(1.0));
+                y[k * U + u] = chain_select(positive, X[(j * cols + k) * U + u] / norm, chain_zero);
+            }
+        }
+        for (i = cols; i < rows; ++i) {
+            EACH y[i * U + u] = chain_zero;
+        }
+        chain_apply_q(A, rows, cols, head, beta, y);
+        for (i = 0; i < rows; ++i) {
+            EACH Um[((size_t)i * cols + j) * U + u] = y[i * U + u];
+        }
     }
     return sweeps;
 }
@@ -618,7 +743,7 @@ static void chain_finish(chain_vd *restrict M, chain_vd *restrict work, int rows
                 }
             }
         }
-        done = chain_singular_values(work, rows, cols - 1, !normalize, values, status);
+        done = chain_svd(work, rows, cols - 1, !normalize, values, NULL, NULL, NULL, status);
         for (l = 0; l < valid; ++l) {
             for (j = 0; j < cols - 1; ++j) {
                 sv_fixed[(first + l) * (cols - 1) + j] = values[j * U + l / V][l % V];
@@ -626,7 +751,7 @@ static void chain_finish(chain_vd *restrict M, chain_vd *restrict work, int rows
         }
     }
     if (sv != NULL) {
-        const int s = chain_singular_values(M, rows, cols, !normalize, values, status);
+        const int s = chain_svd(M, rows, cols, !normalize, values, NULL, NULL, NULL, status);
         done = s > done ? s : done;
         for (l = 0; l < valid; ++l) {
             for (j = 0; j < cols; ++j) {
@@ -838,6 +963,63 @@ void selfcal_chain_singular_values(size_t n, size_t rows, int cols, const double
         }
     }
     free(M);
+}
+
+void selfcal_chain_svd(size_t n, size_t rows, int cols, const double *A, double *sv,
+                       double *Vt, double *Um, int *status, int *sweeps)
+{
+    chain_vd *M, *Uw, *y;
+    size_t start, i;
+    if (!chain_shape_ok(rows, cols, 0, NULL)) {
+        chain_status_all(n, status, SELFCAL_CHAIN_BAD_SHAPE);
+        return;
+    }
+    M = (chain_vd *)malloc(rows * cols * U * sizeof(chain_vd));
+    Uw = Um == NULL ? NULL : (chain_vd *)malloc(rows * cols * U * sizeof(chain_vd));
+    y = (chain_vd *)malloc(rows * U * sizeof(chain_vd));
+    if (M == NULL || y == NULL || (Um != NULL && Uw == NULL)) {
+        free(M);
+        free(Uw);
+        free(y);
+        chain_status_all(n, status, SELFCAL_CHAIN_NO_MEMORY);
+        return;
+    }
+    for (start = 0; start < n; start += W) {
+        const int valid = n - start < (size_t)W ? (int)(n - start) : W;
+        chain_vd values[MAXC * U], vectors[MAXC * MAXC * U];
+        int lane_status[W];
+        int l, j, done;
+        for (l = 0; l < W; ++l) {
+            const size_t t = chain_trial(start, l, valid);
+            lane_status[l] = SELFCAL_CHAIN_OK;
+            for (i = 0; i < rows * (size_t)cols; ++i) {
+                M[i * U + l / V][l % V] = A[t * rows * cols + i];
+            }
+        }
+        chain_check_finite(M, (int)(rows * cols), lane_status);
+        done = chain_svd(M, (int)rows, cols, 1, values, vectors, Uw, y, lane_status);
+        for (l = 0; l < valid; ++l) {
+            const size_t t = start + l;
+            for (j = 0; j < cols; ++j) {
+                sv[t * cols + j] = values[j * U + l / V][l % V];
+            }
+            for (i = 0; i < (size_t)cols * cols; ++i) {
+                Vt[t * cols * cols + i] = vectors[i * U + l / V][l % V];
+            }
+            if (Um != NULL) {
+                for (i = 0; i < rows * (size_t)cols; ++i) {
+                    Um[t * rows * cols + i] = Uw[i * U + l / V][l % V];
+                }
+            }
+            status[t] = lane_status[l];
+            if (sweeps != NULL) {
+                sweeps[t] = done;
+            }
+        }
+    }
+    free(M);
+    free(Uw);
+    free(y);
 }
 
 int selfcal_chain_lanes(void) { return W; }

@@ -41,6 +41,7 @@ from numpy.typing import NDArray
 
 from selfcal._calibrate import intrinsics_from_conic
 from selfcal._matrices import PURE_TRANSLATION_TOL, kruppa_blocks
+from selfcal._svd import thin_svd
 from selfcal._validation import EPS, as_array
 from selfcal._vech import unvech, vech
 from selfcal.images._scales import (
@@ -262,7 +263,7 @@ def rows_normalised(
 
 def signed_null_vector(M: NDArray[np.float64], previous: NDArray[np.float64]) -> NDArray[np.float64]:
     """The SVD null vector of M (T, r, c), signed like ``previous`` (T, c)."""
-    _, _, Vt = np.linalg.svd(M, full_matrices=False)
+    _, _, Vt = thin_svd(M, compute_u=False)
     v = Vt[..., -1, :]
     sign = np.where(np.einsum("...i,...i->...", v, previous) < 0, -1.0, 1.0)
     return v * sign[..., None]

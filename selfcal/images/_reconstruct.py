@@ -16,6 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from selfcal._geometry import cross_matrix, homogeneous
+from selfcal._svd import thin_svd
 from selfcal._validation import as_array
 
 #: Smallest singular value of the point matrix, relative to the largest, accepted for resection:
@@ -94,7 +95,7 @@ def triangulate(P: Any, x: Any) -> NDArray[np.float64]:
     M = np.concatenate([rows_u, rows_v], axis=-3)  # (..., 2v, N, 4)
     M = np.moveaxis(M, -2, -3)  # (..., N, 2v, 4)
     M = M / np.linalg.norm(M, axis=-1, keepdims=True)
-    _, _, Vt = np.linalg.svd(M)
+    _, _, Vt = thin_svd(M, compute_u=False)
     return Vt[..., -1, :]
 
 
@@ -107,7 +108,7 @@ def _resection_system(
         raise ValueError(f"X: expected at least 6 points for resection but got {X.shape[-2]}")
     # projective normalisation of the points: X = U S W^T, X' = X W S^-1 has orthonormal
     # columns (a point set near the plane X4 = 0 of the frame is otherwise badly scaled)
-    _, S, Wt = np.linalg.svd(X, full_matrices=False)
+    _, S, Wt = thin_svd(X, compute_u=False)
     if np.any(S[..., -1] <= S[..., 0] * RESECTION_RANK_TOL):
         raise ValueError("X: expected points spanning projective 3-space but they are coplanar")
     N3 = np.swapaxes(Wt, -1, -2) / S[..., None, :]  # (..., 4, 4): X' = X N3
@@ -125,7 +126,7 @@ def resect(X: Any, x: Any) -> NDArray[np.float64]:
     X = as_array(X, "X", (None, 4), allow_object=False)
     x = as_array(x, "x", (None, 2), allow_object=False)
     M, N3 = _resection_system(X, x)
-    _, _, Vt = np.linalg.svd(M, full_matrices=False)
+    _, _, Vt = thin_svd(M, compute_u=False)
     P = Vt[..., -1, :].reshape(X.shape[:-2] + (3, 4)) @ np.swapaxes(N3, -1, -2)
     return P / np.linalg.norm(P, axis=(-2, -1), keepdims=True)
 
@@ -137,7 +138,7 @@ def resection_inconsistency(X: Any, x: Any) -> NDArray[np.float64]:
     X = as_array(X, "X", (None, 4), allow_object=False)
     x = as_array(x, "x", (None, 2), allow_object=False)
     M, _ = _resection_system(X, x)
-    sv = np.linalg.svd(M, compute_uv=False)
+    _, sv, _ = thin_svd(M, compute_u=False)
     with np.errstate(invalid="ignore", divide="ignore"):
         return np.asarray(sv[..., -1] / sv[..., -2], dtype=np.float64)
 

@@ -36,6 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from selfcal._svd import thin_svd
 from selfcal._validation import EPS
 from selfcal._vech import unvech
 
@@ -300,7 +301,8 @@ def _levenberg_marquardt(
         Jt = J[idx] @ B
         D = np.linalg.norm(Jt, axis=-2)
         D = np.where(D > 0, D, 1.0)
-        U, S, Vt = np.linalg.svd(Jt / D[:, None, :], full_matrices=False)
+        U, S, Vt = thin_svd(Jt / D[:, None, :])
+        assert U is not None
         Ur = np.einsum("pri,pr->pi", U, r[idx])
         kept = S > TRUNCATION * S[:, :1]
         with np.errstate(divide="ignore", invalid="ignore"):

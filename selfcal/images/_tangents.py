@@ -16,6 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from selfcal._geometry import homogeneous
+from selfcal._svd import thin_svd
 from selfcal.images._reconstruct import RECONSTRUCTION_REFINEMENTS
 
 __all__ = [
@@ -56,7 +57,7 @@ def null_vector_tangent(
     sv : ndarray (..., c)
         The singular values.
     """
-    _, sv, Vt = np.linalg.svd(M, full_matrices=False)
+    _, sv, Vt = thin_svd(M, compute_u=False)
     v = Vt[..., -1, :]
     Mv = np.einsum("...rc,...c->...r", M, v)
     dMv = np.einsum("...rcD,...c->...rD", dM, v)
@@ -216,7 +217,7 @@ def _triangulate_tangent(
     raw = np.moveaxis(np.concatenate([rows_u, rows_v], axis=0), 1, 0)  # (N, 2v, 4)
     norms = np.linalg.norm(raw, axis=-1)
     M = raw / norms[..., None]
-    _, sv, Vt = np.linalg.svd(M)
+    _, sv, Vt = thin_svd(M, compute_u=False)
     X = Vt[:, -1, :]  # (N, 4)
     coord = np.concatenate([u, w]).T  # (N, 2v)
     dcoord = np.moveaxis(np.concatenate([du, dw]), 1, 0)  # (N, 2v, D)
@@ -259,7 +260,7 @@ def _resect_tangent(
     differentiated as a whole: the null vector's tangent needs only ``dM p`` and ``dM^T M p``,
     formed from ``dXn`` (N, 4, D) and the point tangents.
     """
-    _, S, Wt = np.linalg.svd(X, full_matrices=False)
+    _, S, Wt = thin_svd(X, compute_u=False)
     N3 = Wt.T / S[None, :]
     dG = np.einsum("naD,nb->abD", dX, X)
     dG = dG + np.swapaxes(dG, 0, 1)
@@ -275,7 +276,7 @@ def _resect_tangent(
     )
     norms = np.linalg.norm(raw, axis=-1)
     M = raw / norms[:, None]
-    _, sv, Vt = np.linalg.svd(M, full_matrices=False)
+    _, sv, Vt = thin_svd(M, compute_u=False)
     p = Vt[-1]
     N = X.shape[0]
     coord = np.concatenate([u[:, 0], w[:, 0]])

@@ -14,6 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from selfcal._geometry import homogeneous
+from selfcal._svd import thin_svd
 from selfcal._validation import as_array
 
 __all__ = [
@@ -84,9 +85,10 @@ def _eight_point(
     pj = (Tj[..., None, :, :] @ homogeneous(x_j)[..., None])[..., 0]
     # row of the linear system: kron(pj, pi) . vec(F) = 0 (F row-major)
     M = (pj[..., :, None] * pi[..., None, :]).reshape(pi.shape[:-1] + (9,))
-    _, sv, Vt = np.linalg.svd(M, full_matrices=False)
+    _, sv, Vt = thin_svd(M, compute_u=False)
     Fn = Vt[..., -1, :].reshape(pi.shape[:-2] + (3, 3))
-    U, S, Wt = np.linalg.svd(Fn)
+    U, S, Wt = thin_svd(Fn)
+    assert U is not None
     S[..., 2] = 0.0
     Fn = (U * S[..., None, :]) @ Wt
     F = np.swapaxes(Tj, -1, -2) @ Fn @ Ti
