@@ -240,24 +240,25 @@ class FusedChain:
         """The chain's thin SVD ``M = U diag(s) Vt`` of float64 matrices ``M`` (..., r, c),
         ``r >= c``, ``2 <= c <= MAX_COLS``: U (..., r, c) (None unless ``compute_u``; a zero
         column for a zero singular value), s (..., c) descending, Vt (..., c, c), and the
-        status of each matrix (0: computed; else ``STATUS`` of :mod:`selfcal._generated_chain`).
-        The singular values are those of :meth:`singular_values` bit for bit.
+        status of each matrix (0: computed; else ``STATUS`` of :mod:`selfcal._generated_chain`:
+        a non-finite entry is flagged, not refused). The singular values are those of
+        :meth:`singular_values` bit for bit.
 
         Raises
         ------
         ValueError
             On a shape the chain does not take.
         """
-        M = as_array(M, "M", (None, None), allow_object=False)
-        rows, cols = M.shape[-2:]
-        if not (2 <= cols <= chain.MAX_COLS and rows >= cols):
+        M = np.asarray(M, dtype=np.float64)
+        if M.ndim < 2 or not (2 <= M.shape[-1] <= chain.MAX_COLS and M.shape[-2] >= M.shape[-1]):
             raise ValueError(
                 f"M: expected matrices (..., r, c) with r >= c and 2 <= c <= {chain.MAX_COLS}"
                 f" but got shape {M.shape}"
             )
+        rows, cols = M.shape[-2:]
         lead = M.shape[:-2]
-        n = int(np.prod(lead, dtype=int))
-        flat = np.ascontiguousarray(M.reshape(n, rows, cols), dtype=np.float64)
+        n = M.size // (rows * cols)
+        flat = np.ascontiguousarray(M.reshape(n, rows, cols))
         s = np.empty((n, cols))
         Vt = np.empty((n, cols, cols))
         U = np.empty((n, rows, cols)) if compute_u else None

@@ -28,8 +28,7 @@ __all__ = ["thin_svd"]
 
 
 def _served(shape: tuple[int, ...]) -> bool:
-    rows, cols = shape[-2:]
-    return len(shape) >= 2 and 2 <= cols <= chain.MAX_COLS and rows >= cols
+    return 2 <= shape[-1] <= chain.MAX_COLS and shape[-2] >= shape[-1]
 
 
 def thin_svd(
@@ -55,14 +54,13 @@ def thin_svd(
         a one-dimensional null space.
     """
     M = np.asarray(M, dtype=np.float64)
-    if (
-        M.ndim < 2 or not _served(M.shape) or M.size == 0 or resolve_backend(None) != "c"
-        or not np.all(np.isfinite(M))
-    ):
+    if M.ndim < 2 or not _served(M.shape) or M.size == 0 or not np.isfinite(M).all():
+        return _lapack(M, compute_u)
+    if resolve_backend(None) != "c":
         return _lapack(M, compute_u)
     U, s, Vt, status = fused_chain().svd(M, compute_u=compute_u)
-    bad = status != chain.OK
-    if np.any(bad):
+    if status.any():  # chain.OK is 0
+        bad = status != chain.OK
         U_bad, s[bad], Vt[bad] = _lapack(M[bad], compute_u)
         if U is not None:
             U[bad] = U_bad
