@@ -25,8 +25,12 @@ $(STAMP): pyproject.toml
 test: $(STAMP)
 	$(PY) -m symbolic.codegen --check
 	$(PY) -m ruff check selfcal symbolic tests bench
-	$(PY) -m mypy
-	$(PY) -m pytest -n $(TEST_WORKERS) --dist loadgroup --durations=25
+	@# mypy (one process, about 20 s from a fresh clone) runs beside the suite and is waited for:
+	@# either failing fails the target, mypy's report printed after the suite's
+	$(PY) -m mypy > $(VENV)/mypy.log 2>&1 & mypy=$$!; \
+	$(PY) -m pytest -n $(TEST_WORKERS) --dist loadgroup --durations=25; tests=$$?; \
+	wait $$mypy; typed=$$?; cat $(VENV)/mypy.log; \
+	test $$tests -eq 0 && test $$typed -eq 0
 
 audit: $(STAMP)
 	$(PY) -m selfcal audit --out audit_reports
