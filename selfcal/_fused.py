@@ -273,6 +273,38 @@ class FusedChain:
             s.reshape(*lead, cols), Vt.reshape(*lead, cols, cols), status.reshape(lead),
         )
 
+    def scale_free(
+        self, v: NDArray[np.float64], L: NDArray[np.float64], R: NDArray[np.float64], *, jacobian: bool
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64] | None]:
+        """The scale-free residuals r (..., m, 6) of the self-calibration equations and, when
+        ``jacobian``, their Jacobian J (..., m, 6, c) (:func:`selfcal.images._scales.
+        scale_free_residuals`) for v (..., c), L and R (..., m, 6, c) of the same leading shape,
+        ``c <= MAX_COLS``.
+
+        Raises
+        ------
+        ValueError
+            On shapes that do not match.
+        """
+        v = np.ascontiguousarray(v, dtype=np.float64)
+        L = np.ascontiguousarray(L, dtype=np.float64)
+        R = np.ascontiguousarray(R, dtype=np.float64)
+        c = v.shape[-1] if v.ndim else 0
+        if (v.ndim < 1 or L.ndim != v.ndim + 2 or L.shape != R.shape or L.shape[:-3] != v.shape[:-1]
+                or L.shape[-2:] != (6, c) or not 1 <= c <= chain.MAX_COLS):
+            raise ValueError(
+                f"v, L, R: expected (..., c), (..., m, 6, c) and (..., m, 6, c) with c <="
+                f" {chain.MAX_COLS} but got shapes {v.shape}, {L.shape} and {R.shape}"
+            )
+        n, m = int(np.prod(v.shape[:-1], dtype=int)), L.shape[-3]
+        r = np.empty(L.shape[:-1])
+        J = np.empty(L.shape) if jacobian else None
+        if n and m:
+            self.lib.selfcal_chain_scale_free(
+                n, m, c, self._buffer(v), self._buffer(L), self._buffer(R), self._buffer(r), self._out(J),
+            )
+        return r, J
+
     @staticmethod
     def _outputs(
         n: int, cols: int, full: bool, fixed: int | None

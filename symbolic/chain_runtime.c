@@ -22,7 +22,9 @@
  * Singular vectors. The same steps with the pivoting, the reflectors and the rotations kept
  * give the thin SVD (chain_svd, selfcal_chain_svd) of the small systems of the image routes
  * (triangulation, resection, the eight-point F, the scale-free Levenberg-Marquardt): LAPACK
- * costs 5 to 40 microseconds a matrix there, most of it per-call overhead.
+ * costs 5 to 40 microseconds a matrix there, most of it per-call overhead. The scale-free
+ * residuals of the same Levenberg-Marquardt and their Jacobian (selfcal_chain_scale_free)
+ * are plain C, one problem after another.
  *
  * Bits. No floating-point contraction, no reassociation (compile with -ffp-contract=off and
  * without -ffast-math): every value is a fixed sequence of correctly rounded IEEE operations
@@ -812,6 +814,81 @@ void selfcal_chain_svd(size_t n, size_t rows, int cols, const double *A, double 
     free(M);
     free(Uw);
     free(y);
+}
+
+/* The scale-free residuals of the self-calibration equations and their Jacobian
+ * (selfcal.images._scales.scale_free_residuals, with its operations in its order) for n
+ * problems of m equations in c unknowns: v (n, c), L and R (n, m, 6, c) row-major;
+ * r (n, m, 6) and, where J is not NULL, J (n, m, 6, c). Per equation k, with W the isometry
+ * from vech to the Frobenius norm (1, sqrt 2, sqrt 2, 1, sqrt 2, 1): a = W L_k v, b = W R_k v,
+ * r_k = a / |a| - cos b / |b| (NaN where a side vanishes), and
+ * J_k = d(a / |a|) - cos d(b / |b|) - (b / |b|) d cos. Plain C, one problem after another. */
+void selfcal_chain_scale_free(size_t n, size_t m, int c, const double *v, const double *L,
+                              const double *R, double *r, double *J)
+{
+    const double root2 = sqrt(2.0);
+    const double iso[6] = {1.0, root2, root2, 1.0, root2, 1.0};
+    size_t p, k;
+    int i, j;
+    for (p = 0; p < n; ++p) {
+        const double *vp = v + p * (size_t)c;
+        for (k = 0; k < m; ++k) {
+            const size_t block = (p * m + k) * 6;
+            const double *Lk = L + block * (size_t)c, *Rk = R + block * (size_t)c;
+            double a[6], b[6], ah[6], bh[6], na = 0.0, nb = 0.0, cos = 0.0;
+            for (i = 0; i < 6; ++i) {
+                double sa = 0.0, sb = 0.0;
+                for (j = 0; j < c; ++j) {
+                    sa += Lk[i * c + j] * vp[j];
+                    sb += Rk[i * c + j] * vp[j];
+                }
+                a[i] = sa * iso[i];
+                b[i] = sb * iso[i];
+                na += a[i] * a[i];
+                nb += b[i] * b[i];
+            }
+            na = sqrt(na);
+            nb = sqrt(nb);
+            for (i = 0; i < 6; ++i) {
+                ah[i] = a[i] / na;
+                bh[i] = b[i] / nb;
+                cos += ah[i] * bh[i];
+            }
+            for (i = 0; i < 6; ++i) {
+                r[block + i] = ah[i] - cos * bh[i];
+            }
+            if (J == NULL) {
+                continue;
+            }
+            {
+                double pa[MAXC], pb[MAXC], dcos[MAXC], dah[6 * MAXC], dbh[6 * MAXC];
+                for (j = 0; j < c; ++j) {
+                    pa[j] = 0.0;
+                    pb[j] = 0.0;
+                    for (i = 0; i < 6; ++i) {
+                        pa[j] += ah[i] * (Lk[i * c + j] * iso[i]);
+                        pb[j] += bh[i] * (Rk[i * c + j] * iso[i]);
+                    }
+                }
+                for (j = 0; j < c; ++j) {
+                    double sa = 0.0, sb = 0.0;
+                    for (i = 0; i < 6; ++i) {
+                        dah[i * c + j] = (Lk[i * c + j] * iso[i] - ah[i] * pa[j]) / na;
+                        dbh[i * c + j] = (Rk[i * c + j] * iso[i] - bh[i] * pb[j]) / nb;
+                        sa += bh[i] * dah[i * c + j];
+                        sb += ah[i] * dbh[i * c + j];
+                    }
+                    dcos[j] = sa + sb;
+                }
+                for (i = 0; i < 6; ++i) {
+                    for (j = 0; j < c; ++j) {
+                        J[(block + i) * (size_t)c + j] =
+                            dah[i * c + j] - cos * dbh[i * c + j] - bh[i] * dcos[j];
+                    }
+                }
+            }
+        }
+    }
 }
 
 int selfcal_chain_lanes(void) { return W; }

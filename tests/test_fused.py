@@ -224,7 +224,10 @@ def test_every_level_the_cpu_runs_gives_the_same_bits(tmp_path) -> None:
             pure_translation_tol=PURE_TRANSLATION_TOL,
         )
         U, _, Vt, _ = built.svd(M)
-        results[level] = (bits(built.singular_values(M)[0]), bits(sv_a), bits(U), bits(Vt), built.lanes)
+        # one equation per matrix: L and R (37, 1, 6, 10) of its rows, v its first row
+        r, J = built.scale_free(M[:, 0], M[:, None, :6], M[:, None, 6:12], jacobian=True)
+        results[level] = (bits(built.singular_values(M)[0]), bits(sv_a), bits(U), bits(Vt), bits(r),
+                          bits(J), built.lanes)
     base = results["baseline"]
     for level, result in results.items():
         for got, want in zip(result[:-1], base[:-1], strict=True):

@@ -21,6 +21,8 @@ void selfcal_chain_singular_values(size_t n, size_t rows, int cols, const double
                                    double *sv, int *status, int *sweeps);
 void selfcal_chain_svd(size_t n, size_t rows, int cols, const double *A, double *sv,
                        double *Vt, double *Um, int *status, int *sweeps);
+void selfcal_chain_scale_free(size_t n, size_t m, int c, const double *v, const double *L,
+                              const double *R, double *r, double *J);
 """
 
 #: status code -> what it means

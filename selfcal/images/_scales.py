@@ -36,6 +36,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from selfcal._fused import fused_chain, resolve_backend
+from selfcal._generated_chain import MAX_COLS
 from selfcal._svd import thin_svd
 from selfcal._validation import EPS
 from selfcal._vech import unvech
@@ -179,6 +181,21 @@ def block_scales(v: NDArray[np.float64], L: NDArray[np.float64], R: NDArray[np.f
     return np.einsum("...ki,...ki->...k", a, b) / np.einsum("...ki,...ki->...k", b, b)
 
 
+def _chain_residuals(
+    v: NDArray[np.float64], L: NDArray[np.float64], R: NDArray[np.float64], jacobian: bool
+) -> tuple[NDArray[np.float64], NDArray[np.float64] | None] | None:
+    """The fused chain's residuals (and Jacobian) on the C backend (the NumPy operations in
+    their order, one problem at a time: the same values to the rounding of the sums); None
+    where it does not serve (the NumPy backend, shapes that broadcast, object arrays)."""
+    if (
+        v.dtype != np.float64 or L.dtype != np.float64 or R.dtype != np.float64
+        or L.shape != R.shape or L.shape[:-3] != v.shape[:-1] or v.shape[-1] > MAX_COLS
+        or resolve_backend(None) != "c"
+    ):
+        return None
+    return fused_chain().scale_free(v, L, R, jacobian=jacobian)
+
+
 def _unit_sides(
     v: NDArray[np.float64], L: NDArray[np.float64], R: NDArray[np.float64]
 ) -> tuple[NDArray[np.float64], ...]:
@@ -211,6 +228,11 @@ def scale_free_residuals(
     J : ndarray (..., m, 6, c)
         ``d r / d v``.
     """
+    chained = _chain_residuals(v, L, R, jacobian=True)
+    if chained is not None:
+        r_c, J_c = chained
+        assert J_c is not None
+        return r_c, J_c
     ah, bh, na, nb, cos, r = _unit_sides(v, L, R)
     WL = L * ISO[:, None]
     WR = R * ISO[:, None]
@@ -264,7 +286,8 @@ def _trial(
     is computed only where the step is kept)."""
     scaled = np.where(np.isfinite(scaled), scaled, 0.0)
     v_new = _normalised(v + np.einsum("pab,pb->pa", B, scaled / D))
-    r_new = _unit_sides(v_new, L, R)[-1].reshape(v_new.shape[0], -1)
+    chained = _chain_residuals(v_new, L, R, jacobian=False)
+    r_new = (chained[0] if chained is not None else _unit_sides(v_new, L, R)[-1]).reshape(v_new.shape[0], -1)
     cost_new = np.sum(r_new * r_new, axis=-1)
     return v_new, r_new, np.where(np.isfinite(cost_new), cost_new, np.inf)
 
