@@ -6,10 +6,11 @@ eight-point F's 50 x 9, the scale-free Levenberg-Marquardt's 24 x 9 and 60 x 5 J
 with U): microseconds per matrix of :func:`selfcal._svd.thin_svd` on the chain and of
 ``np.linalg.svd(..., full_matrices=False)``, each the best of ``rounds`` calls in this run,
 their ratio, and the largest backward error of the chain's factorisation in units of
-sqrt(r c) eps sigma_1 (tests/test_svd.py bounds it by 4). Then one validation cell of B7
-(both methods, the linear step on every draw) with each backend: its time, and how many
-draws give the same fx (within :data:`SAME_FX_RTOL`), a different one, or a K from one
-backend only. Prints one JSON line.
+sqrt(r c) eps sigma_1 (tests/test_svd.py bounds it by 4); the scale-free residuals and their
+Jacobian that the same Levenberg-Marquardt evaluates, on the chain and on NumPy. Then one
+validation cell of B7 (both methods, the linear step on every draw) with each backend: its
+time, and how many draws give the same fx (within :data:`SAME_FX_RTOL`), a different one, or
+a K from one backend only. Prints one JSON line.
 
 ``python bench/svd.py --quick`` is a smoke run: the same keys, small sizes.
 """
@@ -31,6 +32,7 @@ from selfcal._fused import BACKEND_ENV  # noqa: E402
 from selfcal._random import generator_for  # noqa: E402
 from selfcal._svd import thin_svd  # noqa: E402
 from selfcal.audit._covariance import COVARIANCE_SIZES, RIGS, covariance_part  # noqa: E402
+from selfcal.images._scales import scale_free_residuals  # noqa: E402
 
 SEED = 20060104
 EPS = float(np.finfo(np.float64).eps)
@@ -54,6 +56,27 @@ def _backward(M: np.ndarray) -> float:
     rows, cols = M.shape[-2:]
     error = np.linalg.norm(U * s[..., None, :] @ Vt - M, ord=2, axis=(-2, -1))
     return float(np.max(error / (np.sqrt(rows * cols) * EPS * np.linalg.norm(M, ord=2, axis=(-2, -1)))))
+
+
+def _scale_free(count: int, rounds: int) -> dict[str, float]:
+    """The Levenberg-Marquardt's other kernel, the scale-free residuals and their Jacobian
+    (10 equations in 6 unknowns: the Kruppa route of five views), on each backend."""
+    g = generator_for(SEED, "bench/svd", "scale-free", 0, 0)
+    v, L, R = g.standard_normal((count, 6)), g.standard_normal((count, 10, 6, 6)), g.standard_normal((count, 10, 6, 6))
+    times = {}
+    for backend in ("c", "numpy"):
+        previous = os.environ.get(BACKEND_ENV)
+        os.environ[BACKEND_ENV] = backend
+        try:
+            scale_free_residuals(v[:1], L[:1], R[:1])
+            times[backend] = best(lambda: scale_free_residuals(v, L, R), rounds)
+        finally:
+            if previous is None:
+                del os.environ[BACKEND_ENV]
+            else:
+                os.environ[BACKEND_ENV] = previous
+    return {"chain_us": round(times["c"] / count * 1e6, 3), "numpy_us": round(times["numpy"] / count * 1e6, 3),
+            "numpy_over_chain": round(times["numpy"] / times["c"], 2)}
 
 
 def _cell(quick: bool, backend: str) -> tuple[float, list[float | None]]:
@@ -92,6 +115,7 @@ def main(argv: list[str] | None = None) -> int:
             "lapack_over_chain": round(lapack_s / chain_s, 2),
             "backward_error": round(_backward(M[: min(count, 2000)]), 3),
         }
+    out["scale_free_residuals"] = _scale_free(count, rounds)
     c_s, c_fx = _cell(args.quick, "c")
     numpy_s, numpy_fx = _cell(args.quick, "numpy")
     fx_true = float(RIGS["other"].K[0][0])

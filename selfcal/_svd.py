@@ -5,7 +5,7 @@ Levenberg-Marquardt).
 LAPACK's ``gesdd`` through ``np.linalg.svd`` costs 5 to 40 microseconds for each matrix of
 4 to 12 columns, most of it per-call overhead; the fused chain (:mod:`selfcal._fused`)
 computes the same factorisation by preconditioned one-sided Jacobi (Drmac and Veselic 2008)
-with many matrices side by side in SIMD lanes, 3 to 15 times faster. Its singular values are
+with many matrices side by side in SIMD lanes, 3 to 17 times faster. Its singular values are
 accurate in the sense of Demmel and Veselic (1992), never less than the bidiagonal SVD's; its
 vectors differ from LAPACK's by rounding (and by sign, which neither fixes).
 

@@ -168,6 +168,8 @@ def test_quick_svd_bench_prints_every_ratio_and_the_chain_factorises_within_its_
         ), name
         # the one assertion on numbers, not time: tests/test_svd.py's backward-error bound
         assert 0 <= row["backward_error"] <= 4.0, name
+    scale_free = report["scale_free_residuals"]
+    assert scale_free["chain_us"] > 0 and scale_free["numpy_us"] > 0
     cell = report["validation_cell"]
     assert cell["c_s"] > 0 and cell["numpy_s"] > 0
     assert cell["same_fx"] + cell["different_fx"] + cell["k_from_one_backend_only"] <= cell["draws"]
