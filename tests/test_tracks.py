@@ -18,7 +18,7 @@ from selfcal.images._tracks import (
 from selfcal.testing import strategies
 
 #: Zero-noise partial tracks give K to the rounding of the chain, as complete ones do
-#: (tests/test_images.py::EXACT_TOL_NORMALISED: measured up to 2e-12 relative of fx).
+#: (tests/test_images.py::EXACT_TOL_FLOOR: measured up to 2e-12 relative of fx).
 EXACT_TOL = 1e-9
 
 #: Wrong matches put this far (px, relative to w + h) from their true position: far outside
