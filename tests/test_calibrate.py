@@ -11,16 +11,16 @@ from hypothesis import strategies as st
 
 import selfcal
 from selfcal._random import trial_draws
+from selfcal.testing import _calibration as testing_calibration
 from tests.strategies import EPS, LEDGER, intrinsics, make_scene, nonzero_scalars, scenes
 
 #: K from the null vector of a row-equilibrated A(s) or B(s'): first-order perturbation theory
-#: puts the computed null vector within (backward error ~ p eps sigma_1) / sigma_(c-1), i.e.
-#: a small multiple of eps kappa with kappa = sigma_1 / sigma_(c-1) of the equilibrated
-#: matrix; the closed-form factorisation C = K K^T adds a modest factor. Measured: the
-#: relative error of K is at most 0.08 eps kappa over the Hypothesis thorough profile (general
-#: position), and at most 47 eps kappa (A) / 12 eps kappa (B) over 16000 unconstrained draws
-#: (near-degenerate motions included); 64 covers both.
-CALIBRATE_FACTOR = 64
+#: puts the computed null vector within (backward error ~ p eps sigma_1) / sigma_(c-1), and K
+#: within that times the derivative of K from the null vector (C = K K^T spans max|K|^2 to 1):
+#: a small multiple of eps kappa_K, the first-order condition number of K
+#: (selfcal.testing._calibration._calibration_condition); selfcal.testing's check uses the
+#: same bound and factor.
+CALIBRATE_FACTOR = testing_calibration.CALIBRATE_FACTOR
 #: intrinsics_from_conic on C = lambda K K^T built in float64: K K^T has rounding of a few eps
 #: times |K|^2 in every entry, so the closed form returns K to a few eps times the squared
 #: condition number of K relative to |K| (the factorisation loses up to cond(K) and the
@@ -28,16 +28,10 @@ CALIBRATE_FACTOR = 64
 FACTOR_FACTOR = 64
 
 
-def _equilibrated_kappa(M: np.ndarray) -> float:
-    M = M / np.abs(M).max(axis=-1, keepdims=True)
-    sv = np.linalg.svd(M, compute_uv=False)
-    return float(sv[0] / sv[M.shape[-1] - 2])
-
-
 def _check_K(K_hat: np.ndarray, K: np.ndarray, M: np.ndarray, name: str) -> None:
     error = np.abs(K_hat - K).max() / np.abs(K).max()
-    scale = EPS * _equilibrated_kappa(M)
-    LEDGER.record(f"{name}: |K_hat - K| / |K|, / (eps kappa)", error, scale)
+    scale = EPS * testing_calibration._calibration_condition(M)
+    LEDGER.record(f"{name}: |K_hat - K| / |K|, / (eps kappa_K)", error, scale)
     assert error <= CALIBRATE_FACTOR * scale, (error, scale)
     assert K_hat[2, 2] == 1.0 and np.all(np.tril(K_hat, -1) == 0)
 

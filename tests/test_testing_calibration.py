@@ -6,14 +6,19 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from selfcal import calibrate_kruppa, calibrate_quadric
+from selfcal import calibrate_kruppa, calibrate_quadric, kruppa_matrix
 from selfcal.testing import (
+    CALIBRATE_FACTOR,
     ConformanceError,
     Convention,
     EntryMismatch,
     ShapeMismatch,
     check_calibration,
 )
+from selfcal.testing._calibration import _calibration_condition
+from selfcal.testing.strategies import make_scene
+
+EPS = float(np.finfo(np.float64).eps)
 
 FEW = 5
 
@@ -105,3 +110,25 @@ def test_calibration_check_infers_the_column_convention(c):
 def test_calibration_check_rejects_an_unknown_method():
     with pytest.raises(ValueError, match="method"):
         check_calibration(calibrate_kruppa, "bundle")  # type: ignore[arg-type]
+
+
+def test_the_tolerance_counts_the_grading_of_the_conic():
+    """A scene with the principal point at the origin and fx != fy (Hypothesis' default profile
+    found it): C = K K^T spans fx^2 to C33 = 1, so K is far more sensitive to the null vector
+    than sigma_1 / sigma_5 says. The first-order condition number of K counts it (231 times
+    that ratio here), and selfcal's own calibration is within the check's bound of it; against
+    64 eps sigma_1 / sigma_5, the check's former bound, it failed (220 times that ratio on the
+    found draw, 89 on this rounding of it)."""
+    K = np.diag([403.4287934927351, 665.1416330443618, 1.0])
+    axes = [[np.cos(0.5), np.sin(0.5), 0.0], [0.0, 0.0, 1.0], [np.sqrt(3) / 2, 0.0, 0.5]]
+    t = [[0.69213009, -0.13995706, -0.70807342], [-0.70807342, 0.45464871, 0.54030231],
+         [0.24059117, -0.70807342, 0.66388849]]
+    scene = make_scene(K, axes, [1.0, 1.0, 1.0], t, a=np.zeros(3), d=1.0)
+    M = kruppa_matrix(scene.sim.F, scene.sim.e, scene.sim.s)[0]
+    equilibrated = M / np.abs(M).max(axis=-1, keepdims=True)
+    sv = np.linalg.svd(equilibrated, compute_uv=False)
+    kappa = sv[0] / sv[-2]
+    kappa_K = _calibration_condition(M)
+    assert kappa_K > 100 * kappa  # a property of the matrix, not of its rounding
+    error = np.abs(calibrate_kruppa(M) - K).max() / np.abs(K).max()
+    assert error <= CALIBRATE_FACTOR * EPS * kappa_K

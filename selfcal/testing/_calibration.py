@@ -17,8 +17,10 @@ from hypothesis import given
 from hypothesis import strategies as st
 from numpy.typing import NDArray
 
+from selfcal._calibrate import intrinsics_from_conic
 from selfcal._matrices import kruppa_matrix, quadric_matrix
 from selfcal._validation import EPS
+from selfcal._vech import unvech
 from selfcal.testing import strategies as sst
 from selfcal.testing._blocks import DEFAULT_EXAMPLES, hypothesis_settings
 from selfcal.testing._conventions import Convention
@@ -32,11 +34,12 @@ __all__ = [
 ]
 
 #: K from the null vector of A(s) or B(s'): the relative error of K is a small multiple of
-#: eps kappa, kappa = sigma_1 / sigma_(c-1) of the row-equilibrated matrix (the conditioning of
-#: the null vector), times the modest factor of the closed-form factorisation C = K K^T;
-#: selfcal's own calibration was measured at <= 47 eps kappa over 16000 draws
-#: (tests/test_calibrate.py): 64.
-CALIBRATE_FACTOR = 64
+#: eps kappa_K, kappa_K the first-order condition number of K from the row-equilibrated matrix
+#: (:func:`_calibration_condition`: the null vector's sigma_1 / sigma_(c-1) with the grading
+#: of C = K K^T). selfcal's own calibration was measured at <= 1.0 (A) and 1.6 (B) eps kappa_K
+#: over 1,500 drawn scenes each; against sigma_1 / sigma_(c-1) alone the same errors reach 55
+#: and 110 eps kappa, and a scene with the principal point at the origin 220: 16.
+CALIBRATE_FACTOR = 16
 #: K from the RQ factorisation of K R (or of the left 3x3 of a camera): backward stable, so the
 #: relative error of K is a small multiple of eps cond(K); 64 covers the Householder or Givens
 #: steps and the normalisation K33 = 1.
@@ -54,10 +57,36 @@ METHODS: dict[str, str] = {
 # --- K ------------------------------------------------------------------------------------------
 
 
-def _equilibrated_kappa(M: NDArray[np.float64]) -> float:
-    M = M / np.abs(M).max(axis=-1, keepdims=True)
-    sv = np.linalg.svd(M, compute_uv=False)
-    return float(sv[0] / sv[M.shape[-1] - 2])
+def _calibration_condition(M: NDArray[np.float64]) -> float:
+    """The first-order condition number of K from A(s) or B(s') (r, c): how much a normwise
+    perturbation of the row-equilibrated matrix, relative to its sigma_1, moves K relative to
+    max|K|.
+
+    The null vector x moves by ``-V Sigma^-1 U^T dM x`` (the c - 1 nonzero singular triplets),
+    at most ``sigma_1 ||J V Sigma^-1||_2`` times the relative size of dM, with J = dK/dx the
+    derivative of K from ``C = unvech(x[:6]) / x[5] = K K^T`` (K upper triangular, K33 = 1):
+    ``dK = K Phi(K^-1 dC K^-T)``, Phi the upper triangle with half the diagonal. Unlike
+    ``sigma_1 / sigma_(c-1)`` alone, it counts the grading of x: C's entries span max|K|^2 to
+    C33 = 1, so a rounding of x relative to its norm can move the principal point by up to
+    max|K| times more.
+    """
+    Me = M / np.abs(M).max(axis=-1, keepdims=True)
+    _, sv, Vt = np.linalg.svd(Me, full_matrices=False)
+    x = Vt[-1]
+    C = unvech(x[:6]) / x[5]
+    K, _ = intrinsics_from_conic(C)
+    K_inv = np.linalg.inv(K)
+    J = np.zeros((9, M.shape[-1]))
+    for j in range(6):
+        dx = np.zeros(6)
+        dx[j] = 1.0
+        dC = unvech(dx) / x[5] - unvech(x[:6]) * (dx[5] / x[5] ** 2)
+        Phi = np.triu(K_inv @ dC @ K_inv.T)
+        Phi[np.diag_indices(3)] *= 0.5
+        J[:, j] = (K @ Phi).ravel()
+    cols = M.shape[-1]
+    gain = J @ Vt[: cols - 1].T / sv[: cols - 1]
+    return float(sv[0] * np.linalg.norm(gain, 2) / np.abs(K).max())
 
 
 def _relaid(M: NDArray[np.float64], c: Convention) -> NDArray[np.float64]:
@@ -73,10 +102,10 @@ def _calibration_input(
     K = np.asarray(scene.K, dtype=float)
     if method == "kruppa":
         M = kruppa_matrix(sim.F, sim.e, sim.s)[0]
-        return _relaid(M, c), CALIBRATE_FACTOR * EPS * _equilibrated_kappa(M)
+        return _relaid(M, c), CALIBRATE_FACTOR * EPS * _calibration_condition(M)
     if method == "quadric":
         M = quadric_matrix(sim.P, sim.s_quadric)[0]
-        return _relaid(M, c), CALIBRATE_FACTOR * EPS * _equilibrated_kappa(M)
+        return _relaid(M, c), CALIBRATE_FACTOR * EPS * _calibration_condition(M)
     R, t = np.asarray(scene.R[0], dtype=float), np.asarray(scene.t[0], dtype=float)
     scale = DECOMPOSE_FACTOR * EPS * float(np.linalg.cond(K))
     if method == "projection":
@@ -150,7 +179,7 @@ def check_calibration(
     ------
     ConformanceError
         Naming the scene's input, the convention and every entry of K that differs by more
-        than the tolerance (``CALIBRATE_FACTOR * eps * kappa`` relative to max|K| for A and B,
+        than the tolerance (``CALIBRATE_FACTOR * eps * kappa_K`` relative to max|K| for A and B,
         ``DECOMPOSE_FACTOR * eps * cond(K)`` for a camera), or a K of the wrong shape.
     """
     if method not in METHODS:
