@@ -21,6 +21,8 @@ import argparse
 import json
 import os
 import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -58,40 +60,40 @@ def _backward(M: np.ndarray) -> float:
     return float(np.max(error / (np.sqrt(rows * cols) * EPS * np.linalg.norm(M, ord=2, axis=(-2, -1)))))
 
 
+@contextmanager
+def _backend(name: str) -> Iterator[None]:
+    """:data:`selfcal._fused.BACKEND_ENV` set to ``name`` inside the block, as it was after."""
+    previous = os.environ.get(BACKEND_ENV)
+    os.environ[BACKEND_ENV] = name
+    try:
+        yield
+    finally:
+        if previous is None:
+            del os.environ[BACKEND_ENV]
+        else:
+            os.environ[BACKEND_ENV] = previous
+
+
 def _scale_free(count: int, rounds: int) -> dict[str, float]:
     """The Levenberg-Marquardt's other kernel, the scale-free residuals and their Jacobian
     (10 equations in 6 unknowns: the Kruppa route of five views), on each backend."""
     g = generator_for(SEED, "bench/svd", "scale-free", 0, 0)
     v, L, R = g.standard_normal((count, 6)), g.standard_normal((count, 10, 6, 6)), g.standard_normal((count, 10, 6, 6))
     times = {}
-    for backend in ("c", "numpy"):
-        previous = os.environ.get(BACKEND_ENV)
-        os.environ[BACKEND_ENV] = backend
-        try:
+    for name in ("c", "numpy"):
+        with _backend(name):
             scale_free_residuals(v[:1], L[:1], R[:1])
-            times[backend] = best(lambda: scale_free_residuals(v, L, R), rounds)
-        finally:
-            if previous is None:
-                del os.environ[BACKEND_ENV]
-            else:
-                os.environ[BACKEND_ENV] = previous
+            times[name] = best(lambda: scale_free_residuals(v, L, R), rounds)
     return {"chain_us": round(times["c"] / count * 1e6, 3), "numpy_us": round(times["numpy"] / count * 1e6, 3),
             "numpy_over_chain": round(times["numpy"] / times["c"], 2)}
 
 
 def _cell(quick: bool, backend: str) -> tuple[float, list[float | None]]:
-    previous = os.environ.get(BACKEND_ENV)
-    os.environ[BACKEND_ENV] = backend
-    try:
+    with _backend(backend):
         size = COVARIANCE_SIZES["quick" if quick else "default"]
         part = ("validation", "other", float(size["sigmas"][0]))
         seconds = best(lambda: covariance_part(SEED, quick, part), 1)
         cells = covariance_part(SEED, quick, part)["cells"]
-    finally:
-        if previous is None:
-            del os.environ[BACKEND_ENV]
-        else:
-            os.environ[BACKEND_ENV] = previous
     return seconds, [e for c in cells for e in c["errors_fx"]]
 
 

@@ -935,40 +935,10 @@ void selfcal_chain_quadric(size_t n, size_t m, const double *P, const double *s,
     free(work);
 }
 
-void selfcal_chain_singular_values(size_t n, size_t rows, int cols, const double *A,
-                                   double *sv, int *status, int *sweeps)
-{
-    chain_vd *M;
-    size_t start, i;
-    if (!chain_shape_ok(rows, cols, 0, NULL)) {
-        chain_status_all(n, status, SELFCAL_CHAIN_BAD_SHAPE);
-        return;
-    }
-    M = (chain_vd *)malloc(rows * cols * U * sizeof(chain_vd));
-    if (M == NULL) {
-        chain_status_all(n, status, SELFCAL_CHAIN_NO_MEMORY);
-        return;
-    }
-    for (start = 0; start < n; start += W) {
-        const int valid = n - start < (size_t)W ? (int)(n - start) : W;
-        int lane_status[W];
-        int l;
-        for (l = 0; l < W; ++l) {
-            const size_t t = chain_trial(start, l, valid);
-            lane_status[l] = SELFCAL_CHAIN_OK;
-            for (i = 0; i < rows * (size_t)cols; ++i) {
-                M[i * U + l / V][l % V] = A[t * rows * cols + i];
-            }
-        }
-        chain_finish(M, NULL, (int)rows, cols, 0, 0, start, valid, sv, NULL, lane_status,
-                     sweeps);
-        for (l = 0; l < valid; ++l) {
-            status[start + l] = lane_status[l];
-        }
-    }
-    free(M);
-}
-
+/* The thin SVD of n matrices A (n, rows, cols) row-major, taken as they are: sv (n, cols)
+ * descending and, where Vt is not NULL, Vt (n, cols, cols) and, where Um is not NULL too,
+ * U (n, rows, cols) (chain_svd); the per-matrix status, and the Jacobi sweeps of each
+ * matrix's group where sweeps is not NULL. */
 void selfcal_chain_svd(size_t n, size_t rows, int cols, const double *A, double *sv,
                        double *Vt, double *Um, int *status, int *sweeps)
 {
@@ -978,10 +948,13 @@ void selfcal_chain_svd(size_t n, size_t rows, int cols, const double *A, double 
         chain_status_all(n, status, SELFCAL_CHAIN_BAD_SHAPE);
         return;
     }
+    if (Vt == NULL) {
+        Um = NULL;
+    }
     M = (chain_vd *)malloc(rows * cols * U * sizeof(chain_vd));
     Uw = Um == NULL ? NULL : (chain_vd *)malloc(rows * cols * U * sizeof(chain_vd));
-    y = (chain_vd *)malloc(rows * U * sizeof(chain_vd));
-    if (M == NULL || y == NULL || (Um != NULL && Uw == NULL)) {
+    y = Vt == NULL ? NULL : (chain_vd *)malloc(rows * U * sizeof(chain_vd));
+    if (M == NULL || (Vt != NULL && y == NULL) || (Um != NULL && Uw == NULL)) {
         free(M);
         free(Uw);
         free(y);
@@ -1001,19 +974,18 @@ void selfcal_chain_svd(size_t n, size_t rows, int cols, const double *A, double 
             }
         }
         chain_check_finite(M, (int)(rows * cols), lane_status);
-        done = chain_svd(M, (int)rows, cols, 1, values, vectors, Uw, y, lane_status);
+        done = chain_svd(M, (int)rows, cols, 1, values, Vt == NULL ? NULL : vectors, Uw, y,
+                         lane_status);
         for (l = 0; l < valid; ++l) {
             const size_t t = start + l;
             for (j = 0; j < cols; ++j) {
                 sv[t * cols + j] = values[j * U + l / V][l % V];
             }
-            for (i = 0; i < (size_t)cols * cols; ++i) {
+            for (i = 0; Vt != NULL && i < (size_t)cols * cols; ++i) {
                 Vt[t * cols * cols + i] = vectors[i * U + l / V][l % V];
             }
-            if (Um != NULL) {
-                for (i = 0; i < rows * (size_t)cols; ++i) {
-                    Um[t * rows * cols + i] = Uw[i * U + l / V][l % V];
-                }
+            for (i = 0; Um != NULL && i < rows * (size_t)cols; ++i) {
+                Um[t * rows * cols + i] = Uw[i * U + l / V][l % V];
             }
             status[t] = lane_status[l];
             if (sweeps != NULL) {
@@ -1024,6 +996,12 @@ void selfcal_chain_svd(size_t n, size_t rows, int cols, const double *A, double 
     free(M);
     free(Uw);
     free(y);
+}
+
+void selfcal_chain_singular_values(size_t n, size_t rows, int cols, const double *A,
+                                   double *sv, int *status, int *sweeps)
+{
+    selfcal_chain_svd(n, rows, cols, A, sv, NULL, NULL, status, sweeps);
 }
 
 /* The scale-free residuals of the self-calibration equations and their Jacobian
