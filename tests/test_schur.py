@@ -244,3 +244,33 @@ def test_the_gauge_slots() -> None:
         assert np.array_equal(np.sort(cols), np.arange(5, fixed.size))
     with pytest.raises(ValueError, match="gauge"):
         sc.free_slots(3, "similarity")
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(1, 300), st.lists(st.integers(0, 299), max_size=12), st.integers(0, 2**32 - 1))
+def test_singular_point_blocks_take_the_pseudo_inverse(blocks: int, singular: list[int], seed: int) -> None:
+    """Point blocks V_j, some of rank 2 among many: every factor is the one the block gets on
+    its own (Cholesky's C^-T, bit for bit, or the pseudo-inverse's square root where it has no
+    Cholesky factor), however many blocks fail in the stack."""
+    rng = np.random.default_rng(seed)
+    G = rng.normal(size=(blocks, 3, 3))
+    V = G @ np.swapaxes(G, -1, -2)
+    rank2 = sorted({j for j in singular if j < blocks})
+    for j in rank2:  # an exactly singular block (a zero third row and column): no Cholesky factor
+        a, b = rng.uniform(0.5, 2.0, size=2)
+        c = rng.uniform(-0.5, 0.5) * np.sqrt(a * b)
+        V[j] = [[a, c, 0.0], [c, b, 0.0], [0.0, 0.0, 0.0]]
+    F = sc._inverse_factors(V.reshape(1, blocks, 3, 3)).reshape(blocks, 3, 3)
+    failed = 0
+    for j in range(blocks):
+        try:
+            want = np.linalg.inv(np.linalg.cholesky(V[j])).T
+        except np.linalg.LinAlgError:
+            failed += 1
+            pinv = np.linalg.pinv(V[j], hermitian=True)
+            # both roundings of the 2 x 2 inverse: eps times its condition number
+            tol = 64 * EPS * np.linalg.cond(V[j][:2, :2]) * np.linalg.norm(pinv)
+            assert np.linalg.norm(F[j] @ F[j].T - pinv) <= tol
+            continue
+        assert np.array_equal(F[j], want)
+    assert failed == len(rank2)

@@ -300,24 +300,44 @@ def normal_system(
     return NormalSystem(U=U, W=W, V=V, gc=g / dc, gp=gp / dp, dc=dc, dp=dp)
 
 
+def _cholesky_factors(flat: NDArray[np.float64], out: NDArray[np.float64], failed: list[int], first: int) -> None:
+    """``C^-T`` of the Cholesky factors of the blocks ``flat`` (B, 3, 3) into ``out``, and the
+    indices (offset by ``first``) of the blocks that have none: one batched call for the stack,
+    halved where LAPACK refuses it, so that a few singular blocks among thousands cost a few
+    batched calls each (every block still goes through LAPACK on its own: the same bits as one
+    call per block)."""
+    try:
+        out[...] = np.swapaxes(np.linalg.inv(np.linalg.cholesky(flat)), -1, -2)
+        return
+    except np.linalg.LinAlgError:
+        pass
+    if flat.shape[0] == 1:
+        failed.append(first)
+        return
+    half = flat.shape[0] // 2
+    _cholesky_factors(flat[:half], out[:half], failed, first)
+    _cholesky_factors(flat[half:], out[half:], failed, first + half)
+
+
 def _inverse_factors(V: NDArray[np.float64]) -> NDArray[np.float64]:
     """Factors F (..., 3, 3) with ``F F^T = V^-1`` of symmetric positive semi-definite blocks V:
     ``F = C^-T`` of the Cholesky factor ``V = C C^T``; for a block that has none (singular),
     ``U diag(lambda^-1/2) U^T`` of its eigenvalues above :data:`BLOCK_PINV_RTOL` (``F F^T``
     the pseudo-inverse)."""
-    try:
+    try:  # one batched call; F is a transposed view, a layout the products downstream round by
         return np.swapaxes(np.linalg.inv(np.linalg.cholesky(V)), -1, -2)
     except np.linalg.LinAlgError:
         pass
     flat = V.reshape((-1,) + V.shape[-2:])
     out = np.empty_like(flat)
-    for i, block in enumerate(flat):
-        try:
-            out[i] = np.linalg.inv(np.linalg.cholesky(block)).T
-        except np.linalg.LinAlgError:
-            lam, U = np.linalg.eigh(block)
-            big = lam > BLOCK_PINV_RTOL * max(float(lam[-1]), 0.0)
-            out[i] = (U * np.where(big, 1.0 / np.sqrt(np.where(big, lam, 1.0)), 0.0)) @ U.T
+    failed: list[int] = []
+    half = flat.shape[0] // 2
+    _cholesky_factors(flat[:half], out[:half], failed, 0)
+    _cholesky_factors(flat[half:], out[half:], failed, half)
+    for i in failed:
+        lam, U = np.linalg.eigh(flat[i])
+        big = lam > BLOCK_PINV_RTOL * max(float(lam[-1]), 0.0)
+        out[i] = (U * np.where(big, 1.0 / np.sqrt(np.where(big, lam, 1.0)), 0.0)) @ U.T
     return out.reshape(V.shape)
 
 
