@@ -35,6 +35,7 @@ that it takes a zero step).
 from __future__ import annotations
 
 import dataclasses
+import functools
 from typing import NamedTuple
 
 import numpy as np
@@ -74,14 +75,21 @@ BLOCK_PINV_RTOL = 3 * EPS
 
 
 def free_slots(n: int, gauge: str) -> NDArray[np.intp]:
-    """Indices (P_c,) of the slots a gauge uses among the ``5 + 6 n`` of ``n`` cameras."""
-    slots = np.arange(PARAMS + CAMERA_SLOTS * n)
-    if gauge == "free":
-        return slots
-    if gauge != "fixed":
+    """Indices (P_c,) of the slots a gauge uses among the ``5 + 6 n`` of ``n`` cameras (a
+    read-only array, one per (n, gauge))."""
+    if gauge not in ("free", "fixed"):
         raise ValueError(f"gauge: expected 'fixed' or 'free' but got {gauge!r}")
-    dropped = set(range(PARAMS, PARAMS + CAMERA_SLOTS)) | {PARAMS + 2 * CAMERA_SLOTS - 1}
-    return np.array([s for s in slots if s not in dropped], dtype=np.intp)
+    return _free_slots(int(n), gauge)
+
+
+@functools.lru_cache(maxsize=64)
+def _free_slots(n: int, gauge: str) -> NDArray[np.intp]:
+    slots = np.arange(PARAMS + CAMERA_SLOTS * n)
+    if gauge == "fixed":
+        dropped = set(range(PARAMS, PARAMS + CAMERA_SLOTS)) | {PARAMS + 2 * CAMERA_SLOTS - 1}
+        slots = np.array([s for s in slots if s not in dropped], dtype=np.intp)
+    slots.flags.writeable = False
+    return slots
 
 
 def rotations_from_vectors(omega: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -237,13 +245,23 @@ def _norms(gram_diagonal: NDArray[np.float64]) -> NDArray[np.float64]:
 
 def camera_columns(n: int, free: NDArray[np.intp]) -> list[tuple[int, NDArray[np.intp], NDArray[np.intp]]]:
     """Per camera k with columns in the gauge: ``(k, slots, columns)``, its slots (of 0..5) that
-    the gauge ``free`` uses and their columns in the gauge's layout."""
+    the gauge ``free`` uses and their columns in the gauge's layout (read-only arrays: one
+    layout per gauge, shared by every iteration)."""
+    return _camera_columns(n, tuple(int(c) for c in free))
+
+
+@functools.lru_cache(maxsize=64)
+def _camera_columns(n: int, free_key: tuple[int, ...]) -> list[tuple[int, NDArray[np.intp], NDArray[np.intp]]]:
+    free = np.asarray(free_key, dtype=np.intp)
     out = []
     for k in range(n):
         slots = PARAMS + CAMERA_SLOTS * k + np.arange(CAMERA_SLOTS)
         used = np.isin(slots, free)
         if np.any(used):
-            out.append((k, np.flatnonzero(used), np.searchsorted(free, slots[used])))
+            columns = (np.flatnonzero(used), np.searchsorted(free, slots[used]))
+            for a in columns:
+                a.flags.writeable = False
+            out.append((k, *columns))
     return out
 
 
