@@ -151,7 +151,7 @@ def stages(n_images: int, rounds: int) -> dict[str, float]:
         _best(lambda M=Bn: np.linalg.svd(M, compute_uv=False), times, "svd_B")
         _best(lambda M=An: _montecarlo._conditions(M, KINDS), times, "svd_and_ratios_A")
         _best(lambda M=Bn: _montecarlo._conditions(M, KINDS), times, "svd_and_ratios_B")
-        _best(lambda: _montecarlo._chunk(plan, 0, trials), times, "chunk")
+        _best(lambda: _montecarlo._chunks([plan], 0, trials), times, "chunk")
     out = {key: value / trials * 1e6 for key, value in times.items() if not key.endswith("_cpu")}
     steps = ("motion", "kruppa_matrix", "quadric_matrix", "row_normalize_A", "row_normalize_B")
     out["not_svd"] = sum(out[k] for k in steps)

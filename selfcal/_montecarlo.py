@@ -40,7 +40,7 @@ import inspect
 import os
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -62,14 +62,15 @@ from selfcal._random import BLOCK_TRIALS
 from selfcal._simulate import (
     _draw_plane,
     _motion_draws,
+    _perturbed,
     image_pairs,
     pair_motions,
-    perturb_scales,
+    scale_noise_draws,
     simulate,
 )
 from selfcal._validation import distinct_names, positive_int
 
-__all__ = ["monte_carlo", "DEFAULT_CHUNK_TRIALS", "METHODS", "MOTION_PARAMETERS"]
+__all__ = ["monte_carlo", "monte_carlo_noise_levels", "DEFAULT_CHUNK_TRIALS", "METHODS", "MOTION_PARAMETERS"]
 
 #: Trials per chunk: one random block (a chunk then draws exactly the numbers it uses). A chunk's
 #: matrices take about 1.5 kB per 3-image trial and 3.9 kB per 6-image trial, so with the
@@ -209,17 +210,16 @@ def _conditions(M: NDArray[np.float64], kinds: Sequence[str]) -> dict[str, NDArr
 
 def _scales(plan: _Plan, data: dict[str, Any], key: str, start: int) -> Any:
     """The scales of ``key`` ("s" or "s_quadric"), perturbed when the run has scale noise:
-    pair (1, k) and camera k share the relative error z_k (the same draws)."""
+    pair (1, k) and camera k share the relative error z_k (the same draws). The draws are
+    :func:`selfcal.perturb_scales`'s, drawn once per chunk and kept in ``data`` for the other
+    noise levels and the other method."""
     s = data[key]
     if plan.scale_noise > 0:
-        s = perturb_scales(
-            s,
-            plan.scale_noise,
-            seed=plan.seed,
-            experiment=plan.experiment,
-            law=plan.noise_law,  # type: ignore[arg-type]
-            first_trial=start,
-        )
+        draws: dict[int, NDArray[np.float64]] = data.setdefault("scale_draws", {})
+        trials, m = s.shape
+        if m not in draws:
+            draws[m] = scale_noise_draws(plan.seed, plan.experiment, "scale-noise", m, start, trials)
+        s = _perturbed(np.asarray(s, dtype=np.float64), plan.scale_noise, plan.noise_law, draws[m])
     return s
 
 
@@ -278,8 +278,14 @@ def _chunk_fused(
     return out, flagged
 
 
-def _chunk(plan: _Plan, start: int, stop: int) -> dict[str, NDArray[np.float64]]:
-    data = _motion(plan, start, stop)
+def _chunks(plans: Sequence[_Plan], start: int, stop: int) -> list[dict[str, NDArray[np.float64]]]:
+    """Trials start..stop-1 of every plan: plans that differ only in the scale noise share the
+    chunk's motions and its draws of the scales' errors (:func:`_motion`, :func:`_scales`)."""
+    data = _motion(plans[0], start, stop)
+    return [_chunk(plan, data, start) for plan in plans]
+
+
+def _chunk(plan: _Plan, data: dict[str, Any], start: int) -> dict[str, NDArray[np.float64]]:
     if plan.backend == "numpy":
         return _chunk_numpy(plan, data, start)
     out, status = _chunk_fused(plan, data, start)
@@ -421,14 +427,68 @@ def monte_carlo(
         built, no C compiler or cffi, is one), and on a trial whose matrix has a zero or
         non-finite row (degenerate geometry), naming the trial.
     """
-    n_images = positive_int(n_images, "n_images", 3)
-    trials = positive_int(trials, "trials", 1)
-    first_trial = positive_int(first_trial, "first_trial", 0)
-    chunk_trials = positive_int(chunk_trials, "chunk_trials", 1)
-    if workers is not None:
-        workers = positive_int(workers, "workers", 1)
-    kinds = _names(kinds, "kinds", tuple(CONDITION_KINDS))
-    methods = _names(methods, "methods", METHODS)
+    return _monte_carlo(
+        n_images, trials, seed, [(scale_noise, noise_law)], experiment=experiment,
+        normalize=normalize, kinds=kinds, methods=methods, first_trial=first_trial,
+        chunk_trials=chunk_trials, workers=workers, progress=progress, backend=backend, **motion,
+    )[0]
+
+
+def monte_carlo_noise_levels(
+    n_images: int,
+    trials: int,
+    seed: int,
+    levels: Sequence[tuple[float, str]],
+    *,
+    experiment: str = "monte_carlo",
+    normalize: bool = True,
+    kinds: Sequence[str] = ("plain", "effective"),
+    methods: Sequence[str] = METHODS,
+    first_trial: int = 0,
+    chunk_trials: int = DEFAULT_CHUNK_TRIALS,
+    workers: int | None = None,
+    progress: Progress | None = None,
+    backend: str | None = None,
+    **motion: Any,
+) -> list[dict[str, Any]]:
+    """:func:`monte_carlo` at several noise levels of the scales, on the same motions.
+
+    ``monte_carlo_noise_levels(n, T, seed, levels, **kw)[i]`` is
+    ``monte_carlo(n, T, seed, scale_noise=levels[i][0], noise_law=levels[i][1], **kw)``, bit
+    for bit: every level of a run sees the same motions and the same draws of the relative
+    errors (common random numbers, :func:`selfcal.perturb_scales`), so they are simulated and
+    drawn once per chunk instead of once per level (the noise curves of section 4 (2) and 5 (2)).
+
+    Parameters
+    ----------
+    levels : sequence of (float >= 0, {"std", "variance"})
+        The ``(scale_noise, noise_law)`` of each run, at least one.
+    n_images, trials, seed, experiment, normalize, kinds, methods, first_trial, chunk_trials, \
+workers, backend, **motion
+        As :func:`monte_carlo`.
+    progress : callable(done, total), optional
+        Called after each chunk of every level, in trial order.
+
+    Returns
+    -------
+    list of dict
+        One :func:`monte_carlo` result per level, in the order of ``levels``.
+    """
+    if isinstance(levels, str | bytes) or not isinstance(levels, Sequence) or not levels:
+        raise ValueError(
+            f"levels: expected a non-empty sequence of (scale_noise, noise_law) but got {levels!r}"
+        )
+    for level in levels:
+        if not (isinstance(level, tuple | list) and len(level) == 2):
+            raise ValueError(f"levels: expected (scale_noise, noise_law) pairs but got {level!r}")
+    return _monte_carlo(
+        n_images, trials, seed, [(level[0], level[1]) for level in levels], experiment=experiment,
+        normalize=normalize, kinds=kinds, methods=methods, first_trial=first_trial,
+        chunk_trials=chunk_trials, workers=workers, progress=progress, backend=backend, **motion,
+    )
+
+
+def _noise_level(scale_noise: Any, noise_law: Any) -> tuple[float, str]:
     if isinstance(scale_noise, bool) or not isinstance(
         scale_noise, int | float | np.floating | np.integer
     ):
@@ -437,6 +497,36 @@ def monte_carlo(
         raise ValueError(f"scale_noise: expected a non-negative level but got {scale_noise!r}")
     if noise_law not in ("std", "variance"):
         raise ValueError(f"noise_law: expected 'std' or 'variance' but got {noise_law!r}")
+    return float(scale_noise), str(noise_law)
+
+
+def _monte_carlo(
+    n_images: int,
+    trials: int,
+    seed: int,
+    levels: list[tuple[Any, Any]],
+    *,
+    experiment: str,
+    normalize: bool,
+    kinds: Sequence[str],
+    methods: Sequence[str],
+    first_trial: int,
+    chunk_trials: int,
+    workers: int | None,
+    progress: Progress | None,
+    backend: str | None,
+    **motion: Any,
+) -> list[dict[str, Any]]:
+    """The runs of :func:`monte_carlo_noise_levels` (one per level), validated."""
+    n_images = positive_int(n_images, "n_images", 3)
+    trials = positive_int(trials, "trials", 1)
+    first_trial = positive_int(first_trial, "first_trial", 0)
+    chunk_trials = positive_int(chunk_trials, "chunk_trials", 1)
+    if workers is not None:
+        workers = positive_int(workers, "workers", 1)
+    kinds = _names(kinds, "kinds", tuple(CONDITION_KINDS))
+    methods = _names(methods, "methods", METHODS)
+    noise = [_noise_level(level, law) for level, law in levels]
     if motion.get("motion", "general") != "general" or motion.get("departure", 0) != 0:
         raise ValueError(
             "motion: the batched Monte Carlo draws general motions only but got motion ="
@@ -452,29 +542,19 @@ def monte_carlo(
     if progress is not None and not callable(progress):
         raise ValueError(f"progress: expected a callable(done, total) but got {progress!r}")
     backend = resolve_backend(backend)
-    plan = _plan(
-        n_images,
-        seed,
-        experiment,
-        scale_noise,
-        noise_law,
-        normalize,
-        kinds,
-        methods,
-        first_trial,
-        motion,
-        backend,
+    base = _plan(
+        n_images, seed, experiment, 0.0, "std", normalize, kinds, methods, first_trial, motion, backend
     )
+    plans = [replace(base, scale_noise=level, noise_law=law) for level, law in noise]
     stop = first_trial + trials
     bounds = [(lo, min(lo + chunk_trials, stop)) for lo in range(first_trial, stop, chunk_trials)]
     workers = min(workers or os.cpu_count() or 1, len(bounds))
-    results: dict[str, NDArray[np.float64]] = {
-        f"{m}_{k}": np.empty(trials) for m in methods for k in kinds
-    }
+    results = [{f"{m}_{k}": np.empty(trials) for m in methods for k in kinds} for _ in plans]
 
-    def store(lo: int, hi: int, part: dict[str, NDArray[np.float64]], done: int) -> None:
-        for key, value in part.items():
-            results[key][lo - first_trial : hi - first_trial] = value
+    def store(lo: int, hi: int, parts: list[dict[str, NDArray[np.float64]]], done: int) -> None:
+        for result, part in zip(results, parts, strict=True):
+            for key, value in part.items():
+                result[key][lo - first_trial : hi - first_trial] = value
         if progress is not None:
             progress(done, trials)
 
@@ -482,10 +562,10 @@ def monte_carlo(
     if workers == 1:
         for lo, hi in bounds:
             done += hi - lo
-            store(lo, hi, _chunk(plan, lo, hi), done)
+            store(lo, hi, _chunks(plans, lo, hi), done)
     else:
         with ThreadPoolExecutor(max_workers=workers) as pool:
-            futures = [pool.submit(_chunk, plan, lo, hi) for lo, hi in bounds]
+            futures = [pool.submit(_chunks, plans, lo, hi) for lo, hi in bounds]
             try:
                 for (lo, hi), future in zip(bounds, futures, strict=True):
                     done += hi - lo
@@ -494,19 +574,22 @@ def monte_carlo(
                 for future in futures:
                     future.cancel()
                 raise
-    out: dict[str, Any] = dict(results)
-    out["seed"] = int(seed)
-    out["settings"] = {
-        "n_images": n_images,
-        "trials": trials,
-        "first_trial": first_trial,
-        "experiment": experiment,
-        "scale_noise": float(scale_noise),
-        "noise_law": noise_law,
-        "normalize": bool(normalize),
-        "kinds": list(kinds),
-        "methods": list(methods),
-        "backend": backend,
-        **{k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in motion.items()},
-    }
-    return out
+    outs: list[dict[str, Any]] = []
+    for result, (level, law) in zip(results, noise, strict=True):
+        out: dict[str, Any] = dict(result)
+        out["seed"] = int(seed)
+        out["settings"] = {
+            "n_images": n_images,
+            "trials": trials,
+            "first_trial": first_trial,
+            "experiment": experiment,
+            "scale_noise": level,
+            "noise_law": law,
+            "normalize": bool(normalize),
+            "kinds": list(kinds),
+            "methods": list(methods),
+            "backend": backend,
+            **{k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in motion.items()},
+        }
+        outs.append(out)
+    return outs

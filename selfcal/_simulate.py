@@ -438,15 +438,28 @@ def perturb_scales(
         raise ValueError(f"level: expected a non-negative noise level but got {level!r}")
     if law not in ("std", "variance"):
         raise ValueError(f"law: expected 'std' or 'variance' but got {law!r}")
-    sigma = level if law == "std" else np.sqrt(level)
     trials, m = s.shape
-    z = np.stack(
+    return _perturbed(s, level, law, scale_noise_draws(seed, experiment, stream, m, first_trial, trials))
+
+
+def scale_noise_draws(
+    seed: int, experiment: str, stream: str, m: int, first_trial: int, trials: int
+) -> NDArray[np.float64]:
+    """The standard normal draws z (trials, m) of :func:`perturb_scales`: one stream per scale
+    k, keyed by (seed, experiment, stream, k, trial)."""
+    return np.stack(
         [
             trial_draws(seed, experiment, stream, k, (), first_trial, first_trial + trials)
             for k in range(m)
         ],
         axis=-1,
     )
+
+
+def _perturbed(s: NDArray[Any], level: float, law: str, z: NDArray[np.float64]) -> NDArray[Any]:
+    """``s (1 + sigma z)`` of :func:`perturb_scales` for validated ``s``, ``level`` and ``law``
+    and its draws ``z`` (:func:`scale_noise_draws`)."""
+    sigma = level if law == "std" else np.sqrt(level)
     if s.dtype == object:
         one = s.flat[0] * 0 + 1
         sigma = one * level if law == "std" else _object_sqrt(one * level)

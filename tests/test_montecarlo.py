@@ -28,6 +28,7 @@ from selfcal._montecarlo import (
     FAMILY_PARAMETERS,
     METHODS,
     MOTION_PARAMETERS,
+    monte_carlo_noise_levels,
 )
 from selfcal._simulate import image_pairs
 from tests.strategies import LEDGER, intrinsics, planes
@@ -349,3 +350,46 @@ def test_bad_arguments_raise_value_error_naming_them(kwargs: dict[str, Any], mat
     n_images, trials, seed = args.pop("n_images"), args.pop("trials"), args.pop("seed")
     with pytest.raises(ValueError, match=match):
         monte_carlo(n_images, trials, seed, **args)
+
+
+NOISE_LEVELS = st.lists(
+    st.tuples(st.sampled_from([0.0, 0.1, 0.25, 1.5]), st.sampled_from(["std", "variance"])),
+    min_size=1, max_size=4,
+)
+
+
+@given(
+    n_images=st.integers(3, 5), trials=st.integers(1, 1500), seed=SEEDS, levels=NOISE_LEVELS,
+    backend=BACKENDS, motion=st.sampled_from([{}, {"pairs": "all"}, {"a": "random", "d": "random"}]),
+)
+@example(n_images=5, trials=1500, seed=3, levels=[(0.1, "std"), (0.25, "variance"), (0.0, "std")],
+         backend="c", motion={"pairs": "all"})
+def test_noise_levels_are_the_runs_of_each_level_bit_for_bit(
+    n_images: int, trials: int, seed: int, levels: list[tuple[float, str]], backend: str,
+    motion: dict[str, Any],
+) -> None:
+    """The levels share the chunks' motions and draws of the relative errors: each is the run
+    at its own level, the same bits and settings (more than one chunk in the example)."""
+    runs = monte_carlo_noise_levels(n_images, trials, seed, levels, kinds=KINDS, backend=backend, **motion)
+    assert len(runs) == len(levels)
+    for (level, law), got in zip(levels, runs, strict=True):
+        want = monte_carlo(
+            n_images, trials, seed, scale_noise=level, noise_law=law, kinds=KINDS, backend=backend, **motion
+        )
+        assert dumps_json(_jsonable(got)) == dumps_json(_jsonable(want))
+
+
+@pytest.mark.parametrize(
+    ("levels", "match"),
+    [
+        ([], r"levels: expected a non-empty sequence"),
+        ("std", r"levels: expected a non-empty sequence"),
+        ([0.1], r"levels: expected \(scale_noise, noise_law\) pairs"),
+        ([(0.1, "std", 1)], r"levels: expected \(scale_noise, noise_law\) pairs"),
+        ([(-0.1, "std")], "scale_noise: expected a non-negative level"),
+        ([(0.1, "sigma")], "noise_law: expected 'std' or 'variance'"),
+    ],
+)
+def test_bad_noise_levels_raise_value_error_naming_them(levels: Any, match: str) -> None:
+    with pytest.raises(ValueError, match=match):
+        monte_carlo_noise_levels(3, 4, 1, levels)

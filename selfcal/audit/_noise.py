@@ -27,7 +27,7 @@ from selfcal.audit._intervals import (
 from selfcal.audit._resampling import resample_counts, resampled_means_and_spreads
 from selfcal.audit._sweeps import (
     at_rounding_level,
-    run_point,
+    run_noise_levels_point,
     run_points,
     settings_grid,
 )
@@ -115,14 +115,14 @@ def _noise_sweep(cfg: AuditConfig, experiment: str, n_images: int) -> dict[str, 
         (g, law, level) for g in range(len(grid)) for law in cfg.noise_laws
         for level in cfg.noise_levels
     ]
-    every = run_points(
-        [
-            run_point(
-                cfg, experiment, grid[g], n_images=n_images, scale_noise=level, noise_law=law
-            )
-            for g, law, level in points
-        ]
-    )
+    levels = [(level, law) for law in cfg.noise_laws for level in cfg.noise_levels]
+    every = [
+        result
+        for results in run_points(
+            [run_noise_levels_point(cfg, experiment, setting, levels, n_images=n_images) for setting in grid]
+        )
+        for result in results
+    ]
     by_point = dict(zip(points, every, strict=True))
     for g, setting in enumerate(grid):
         keys = [

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from selfcal._montecarlo import monte_carlo
+from selfcal._montecarlo import monte_carlo, monte_carlo_noise_levels
 from selfcal._validation import EPS
 from selfcal.audit._config import ANGLE_RANGES, KINDS, PLANES, AuditConfig
 from selfcal.audit._timings import CLOCK, timed_call
@@ -28,6 +28,7 @@ __all__ = [
     "settings_grid",
     "run",
     "run_point",
+    "run_noise_levels_point",
     "run_points",
     "ordering_cell",
     "at_rounding_level",
@@ -150,7 +151,25 @@ def run_point(
     )
 
 
-def run_points(tasks: list[functools.partial[dict[str, Any]]]) -> list[dict[str, Any]]:
+def run_noise_levels_point(
+    cfg: AuditConfig,
+    experiment: str,
+    setting: Setting | None,
+    levels: list[tuple[float, str]],
+    *,
+    n_images: int = 3,
+) -> functools.partial[list[dict[str, Any]]]:
+    """The points ``run_point(cfg, experiment, setting, scale_noise=level, noise_law=law)`` of
+    every ``(level, law)`` of ``levels`` as one task: their runs, in that order, on the same
+    motions simulated once (:func:`selfcal._montecarlo.monte_carlo_noise_levels`, the same
+    bits)."""
+    return functools.partial(
+        monte_carlo_noise_levels, n_images, cfg.trials, cfg.seed, levels, experiment=experiment,
+        kinds=KINDS, **(setting.kwargs if setting else {}),
+    )
+
+
+def run_points(tasks: list[functools.partial[Any]]) -> list[Any]:
     """The results of a sweep's points, in task order: here, one after another (each run on
     the local threads), or all submitted at once to the Dask client of :func:`execution`."""
     target = _CLIENT[0]
