@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from selfcal._svd import thin_svd
 from selfcal._validation import EPS, as_array
 from selfcal._vech import unvech, vech
 
@@ -106,7 +107,10 @@ def _equilibrated_svd(
     # loss, and the null vector still gave K to 2e-8).
     size = np.abs(M).max(axis=-1, keepdims=True)
     M = M / np.where(size > 0, size, 1.0)
-    _, sv, Vt = np.linalg.svd(M, full_matrices=True)
+    if rows >= cols:  # V is square: the thin SVD has it whole (the chain's, selfcal._svd)
+        _, sv, Vt = thin_svd(M, compute_u=False)
+    else:
+        _, sv, Vt = np.linalg.svd(M, full_matrices=True)
     # singular values of the c columns (zero beyond the rows when rows < cols)
     padded = np.concatenate([sv, np.zeros(sv.shape[:-1] + (max(cols - rows, 0),))], axis=-1)
     tol = RANK_LOSS_FACTOR * max(rows, cols) * EPS * padded[..., :1]
