@@ -77,20 +77,27 @@ def _timed_result(stage: str, future: Future[Any]) -> Any:
 
 class PoolConfirmation:
     """Certified recomputations submitted as soon as their claim is measured, folded in at the
-    end in the order :func:`~selfcal.audit._precision.confirmation_tasks` gives."""
+    end in the order :func:`~selfcal.audit._precision.confirmation_tasks` gives. A task whose
+    key was submitted before (by this object, for any run of claims) is not sent again: its
+    result is that of the first, and its seconds are counted once."""
 
     def __init__(self, pool: Executor) -> None:
         self._pool = pool
-        self._pending: list[tuple[tuple[str, str], Future[Any]]] = []
+        self._pending: list[tuple[tuple[str, str], str]] = []
+        self._futures: dict[str, Future[Any]] = {}
+        self._results: dict[str, Any] = {}
 
     def submit(self, cid: str, finding: Finding) -> None:
-        for c, label, task in confirmation_tasks({cid: finding}):
-            self._pending.append(((c, label), self._pool.submit(timed_call, task)))
+        for c, label, key, task in confirmation_tasks({cid: finding}):
+            if key not in self._futures:
+                self._futures[key] = self._pool.submit(timed_call, task)
+            self._pending.append(((c, label), key))
 
     def __call__(self, findings: dict[str, Finding]) -> None:
-        results = {
-            key: _timed_result(CONFIRMATION_STAGE, future) for key, future in self._pending
-        }
+        for _, key in self._pending:
+            if key not in self._results:
+                self._results[key] = _timed_result(CONFIRMATION_STAGE, self._futures[key])
+        results = {run: self._results[key] for run, key in self._pending}
         self._pending = []
         apply_confirmation(findings, results)
 

@@ -3,18 +3,25 @@ ladder: which of the paper's numbers mean anything."""
 
 from __future__ import annotations
 
+import copy
 import functools
+import hashlib
 from collections.abc import Callable
 from typing import Any
 
+import numpy as np
+
 from selfcal._executor import run_sweep
+from selfcal._io import dumps_json
 from selfcal.audit._config import AuditConfig
 from selfcal.audit._finding import Finding
 from selfcal.precise import confirm_monte_carlo, json_from_confirmation, precision_ladder
 
 __all__ = [
     "confirm_findings",
+    "LocalConfirmation",
     "confirmation_tasks",
+    "confirmation_key",
     "apply_confirmation",
     "certified_subsample",
     "CERTIFIED_TRIALS",
@@ -66,21 +73,38 @@ def _confirmation(runs: list[dict[str, Any]]) -> dict[str, Any]:
     return json_from_confirmation(confirm_monte_carlo(runs))
 
 
+def confirmation_key(runs: list[dict[str, Any]]) -> str:
+    """A digest of the runs a certified recomputation reads (their seeds, settings and every
+    array's bytes): two tasks with one key compute the same result. The stability study's
+    runs at 1,000 and 10,000 trials certify trials 0-99 (:func:`certified_subsample`), the
+    paper-size run's own trials, so each of their recomputations is one the audit has done."""
+    digest = hashlib.sha256()
+    for run in runs:
+        digest.update(dumps_json({"seed": run["seed"], "settings": run["settings"]}).encode())
+        for name in sorted(k for k in run if k not in ("seed", "settings")):
+            value = np.ascontiguousarray(run[name], dtype=np.float64)
+            digest.update(f"{name}{value.shape}".encode())
+            digest.update(value.tobytes())
+    return digest.hexdigest()
+
+
 def confirmation_tasks(
     findings: dict[str, Finding],
-) -> list[tuple[str, str, Callable[[], dict[str, Any]]]]:
-    """Every certified recomputation the findings ask for, as ``(claim id, run label, task)``.
+) -> list[tuple[str, str, str, Callable[[], dict[str, Any]]]]:
+    """Every certified recomputation the findings ask for, as ``(claim id, run label, key,
+    task)`` (the key from :func:`confirmation_key`).
 
     The tasks are independent (certified arithmetic holds the GIL, so they run best on
     processes); :func:`apply_confirmation` folds their results, in this order, into the findings.
     """
-    out: list[tuple[str, str, Callable[[], dict[str, Any]]]] = []
+    out: list[tuple[str, str, str, Callable[[], dict[str, Any]]]] = []
     for cid in CONFIRMED_CLAIMS:
         finding = findings.get(cid)
         if finding is None or not finding.confirm_runs:
             continue
         for label, runs in finding.confirm_runs.items():
-            out.append((cid, label, functools.partial(_confirmation, certified_subsample(runs))))
+            subsample = certified_subsample(runs)
+            out.append((cid, label, confirmation_key(subsample), functools.partial(_confirmation, subsample)))
     return out
 
 
@@ -93,11 +117,11 @@ def apply_confirmation(
         finding = findings.get(cid)
         if finding is None or not finding.confirm_runs:
             continue
-        per_run: dict[str, Any] = {}
+        per_run: dict[str, Any] = {}  # copies: a result may serve the runs of other trial counts
         totals: dict[str, dict[str, int]] = {}
         screening = {"trials": 0, "sent_to_arb": 0}
         for label, runs in finding.confirm_runs.items():
-            counts = results[(cid, label)]
+            counts = copy.deepcopy(results[(cid, label)])
             per_run[label] = counts
             keys = ("per_trial",) if len(runs) == 1 else ("mean", "spread")
             for kind, c in counts.items():
@@ -143,24 +167,44 @@ def apply_confirmation(
         )
 
 
-def confirm_findings(findings: dict[str, Finding], workers: int | None = None) -> None:
+def confirm_findings(
+    findings: dict[str, Finding], workers: int | None = None, done: dict[str, Any] | None = None
+) -> None:
     """Recompute every marked comparison of the findings with certified condition numbers, and
     add the counts (confirmed, flipped, certified) to their evidence and summary.
 
     All recomputations are one sweep on local processes (``workers`` at once, default the CPU
-    count; 1 runs them one after another in this process).
+    count; 1 runs them one after another in this process). ``done`` (key -> result, filled in
+    here) holds the recomputations of earlier calls: one with the same key is not run again.
     """
+    done = {} if done is None else done
     todo = confirmation_tasks(findings)
-    tasks = [task for _, _, task in todo]
+    fresh = {key: task for _, _, key, task in todo if key not in done}
+    tasks = list(fresh.values())
     # certified arithmetic holds the GIL: processes, one per core
     results = (
         run_sweep(tasks, local="processes", workers=workers)
         if len(tasks) > 1
         else [t() for t in tasks]
     )
-    apply_confirmation(
-        findings, {(cid, label): r for (cid, label, _), r in zip(todo, results, strict=True)}
-    )
+    done.update(zip(fresh, results, strict=True))
+    apply_confirmation(findings, {(cid, label): done[key] for cid, label, key, _ in todo})
+
+
+class LocalConfirmation:
+    """The certified recomputations of every run of the claims in this process's sweep
+    (:func:`confirm_findings`), each key computed once for all the runs; the interface of
+    :class:`selfcal.audit._concurrent.PoolConfirmation`."""
+
+    def __init__(self, workers: int | None = None) -> None:
+        self._workers = workers
+        self._done: dict[str, Any] = {}
+
+    def submit(self, cid: str, finding: Finding) -> None:
+        """Nothing to start: the sweep runs when the findings are folded in."""
+
+    def __call__(self, findings: dict[str, Finding]) -> None:
+        confirm_findings(findings, self._workers, self._done)
 
 
 def ladder_data(cfg: AuditConfig) -> dict[str, Any]:

@@ -35,7 +35,7 @@ from selfcal.audit._config import (
     AuditConfig,
 )
 from selfcal.audit._finding import Finding
-from selfcal.audit._precision import confirm_findings, ladder_markdown
+from selfcal.audit._precision import LocalConfirmation, ladder_markdown
 from selfcal.audit._priority import PriorityPool
 from selfcal.audit._progress import AuditProgress
 from selfcal.audit._render import finding_markdown, intervals_markdown, write_raw
@@ -58,6 +58,8 @@ PAPER = (
 )
 
 Log = Callable[[str], None]
+#: Where the certified recomputations of a run of the claims go.
+Confirmations = PoolConfirmation | LocalConfirmation
 
 
 def _quiet(_: str) -> None:
@@ -86,17 +88,15 @@ def _appendix_context() -> dict[str, Any]:
     }
 
 
-def _confirm(
-    findings: dict[str, Finding], log: Log, workers: int | None, pooled: PoolConfirmation | None
-) -> None:
+def _confirm(findings: dict[str, Finding], log: Log, confirmations: Confirmations) -> None:
     """Certified recomputation of the double-precision comparisons (timed here, or part by
     part where the pool ran it)."""
     start = time.perf_counter()
-    if pooled is not None:
-        pooled(findings)
+    if isinstance(confirmations, PoolConfirmation):
+        confirmations(findings)
     else:
         with CLOCK.measure(CONFIRMATION_STAGE):
-            confirm_findings(findings, workers)
+            confirmations(findings)
     log(f"high-precision confirmation ({time.perf_counter() - start:.1f} s)")
 
 
@@ -106,15 +106,19 @@ def run_claims(
     *,
     workers: int | None = None,
     pool: Executor | None = None,
+    confirmations: Confirmations | None = None,
 ) -> dict[str, Finding]:
     """Run the experiments of the selected claims (all by default); C14 reads the others.
 
     ``workers`` local cores for the certified recomputation (default: all; 1: one after another
     in this process); with ``pool`` each claim's recomputation starts on it as soon as the claim
     is measured (the sweeps go where :func:`~selfcal.audit._sweeps.execution` sends them). The
-    findings are the same either way.
+    findings are the same either way. ``confirmations`` (a :class:`PoolConfirmation` of
+    ``pool`` or a :class:`LocalConfirmation`) shared by several runs of the claims computes each
+    certified recomputation once for all of them.
     """
-    pooled = PoolConfirmation(pool) if pool is not None else None
+    if confirmations is None:
+        confirmations = PoolConfirmation(pool) if pool is not None else LocalConfirmation(workers)
     selected = [c for c in cfg.only if c in CLAIM_IDS] if cfg.only else list(CLAIM_IDS)
     context: dict[str, Any] = {"findings": {}}
     if {"C12", "C13"} & set(selected):
@@ -123,18 +127,17 @@ def run_claims(
     order = [c for c in CLAIM_IDS if c in selected]
     for i, cid in enumerate(order, 1):
         if cid == "C14":
-            _confirm(findings, log, workers, pooled)  # the synthesis reads the confirmed evidence
+            _confirm(findings, log, confirmations)  # the synthesis reads the confirmed evidence
         start = time.perf_counter()
         with CLOCK.measure(f"claim {cid} ({cfg.trials} trials)"):
             finding = CLAIMS[cid](cfg, context)
         finding.claim = CLAIM_TEXT[cid][1]
         findings[cid] = finding
         context["findings"][cid] = finding
-        if pooled is not None:
-            pooled.submit(cid, finding)
+        confirmations.submit(cid, finding)
         log(f"[{i}/{len(order)}] {cid} {finding.verdict} ({time.perf_counter() - start:.1f} s)")
     if "C14" not in order and findings:
-        _confirm(findings, log, workers, pooled)
+        _confirm(findings, log, confirmations)
     return findings
 
 
@@ -560,9 +563,10 @@ def run_audit(args: Any) -> int:
     counts = trial_counts_from_text(text) if text else ()
     if workers == 1:
         with _cluster(getattr(args, "scheduler", None)), local_workers(1):
-            findings = run_claims(cfg, log, workers=1)
+            local = LocalConfirmation(1)
+            findings = run_claims(cfg, log, workers=1, confirmations=local)
             stability = counts and run_stability(
-                cfg, counts, findings, lambda c: run_claims(c, log, workers=1)
+                cfg, counts, findings, lambda c: run_claims(c, log, workers=1, confirmations=local)
             )
         stability = stability or _kept_stability(cfg, out, findings)
         write_report(cfg, findings, out, log, stability=stability or None)
@@ -574,9 +578,11 @@ def run_audit(args: Any) -> int:
             stages = ConcurrentStages(pool, cfg, out, wanted_stages(cfg))
             try:
                 with _cluster(scheduler) if scheduler else execution(pool):
-                    findings = run_claims(cfg, log, pool=pool)
+                    pooled = PoolConfirmation(pool)
+                    findings = run_claims(cfg, log, pool=pool, confirmations=pooled)
                     stability = counts and run_stability(
-                        cfg, counts, findings, lambda c: run_claims(c, log, pool=pool)
+                        cfg, counts, findings,
+                        lambda c: run_claims(c, log, pool=pool, confirmations=pooled),
                     )
                 stability = stability or _kept_stability(cfg, out, findings)
                 write_report(cfg, findings, out, log, stages, stability or None)
