@@ -87,10 +87,12 @@ def _build_parser() -> argparse.ArgumentParser:
     )
     audit.add_argument(
         "--stability",
-        default="",
+        default=None,
         metavar="N1,N2,...",
-        help="also judge the claims at these trial counts per setting (e.g. 100,1000,10000) and"
-        " write stability.md and stability.json beside the report",
+        help="also judge the claims at these trial counts per setting and write stability.md"
+        " and stability.json beside the report; the headline gives the verdicts at the largest"
+        " (default: 100,1000,10000; none with --quick or --only without a claim; 'none': no"
+        " study)",
     )
     audit.add_argument(
         "--timings",

@@ -262,7 +262,8 @@ def test_committed_findings_are_current(tmp_path: Path) -> None:
     only = [
         i for i in (*CLAIM_IDS, *BEYOND_IDS, *CRITICAL_IDS, *REAL_IDS) if i not in COSTLIEST_FINDINGS
     ]
-    result = _cli("audit", "--quiet", "--only", ",".join(only), "--out", str(tmp_path))
+    # the findings alone: the study at other trial counts is the thorough run's
+    result = _cli("audit", "--quiet", "--stability", "none", "--only", ",".join(only), "--out", str(tmp_path))
     assert result.returncode == 0, result.stderr
     committed = json.loads(committed_path.read_text())
     fresh = json.loads((tmp_path / "claims.json").read_text())

@@ -12,10 +12,12 @@ from selfcal._cli import main
 from selfcal.audit._config import CLAIM_IDS
 from selfcal.audit._finding import Finding
 from selfcal.audit._stability import (
+    DEFAULT_TRIAL_COUNTS,
     PAPER_TRIALS,
     headline_verdicts,
     stability_data,
     stability_flag,
+    study_trial_counts,
     trial_counts_from_text,
 )
 
@@ -95,34 +97,21 @@ def test_bad_stability_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[str
     assert "--stability: expected trial counts >= 2" in capsys.readouterr().err
 
 
-def test_a_committed_study_is_kept_only_when_it_is_this_runs_own() -> None:
-    import json
-    import tempfile
-    from pathlib import Path
+def test_the_default_study_runs_where_claims_are_judged() -> None:
+    assert study_trial_counts(None, quick=False, claims=True) == DEFAULT_TRIAL_COUNTS == (100, 1000, 10000)
+    assert study_trial_counts(None, quick=True, claims=True) == ()  # a smoke test
+    assert study_trial_counts(None, quick=False, claims=False) == ()  # --only B1: no claim
+    assert study_trial_counts("none", quick=False, claims=True) == ()
+    assert study_trial_counts("20,10", quick=True, claims=True) == (10, 20)
 
-    from selfcal.audit._finding import Finding
-    from selfcal.audit._stability import committed_stability
 
-    finding = Finding("C6", "t", "", "confirmed", "s", {"deciding": {"text": "d"}})
-    data = {
-        "seed": 5,
-        "trial_counts": [100, 1000],
-        "claims": [{"id": "C6", "changes": False, "rows": [
-            {"trials": 100, "verdict": "confirmed", "deciding": "d", "numbers": []},
-            {"trials": 1000, "verdict": "confirmed", "deciding": "d2", "numbers": []},
-        ]}],
-    }
-    with tempfile.TemporaryDirectory() as folder:
-        path = Path(folder) / "stability.json"
-        assert committed_stability(path, 5, 100, {"C6": finding}) is None  # no file
-        path.write_text(json.dumps(data))
-        assert committed_stability(path, 5, 100, {"C6": finding}) == data
-        assert committed_stability(path, 6, 100, {"C6": finding}) is None  # another seed
-        assert committed_stability(path, 5, 20, {"C6": finding}) is None  # another base count
-        changed = Finding("C6", "t", "", "refuted", "s", {"deciding": {"text": "d"}})
-        assert committed_stability(path, 5, 100, {"C6": changed}) is None  # another verdict
-        reworded = Finding("C6", "t", "", "confirmed", "s", {"deciding": {"text": "e"}})
-        assert committed_stability(path, 5, 100, {"C6": reworded}) is None  # other evidence
+def test_a_run_without_a_study_leaves_no_earlier_study(tmp_path: Path) -> None:
+    argv = ["audit", "--quick", "--quiet", "--workers", "1", "--only", "C12,C13", "--out", str(tmp_path)]
+    assert main([*argv, "--stability", "10,20"]) == 0
+    assert (tmp_path / "stability.json").is_file() and (tmp_path / "stability.md").is_file()
+    assert main(argv) == 0  # --quick: no study
+    assert not (tmp_path / "stability.json").exists() and not (tmp_path / "stability.md").exists()
+    assert "stability.md" not in (tmp_path / "README.md").read_text(encoding="utf-8")
 
 
 def _bullets(readme: str) -> dict[str, tuple[str, str]]:

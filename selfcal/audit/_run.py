@@ -40,12 +40,11 @@ from selfcal.audit._priority import PriorityPool
 from selfcal.audit._progress import AuditProgress
 from selfcal.audit._render import finding_markdown, intervals_markdown, write_raw
 from selfcal.audit._stability import (
-    committed_stability,
     headline_verdicts,
     run_stability,
     stability_flag,
     stability_markdown,
-    trial_counts_from_text,
+    study_trial_counts,
 )
 from selfcal.audit._stages import Stages
 from selfcal.audit._sweeps import execution, local_workers
@@ -450,6 +449,9 @@ def write_report(
                 path.replace(target)
                 written.append(target)
         keep = set(written)
+        if stability is None:  # a study of an earlier run is not this report's
+            for name in ("stability.json", "stability.md"):
+                (out / name).unlink(missing_ok=True)
         for sub in ("figures", "data", "beyond", "critical", "real"):
             for old in (out / sub).glob("*") if (out / sub).exists() else []:
                 if old.is_file() and old not in keep:
@@ -519,15 +521,6 @@ def _workers_from_args(args: Any) -> int:
     return int(workers)
 
 
-def _kept_stability(cfg: AuditConfig, out: Path, findings: dict[str, Finding]) -> Any:
-    """Without ``--stability``: the folder's stability.json if it is this run's own study
-    (:func:`~selfcal.audit._stability.committed_stability`), so that ``make audit`` rewrites the
-    committed report byte for byte; a stale one is dropped from the report."""
-    if cfg.only:
-        return None
-    return committed_stability(out / "stability.json", cfg.seed, cfg.trials, findings)
-
-
 def run_audit(args: Any) -> int:
     """Entry point of ``selfcal audit`` (the argparse namespace of the CLI)."""
     only = tuple(s.strip().upper() for s in (args.only or "").split(",") if s.strip())
@@ -559,8 +552,7 @@ def run_audit(args: Any) -> int:
     workers = _workers_from_args(args)
     # this process computes too (workers=1: everything): one BLAS thread, as in the pool
     one_blas_thread()
-    text = getattr(args, "stability", None)
-    counts = trial_counts_from_text(text) if text else ()
+    counts = study_trial_counts(getattr(args, "stability", None), quick=cfg.quick, claims=bool(claims))
     if workers == 1:
         with _cluster(getattr(args, "scheduler", None)), local_workers(1):
             local = LocalConfirmation(1)
@@ -568,7 +560,6 @@ def run_audit(args: Any) -> int:
             stability = counts and run_stability(
                 cfg, counts, findings, lambda c: run_claims(c, log, workers=1, confirmations=local)
             )
-        stability = stability or _kept_stability(cfg, out, findings)
         write_report(cfg, findings, out, log, stability=stability or None)
     else:
         scheduler = getattr(args, "scheduler", None)
@@ -584,7 +575,6 @@ def run_audit(args: Any) -> int:
                         cfg, counts, findings,
                         lambda c: run_claims(c, log, pool=pool, confirmations=pooled),
                     )
-                stability = stability or _kept_stability(cfg, out, findings)
                 write_report(cfg, findings, out, log, stages, stability or None)
             finally:
                 stages.close()

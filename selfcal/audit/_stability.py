@@ -22,8 +22,10 @@ from selfcal.audit._finding import Finding
 
 __all__ = [
     "PAPER_TRIALS",
+    "DEFAULT_TRIAL_COUNTS",
     "headline_verdicts",
     "trial_counts_from_text",
+    "study_trial_counts",
     "stability_data",
     "stability_markdown",
     "stability_flag",
@@ -33,6 +35,12 @@ __all__ = [
 
 #: The paper's trial count (sections 4 and 5): the headline's reference count when it was run.
 PAPER_TRIALS = 100
+
+#: The study of a default audit: the paper's count, then ten and a hundred times as many. The
+#: headline gives the verdicts at 10,000 trials (a "never" or "every trial" claim tested on
+#: 10,000 trials per setting, a share's interval about +-1 %), and flags those that 100 or
+#: 1,000 trials decide otherwise.
+DEFAULT_TRIAL_COUNTS = (PAPER_TRIALS, 10 * PAPER_TRIALS, 100 * PAPER_TRIALS)
 
 
 def headline_verdicts(
@@ -73,8 +81,20 @@ def headline_verdicts(
     return out
 
 
+def study_trial_counts(text: str | None, *, quick: bool, claims: bool) -> tuple[int, ...]:
+    """The trial counts of a run's study: those of ``--stability`` (``text``, "none" for no
+    study), else :data:`DEFAULT_TRIAL_COUNTS` where the run judges claims and is not a smoke
+    test (``--quick``), else none."""
+    if text is not None:
+        return trial_counts_from_text(text)
+    return DEFAULT_TRIAL_COUNTS if claims and not quick else ()
+
+
 def trial_counts_from_text(text: str) -> tuple[int, ...]:
-    """``"100,1000,10000"`` -> ``(100, 1000, 10000)``: distinct integers >= 2, ascending."""
+    """``"100,1000,10000"`` -> ``(100, 1000, 10000)``: distinct integers >= 2, ascending;
+    ``"none"`` -> ``()`` (no study)."""
+    if text.strip().lower() == "none":
+        return ()
     try:
         counts = [int(v) for v in text.split(",") if v.strip()]
     except ValueError:
@@ -201,37 +221,3 @@ def run_stability(
         at = findings if trials == cfg.trials else claims_at(replace(cfg, trials=trials))
         runs.append((trials, at))
     return stability_data(cfg.seed, runs)
-
-
-def committed_stability(
-    path: Any, seed: int, trials: int, findings: Mapping[str, Finding]
-) -> dict[str, Any] | None:
-    """The stability data of an earlier ``--stability`` run at ``path`` (stability.json), if it
-    is the study of this very run: same seed, ``trials`` among its trial counts, and at that
-    count the same verdict and deciding sentence for every claim of ``findings``. None otherwise
-    (a stale or missing file), so a plain ``selfcal audit`` keeps a current stability table and
-    never reports a stale one."""
-    import json
-    from pathlib import Path
-
-    file = Path(path)
-    if not file.is_file():
-        return None
-    try:
-        data = json.loads(file.read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return None
-    if data.get("seed") != seed or trials not in (data.get("trial_counts") or []):
-        return None
-    base = {
-        c["id"]: next((r for r in c.get("rows", []) if r.get("trials") == trials), None)
-        for c in data.get("claims", [])
-    }
-    for cid, finding in findings.items():
-        row = base.get(cid)
-        deciding = finding.evidence.get("deciding", {})
-        if row is None or row["verdict"] != finding.verdict:
-            return None
-        if row["deciding"] != str(deciding.get("text", finding.summary)):
-            return None
-    return dict(data)
