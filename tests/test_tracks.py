@@ -120,3 +120,31 @@ def test_ransac_is_repeatable() -> None:
     a = pair_geometry(x, 2.0)
     b = pair_geometry(x, 2.0)
     assert a.reason == b.reason and np.array_equal(a.inliers, b.inliers)
+
+
+def _four_views() -> np.ndarray:
+    rng = np.random.default_rng(4)
+    K = np.array([[700.0, 0.0, 320.0], [0.0, 700.0, 240.0], [0.0, 0.0, 1.0]])
+    X = rng.uniform(-1, 1, (60, 3)) + [0.0, 0.0, 6.0]
+    x = []
+    for angle, c in zip((0.0, 0.2, -0.25, 0.3), ([0, 0, 0], [1, 0.2, 0], [-0.8, 0.5, 0.3], [0.3, -1, 0.2]), strict=True):
+        R = selfcal.geometry.rotation_from_axis_angle(np.array([0.3, 1.0, 0.1]) / np.linalg.norm([0.3, 1.0, 0.1]), angle)
+        p = (X - np.asarray(c, dtype=float)) @ R.T @ K.T
+        x.append(p[:, :2] / p[:, 2:])
+    return np.array(x)
+
+
+def test_the_pair_geometry_of_a_capture_is_computed_once() -> None:
+    """The same capture (by its bytes) gives the same read-only geometry; another capture, or
+    another threshold, its own."""
+    x = _four_views()
+    threshold = inlier_threshold((640.0, 480.0))
+    first = pair_geometry(x, threshold)
+    assert pair_geometry(x.copy(), threshold) is first
+    assert not first.F.flags.writeable and not first.inliers.flags.writeable
+    with pytest.raises(ValueError, match="read-only"):
+        first.inliers[0, 0] = False
+    moved = x.copy()
+    moved[0, 0, 0] += 1.0
+    assert pair_geometry(moved, threshold) is not first
+    assert pair_geometry(x, 2 * threshold) is not first

@@ -23,7 +23,10 @@ later step and counted, never used.
 
 from __future__ import annotations
 
+import collections
 import dataclasses
+import hashlib
+import threading
 from typing import Any
 
 import numpy as np
@@ -158,8 +161,41 @@ def _consensus(x_i: NDArray[np.float64], x_j: NDArray[np.float64], threshold: fl
     return inliers if int(inliers.sum()) >= MIN_COMMON_POINTS else None
 
 
+#: Captures whose pair geometry is kept (:func:`pair_geometry`): a capture is calibrated by
+#: every route, with and without priors and bundle adjustment, each starting from its pairs.
+GEOMETRY_CACHE_SIZE = 8
+
+
 def pair_geometry(x: NDArray[np.float64], threshold: float) -> PairGeometry:
-    """The robust F of every pair of the tracks x (n, N, 2) (NaN where unseen; module docstring)."""
+    """The robust F of every pair of the tracks x (n, N, 2) (NaN where unseen; module docstring).
+
+    A pure function of ``x`` and ``threshold`` (OpenCV's RANSAC seeds its own generator at every
+    call): the geometry of the last :data:`GEOMETRY_CACHE_SIZE` captures is kept, keyed by a
+    digest of their bytes, and returned with read-only arrays."""
+    x = np.ascontiguousarray(x, dtype=np.float64)
+    key = (hashlib.sha256(x.tobytes()).hexdigest(), x.shape, float(threshold))
+    with _KEPT_LOCK:
+        kept = _KEPT_GEOMETRY.get(key)
+        if kept is not None:
+            _KEPT_GEOMETRY.move_to_end(key)
+            return kept
+    geometry = _pair_geometry(x, threshold)
+    for field in dataclasses.fields(geometry):
+        value = getattr(geometry, field.name)
+        if isinstance(value, np.ndarray):
+            value.flags.writeable = False
+    with _KEPT_LOCK:
+        _KEPT_GEOMETRY[key] = geometry
+        while len(_KEPT_GEOMETRY) > GEOMETRY_CACHE_SIZE:
+            _KEPT_GEOMETRY.popitem(last=False)
+    return geometry
+
+
+_KEPT_GEOMETRY: collections.OrderedDict[tuple[str, tuple[int, ...], float], PairGeometry] = collections.OrderedDict()
+_KEPT_LOCK = threading.Lock()
+
+
+def _pair_geometry(x: NDArray[np.float64], threshold: float) -> PairGeometry:
     n, N = x.shape[:2]
     seen = ~np.isnan(x[..., 0])
     pairs = np.array([(p[0] - 1, p[1] - 1) for p in image_pairs(n, "all")], dtype=np.int64)
