@@ -361,24 +361,22 @@ def _kruppa_chain(
     D = 2 * n * N
     i = [p[0] - 1 for p in pairs]
     j = [p[1] - 1 for p in pairs]
-    # F of the pair (i, j) depends on images i and j only: 4N local directions, scattered
-    local = np.eye(4 * N).reshape(2, N, 2, 4 * N)
+    # F of the pair (i, j) depends on images i and j only: 4N local directions, scattered;
+    # F from the points in the route's frame, as the route computes it
+    # (selfcal.images._route.linear_route)
+    frame = np.linalg.inv(K_N)[:2, :2] if normalized else np.eye(2)
+    y = (homogeneous(x) @ np.linalg.inv(K_N).T)[..., :2] if normalized else x
+    local = np.einsum("ab,vnbD->vnaD", frame, np.eye(4 * N).reshape(2, N, 2, 4 * N))
     m = len(pairs)
     F, dF_local = fundamental_tangent(
-        x[i], np.broadcast_to(local[0], (m, N, 2, 4 * N)),
-        x[j], np.broadcast_to(local[1], (m, N, 2, 4 * N)),
+        y[i], np.broadcast_to(local[0], (m, N, 2, 4 * N)),
+        y[j], np.broadcast_to(local[1], (m, N, 2, 4 * N)),
     )
     dF = np.zeros((m, 3, 3, D))
     for k in range(m):
         dF[k, ..., 2 * N * i[k]: 2 * N * (i[k] + 1)] = dF_local[k, ..., : 2 * N]
         dF[k, ..., 2 * N * j[k]: 2 * N * (j[k] + 1)] = dF_local[k, ..., 2 * N:]
     e, de = epipole_tangent(F, dF)
-    if normalized:
-        Kinv = np.linalg.inv(K_N)
-        F = K_N.T @ F @ K_N
-        dF = np.einsum("ba,kbcD,cd->kadD", K_N, dF, K_N)
-        e = e @ Kinv.T
-        de = np.einsum("ab,kbD->kaD", Kinv, de)
     F, dF = _unit_tangent(F, dF, (-2, -1))
     e, de = _unit_tangent(e, de, (-1,))
     # F, e in the route's frame: normalised coordinates, or pixels

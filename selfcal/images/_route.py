@@ -76,6 +76,13 @@ class LinearRoute:
     P: NDArray[np.float64] | None = None
 
 
+def _in_frame(x: NDArray[np.float64], K_N: NDArray[np.float64], normalized: bool) -> NDArray[np.float64]:
+    """Pixels x (..., 2) in ``K_N^-1`` coordinates where the route is normalised."""
+    if not normalized:
+        return x
+    return np.asarray((homogeneous(x) @ np.linalg.inv(K_N).T)[..., :2], dtype=np.float64)
+
+
 def linear_route(
     flat: NDArray[np.float64], method: str, K_N: NDArray[np.float64], normalized: bool
 ) -> LinearRoute:
@@ -87,11 +94,10 @@ def linear_route(
         i = [p[0] - 1 for p in pairs]
         j = [p[1] - 1 for p in pairs]
         inconsistency = epipolar_rms(flat)
-        F = fundamental_from_points(flat[:, i], flat[:, j])
+        # F from the points in the route's frame: K_N^T F K_N of a pixel F would scale the
+        # rounding of its small entries (eps relative to its largest) by (w + h)^2
+        F = fundamental_from_points(*(_in_frame(flat, K_N, normalized)[:, k] for k in (i, j)))
         e = epipole_from_fundamental(F)
-        if normalized:
-            F = K_N.T @ F @ K_N
-            e = np.asarray(np.linalg.solve(K_N, e[..., None])[..., 0], dtype=np.float64)
         return LinearRoute(kruppa_linear(F, e, frame, inconsistency=inconsistency), inconsistency, F=F, e=e)
     F12 = fundamental_from_points(flat[:, 0], flat[:, 1])
     P_N, P_pix, X = projective_reconstruction(F12, flat, K_N)
@@ -298,11 +304,14 @@ def tracks_route(
                 f" without: {_pairs_text(geometry)})"
             )
         F = geometry.F[used]
+        if normalized:  # the inliers' F refitted in the route's frame (as linear_route)
+            y = _in_frame(x, K_N, normalized)
+            F = np.stack([
+                fundamental_from_points(y[a, inliers], y[b, inliers])
+                for (a, b), inliers in zip(geometry.pairs[used], geometry.inliers[used], strict=True)
+            ])
         e = epipole_from_fundamental(F)
         inconsistency = _rms(geometry.inconsistency[used])[None]
-        if normalized:
-            F = K_N.T @ F @ K_N
-            e = np.asarray(np.linalg.solve(K_N, e[..., None])[..., 0], dtype=np.float64)
         lin = kruppa_linear(F[None], e[None], frame, inconsistency=inconsistency)
         route = LinearRoute(lin, inconsistency, F=F[None], e=e[None])
         return TracksRoute(route, geometry, None)
