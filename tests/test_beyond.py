@@ -16,6 +16,7 @@ from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 import selfcal
+from selfcal._calibrate import RANK_LOSS_FACTOR
 from selfcal._io import dumps_json
 from selfcal._validation import EPS
 from selfcal.beyond import run_beyond
@@ -42,7 +43,7 @@ from selfcal.images._twoview import (
     fundamental_from_points,
     fundamental_from_points_opencv,
 )
-from tests.strategies import log_uniform, scenes
+from tests.strategies import log_uniform, make_scene, scenes
 
 #: The refinement stops when the relative step falls below REFINE_TOL; the minimiser's
 #: error is then about that step times the condition number of the residuals' Jacobian, which
@@ -216,10 +217,38 @@ def _calibration_tol(M: np.ndarray) -> float:
     return float(np.max(CALIBRATION_FACTOR * EPS * kappa / np.abs(x[..., 5])))
 
 
+#: A calibration may refuse a matrix as rank deficient only where the rule has reason to: the
+#: row-equilibrated matrix's second-smallest singular value within this factor of the rule's
+#: bound (RANK_LOSS_FACTOR max(r, c) eps sigma_1, selfcal._calibrate); the factor covers the
+#: two SVDs' rounding of a singular value that small (both backward stable, ~eps sigma_1).
+RANK_LOSS_MARGIN = 2.0
+
+
+def _refused_by_rounding(M: np.ndarray) -> bool:
+    """Whether the null vector of M is at the rounding level by calibrate's rank-loss rule."""
+    rows, cols = M.shape[-2:]
+    size = np.abs(M).max(axis=-1, keepdims=True)
+    sv = np.linalg.svd(M / np.where(size > 0, size, 1.0), compute_uv=False)
+    bound = RANK_LOSS_FACTOR * max(rows, cols) * EPS * sv[..., 0]
+    return bool(np.all(sv[..., cols - 2] <= RANK_LOSS_MARGIN * bound))
+
+
 @settings(deadline=None)
 @given(scene=scenes(3), unit=log_uniform(UNITS[0], UNITS[-1]), seed=st.integers(0, 2**32 - 1),
        gauge=st.sampled_from(["unit", "frame_ad", "frame_H", "image"]))
+@example(  # a frame of huge entries (d = 0.011, principal point at 0): B's sigma_9 / sigma_1 is 4e-14
+    scene=make_scene(
+        np.diag([244.69193226, 244.69193226, 1.0]),
+        [[-0.18255452, -0.84656591, 0.5], [0.50087364, 0.78006448, 0.375]],
+        [1.0, 1.0],
+        [[-0.72881679, -0.21779267, 7.34979881], [0.84298065, 0.42553626, 0.32909346]],
+        a=[0.0, 1.0, 0.0], d=0.011108996538242306,
+    ),
+    unit=1.0, seed=0, gauge="image",
+)
 def test_linear_calibration_from_exact_data_is_invariant_under_every_gauge(scene, unit, seed, gauge) -> None:
+    """The true K in every gauge, or, where rounding decides the null vector (the rule's
+    bound: :func:`_refused_by_rounding`), the documented rank-loss refusal."""
     g = np.random.default_rng(seed)
     option = {
         "unit": unit,
@@ -230,7 +259,11 @@ def test_linear_calibration_from_exact_data_is_invariant_under_every_gauge(scene
     A, B = matrices_in_gauge(scene.sim, gauge, option)
     back = np.linalg.inv(option) if gauge == "image" else np.eye(3)
     for M, calibrate in ((A, selfcal.calibrate_kruppa), (B, selfcal.calibrate_quadric)):
-        K = back @ calibrate(M)[0]
+        try:
+            K = back @ calibrate(M)[0]
+        except ValueError as error:
+            assert "rank loss" in str(error) and _refused_by_rounding(M), (gauge, str(error))
+            continue
         K = K / K[2, 2]
         rel = np.abs(K - scene.K).max() / np.abs(scene.K).max()
         assert rel <= _calibration_tol(M), (gauge, rel)
