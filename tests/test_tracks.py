@@ -95,7 +95,8 @@ def test_outliers_are_counted_and_never_used(capture: strategies.ImageCapture, d
         assert np.max(np.abs(res.K - capture.K)) / capture.K[0, 0] <= EXACT_TOL
 
 
-def test_a_pair_without_enough_common_points_carries_no_equation() -> None:
+def _four_views() -> np.ndarray:
+    """Four views (640 x 480 px, f = 700) of 60 points, every point seen in every view."""
     rng = np.random.default_rng(4)
     K = np.array([[700.0, 0.0, 320.0], [0.0, 700.0, 240.0], [0.0, 0.0, 1.0]])
     X = rng.uniform(-1, 1, (60, 3)) + [0.0, 0.0, 6.0]
@@ -104,7 +105,11 @@ def test_a_pair_without_enough_common_points_carries_no_equation() -> None:
         R = selfcal.geometry.rotation_from_axis_angle(np.array([0.3, 1.0, 0.1]) / np.linalg.norm([0.3, 1.0, 0.1]), angle)
         p = (X - np.asarray(c, dtype=float)) @ R.T @ K.T
         x.append(p[:, :2] / p[:, 2:])
-    x = np.array(x)
+    return np.array(x)
+
+
+def test_a_pair_without_enough_common_points_carries_no_equation() -> None:
+    x = _four_views()
     x[0, 30:] = np.nan  # views 0 and 1 share points 25..29; the others share 30 or more
     x[1, :25] = np.nan
     geometry = pair_geometry(x, inlier_threshold((640.0, 480.0)))
@@ -120,18 +125,6 @@ def test_ransac_is_repeatable() -> None:
     a = pair_geometry(x, 2.0)
     b = pair_geometry(x, 2.0)
     assert a.reason == b.reason and np.array_equal(a.inliers, b.inliers)
-
-
-def _four_views() -> np.ndarray:
-    rng = np.random.default_rng(4)
-    K = np.array([[700.0, 0.0, 320.0], [0.0, 700.0, 240.0], [0.0, 0.0, 1.0]])
-    X = rng.uniform(-1, 1, (60, 3)) + [0.0, 0.0, 6.0]
-    x = []
-    for angle, c in zip((0.0, 0.2, -0.25, 0.3), ([0, 0, 0], [1, 0.2, 0], [-0.8, 0.5, 0.3], [0.3, -1, 0.2]), strict=True):
-        R = selfcal.geometry.rotation_from_axis_angle(np.array([0.3, 1.0, 0.1]) / np.linalg.norm([0.3, 1.0, 0.1]), angle)
-        p = (X - np.asarray(c, dtype=float)) @ R.T @ K.T
-        x.append(p[:, :2] / p[:, 2:])
-    return np.array(x)
 
 
 def test_the_pair_geometry_of_a_capture_is_computed_once() -> None:
