@@ -56,6 +56,9 @@ def test_bounds_contain_the_exact_singular_values_of_a_float_matrix(M):
 
 
 @given(float_matrices(), st.integers(0, 2**32 - 1))
+# entries whose squares underflow: the radius's norm must not be lost (it was, to 2^-1000)
+@example(np.array([[0.0, 0.0], [0.0, 0.0], [0.0, 5.61403798e-207]]), 0)
+@example(np.array([[3.0e200, 1.0e199], [0.0, 2.0e200]]), 1)  # squares that would overflow
 def test_bounds_contain_every_matrix_of_the_ball(M, seed):
     radius = BALL_RADIUS * np.max(np.abs(M)) * np.ones_like(M)
     lower, upper = singular_value_bounds(M, radius)

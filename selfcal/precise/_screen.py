@@ -67,9 +67,25 @@ def _gamma(n: int) -> float:
     return n * UNIT_ROUNDOFF / (1 - n * UNIT_ROUNDOFF)
 
 
+#: A matrix whose largest entry is outside [2^-480, 2^480] is scaled by it before its entries
+#: are squared (their squares would underflow, and the norm would lose them, or overflow);
+#: inside, the squares and their sum stay normal numbers and the entries are used as they are.
+SQUARE_RANGE = (2.0**-480, 2.0**480)
+
+
 def _frobenius_up(X: NDArray[np.float64]) -> NDArray[np.float64]:
-    """An upper bound of the Frobenius norm over the last two axes of non-negative X."""
-    return BOUND_WIDENING * np.sqrt(np.sum(X * X, axis=(-2, -1))) + UNDERFLOW_FLOOR
+    """An upper bound of the Frobenius norm over the last two axes of non-negative X.
+
+    Where the largest entry s of a matrix is outside :data:`SQUARE_RANGE`, ``s ||X / s||``:
+    the quotients carry a relative rounding of u each (one that underflows loses less than
+    2^-1074 of s, against the largest term 1), inside the widening."""
+    with np.errstate(invalid="ignore"):
+        s = np.max(X, axis=(-2, -1)) if X.size else np.zeros(X.shape[:-2])
+    outside = (s > 0) & ((s < SQUARE_RANGE[0]) | (s > SQUARE_RANGE[1]))
+    scale = np.where(outside & np.isfinite(s), s, 1.0)
+    Y = X / scale[..., None, None]
+    with np.errstate(over="ignore"):
+        return BOUND_WIDENING * np.sqrt(np.sum(Y * Y, axis=(-2, -1))) * scale + UNDERFLOW_FLOOR
 
 
 def ball_bounds(M: NDArray[Any]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
