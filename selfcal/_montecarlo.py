@@ -427,11 +427,23 @@ def monte_carlo(
         built, no C compiler or cffi, is one), and on a trial whose matrix has a zero or
         non-finite row (degenerate geometry), naming the trial.
     """
-    return _monte_carlo(
+    return monte_carlo_noise_levels(
         n_images, trials, seed, [(scale_noise, noise_law)], experiment=experiment,
         normalize=normalize, kinds=kinds, methods=methods, first_trial=first_trial,
         chunk_trials=chunk_trials, workers=workers, progress=progress, backend=backend, **motion,
     )[0]
+
+
+def _noise_level(scale_noise: Any, noise_law: Any) -> tuple[float, str]:
+    if isinstance(scale_noise, bool) or not isinstance(
+        scale_noise, int | float | np.floating | np.integer
+    ):
+        raise ValueError(f"scale_noise: expected a non-negative level but got {scale_noise!r}")
+    if not (np.isfinite(scale_noise) and scale_noise >= 0):
+        raise ValueError(f"scale_noise: expected a non-negative level but got {scale_noise!r}")
+    if noise_law not in ("std", "variance"):
+        raise ValueError(f"noise_law: expected 'std' or 'variance' but got {noise_law!r}")
+    return float(scale_noise), str(noise_law)
 
 
 def monte_carlo_noise_levels(
@@ -478,46 +490,9 @@ workers, backend, **motion
         raise ValueError(
             f"levels: expected a non-empty sequence of (scale_noise, noise_law) but got {levels!r}"
         )
-    for level in levels:
-        if not (isinstance(level, tuple | list) and len(level) == 2):
-            raise ValueError(f"levels: expected (scale_noise, noise_law) pairs but got {level!r}")
-    return _monte_carlo(
-        n_images, trials, seed, [(level[0], level[1]) for level in levels], experiment=experiment,
-        normalize=normalize, kinds=kinds, methods=methods, first_trial=first_trial,
-        chunk_trials=chunk_trials, workers=workers, progress=progress, backend=backend, **motion,
-    )
-
-
-def _noise_level(scale_noise: Any, noise_law: Any) -> tuple[float, str]:
-    if isinstance(scale_noise, bool) or not isinstance(
-        scale_noise, int | float | np.floating | np.integer
-    ):
-        raise ValueError(f"scale_noise: expected a non-negative level but got {scale_noise!r}")
-    if not (np.isfinite(scale_noise) and scale_noise >= 0):
-        raise ValueError(f"scale_noise: expected a non-negative level but got {scale_noise!r}")
-    if noise_law not in ("std", "variance"):
-        raise ValueError(f"noise_law: expected 'std' or 'variance' but got {noise_law!r}")
-    return float(scale_noise), str(noise_law)
-
-
-def _monte_carlo(
-    n_images: int,
-    trials: int,
-    seed: int,
-    levels: list[tuple[Any, Any]],
-    *,
-    experiment: str,
-    normalize: bool,
-    kinds: Sequence[str],
-    methods: Sequence[str],
-    first_trial: int,
-    chunk_trials: int,
-    workers: int | None,
-    progress: Progress | None,
-    backend: str | None,
-    **motion: Any,
-) -> list[dict[str, Any]]:
-    """The runs of :func:`monte_carlo_noise_levels` (one per level), validated."""
+    for pair in levels:
+        if not (isinstance(pair, tuple | list) and len(pair) == 2):
+            raise ValueError(f"levels: expected (scale_noise, noise_law) pairs but got {pair!r}")
     n_images = positive_int(n_images, "n_images", 3)
     trials = positive_int(trials, "trials", 1)
     first_trial = positive_int(first_trial, "first_trial", 0)

@@ -111,11 +111,8 @@ def _noise_sweep(cfg: AuditConfig, experiment: str, n_images: int) -> dict[str, 
     cells = []
     curves: dict[str, Any] = {}
     default_runs: dict[str, list[dict[str, Any]]] = {}
-    points = [
-        (g, law, level) for g in range(len(grid)) for law in cfg.noise_laws
-        for level in cfg.noise_levels
-    ]
     levels = [(level, law) for law in cfg.noise_laws for level in cfg.noise_levels]
+    points = [(g, law, level) for g in range(len(grid)) for level, law in levels]
     every = [
         result
         for results in run_points(

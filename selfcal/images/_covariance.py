@@ -59,6 +59,7 @@ from selfcal.images._linear import (
     quadric_congruence,
     vanishing_rows,
 )
+from selfcal.images._metric import calibrated_points
 from selfcal.images._quadric import cameras_in_frame, quadric_linear, rank3_dual_quadric
 from selfcal.images._scales import ISO
 from selfcal.images._tangents import (
@@ -365,7 +366,7 @@ def _kruppa_chain(
     # F from the points in the route's frame, as the route computes it
     # (selfcal.images._route.linear_route)
     frame = np.linalg.inv(K_N)[:2, :2] if normalized else np.eye(2)
-    y = (homogeneous(x) @ np.linalg.inv(K_N).T)[..., :2] if normalized else x
+    y = calibrated_points(x, K_N) if normalized else x
     local = np.einsum("ab,vnbD->vnaD", frame, np.eye(4 * N).reshape(2, N, 2, 4 * N))
     m = len(pairs)
     F, dF_local = fundamental_tangent(

@@ -22,7 +22,7 @@ from selfcal.images._linear import (
     LinearResult,
     kruppa_linear,
 )
-from selfcal.images._metric import metric_reconstruction
+from selfcal.images._metric import calibrated_points, metric_reconstruction
 from selfcal.images._priors import MIN_FOCAL
 from selfcal.images._quadric import quadric_linear
 from selfcal.images._reconstruct import projective_reconstruction, resection_inconsistency
@@ -78,9 +78,7 @@ class LinearRoute:
 
 def _in_frame(x: NDArray[np.float64], K_N: NDArray[np.float64], normalized: bool) -> NDArray[np.float64]:
     """Pixels x (..., 2) in ``K_N^-1`` coordinates where the route is normalised."""
-    if not normalized:
-        return x
-    return np.asarray((homogeneous(x) @ np.linalg.inv(K_N).T)[..., :2], dtype=np.float64)
+    return calibrated_points(x, K_N) if normalized else x
 
 
 def linear_route(
@@ -305,7 +303,7 @@ def tracks_route(
             )
         F = geometry.F[used]
         if normalized:  # the inliers' F refitted in the route's frame (as linear_route)
-            y = _in_frame(x, K_N, normalized)
+            y = calibrated_points(x, K_N)
             F = np.stack([
                 fundamental_from_points(y[a, inliers], y[b, inliers])
                 for (a, b), inliers in zip(geometry.pairs[used], geometry.inliers[used], strict=True)

@@ -247,12 +247,12 @@ def camera_columns(n: int, free: NDArray[np.intp]) -> list[tuple[int, NDArray[np
     """Per camera k with columns in the gauge: ``(k, slots, columns)``, its slots (of 0..5) that
     the gauge ``free`` uses and their columns in the gauge's layout (read-only arrays: one
     layout per gauge, shared by every iteration)."""
-    return _camera_columns(n, tuple(int(c) for c in free))
+    return _camera_columns(int(n), np.ascontiguousarray(free, dtype=np.intp).tobytes())
 
 
 @functools.lru_cache(maxsize=64)
-def _camera_columns(n: int, free_key: tuple[int, ...]) -> list[tuple[int, NDArray[np.intp], NDArray[np.intp]]]:
-    free = np.asarray(free_key, dtype=np.intp)
+def _camera_columns(n: int, free_key: bytes) -> list[tuple[int, NDArray[np.intp], NDArray[np.intp]]]:
+    free = np.frombuffer(free_key, dtype=np.intp)
     out = []
     for k in range(n):
         slots = PARAMS + CAMERA_SLOTS * k + np.arange(CAMERA_SLOTS)

@@ -79,8 +79,7 @@ def _frobenius_up(X: NDArray[np.float64]) -> NDArray[np.float64]:
     Where the largest entry s of a matrix is outside :data:`SQUARE_RANGE`, ``s ||X / s||``:
     the quotients carry a relative rounding of u each (one that underflows loses less than
     2^-1074 of s, against the largest term 1), inside the widening."""
-    with np.errstate(invalid="ignore"):
-        s = np.max(X, axis=(-2, -1)) if X.size else np.zeros(X.shape[:-2])
+    s = np.max(X, axis=(-2, -1)) if X.size else np.zeros(X.shape[:-2])
     outside = (s > 0) & ((s < SQUARE_RANGE[0]) | (s > SQUARE_RANGE[1]))
     scale = np.where(outside & np.isfinite(s), s, 1.0)
     Y = X / scale[..., None, None]
