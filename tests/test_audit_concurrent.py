@@ -3,12 +3,18 @@
 from __future__ import annotations
 
 import json
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
+from typing import Any
 
 import pytest
 
+from selfcal import monte_carlo
 from selfcal._cli import main
 from selfcal._io import dumps_json
+from selfcal.audit import _precision as precision
+from selfcal.audit._concurrent import PoolConfirmation
+from selfcal.audit._finding import Finding
 from tests.conftest import QUICK_REPORT_ARGS
 
 #: The findings the default run recomputes on one process: one claim with its certified
@@ -73,3 +79,32 @@ def test_workers_below_one_exit_2(value: str, tmp_path: Path, capsys: pytest.Cap
     assert main(["audit", "--quick", "--quiet", "--out", str(tmp_path), "--workers", value]) == 2
     err = capsys.readouterr().err
     assert err.strip().count("\n") == 0 and "--workers: expected an integer >= 1" in err
+
+
+def _c1(trials: int) -> Finding:
+    run = monte_carlo(3, trials, 3, experiment="C1", kinds=("plain", "effective", "dehomogenised"))
+    return Finding("C1", "t", "", "shown", "s", {}, confirm_runs={"3 images": [run]})
+
+
+def test_runs_sharing_a_pool_confirmation_fold_in_their_own(monkeypatch: pytest.MonkeyPatch) -> None:
+    calls: list[int] = []
+    original = precision._confirmation
+
+    def counted(runs: list[dict[str, Any]]) -> dict[str, Any]:
+        calls.append(len(runs))
+        return original(runs)
+
+    monkeypatch.setattr(precision, "_confirmation", counted)
+    with ThreadPoolExecutor(2) as pool:
+        shared = PoolConfirmation(pool)
+        first, second, other = _c1(4), _c1(4), _c1(7)  # the first two: one recomputation
+        for finding in (first, second, other):  # submitted interleaved, as runs side by side do
+            shared.submit("C1", finding)
+        shared({"C1": second})
+        assert "high_precision" in second.evidence
+        assert "high_precision" not in first.evidence and "high_precision" not in other.evidence
+        shared({"C1": other})
+        shared({"C1": first})
+    assert len(calls) == 2  # one recomputation per key
+    assert first.evidence["high_precision"] == second.evidence["high_precision"]
+    assert first.evidence["high_precision"] != other.evidence["high_precision"]

@@ -4,16 +4,20 @@ from __future__ import annotations
 
 import json
 import re
+import threading
+import time
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
 
 from selfcal._cli import main
-from selfcal.audit._config import CLAIM_IDS
+from selfcal.audit._config import CLAIM_IDS, AuditConfig
 from selfcal.audit._finding import Finding
 from selfcal.audit._stability import (
     DEFAULT_TRIAL_COUNTS,
     PAPER_TRIALS,
+    claims_and_stability,
     headline_verdicts,
     stability_data,
     stability_flag,
@@ -42,6 +46,16 @@ def test_every_claim_has_a_verdict_and_deciding_sentence_at_every_count(report: 
     table = (report / "stability.md").read_text(encoding="utf-8")
     assert "| claim | 10 trials | 20 trials | 30 trials | changes |" in table
     assert "< 0 %" not in table  # a rate bound never rounds to zero
+
+
+def test_the_counts_side_by_side_write_the_study_of_one_after_another(
+    report: Path, tmp_path: Path
+) -> None:
+    # the fixture measured its counts side by side on two processes; here one after another
+    argv = ["audit", "--quick", "--quiet", "--workers", "1", "--stability", "30,20,10"]
+    assert main([*argv, "--only", ",".join(CLAIM_IDS), "--out", str(tmp_path)]) == 0
+    for name in ("stability.json", "claims.json"):
+        assert (tmp_path / name).read_bytes() == (report / name).read_bytes(), name
 
 
 def test_the_run_at_the_report_trial_count_is_the_report(report: Path) -> None:
@@ -76,6 +90,40 @@ def test_a_verdict_that_changes_is_flagged_and_a_steady_one_is_not() -> None:
     assert "C1 (confirmed at 100 -> refuted at 10000)" in flag and "C6" not in flag
     steady = stability_data(1, [(n, {"C6": _finding("C6", "confirmed", 1)}) for n in (10, 20)])
     assert stability_flag(steady).startswith("Every verdict is the same")
+
+
+def _claims_at(calls: list[tuple[int, str]]) -> Callable[[AuditConfig], dict[str, Finding]]:
+    """A stand-in for a run of the claims: its verdict depends on the trial count."""
+
+    def claims_at(cfg: AuditConfig) -> dict[str, Finding]:
+        calls.append((cfg.trials, threading.current_thread().name))
+        time.sleep(0.05)  # long enough for the other counts' threads to start
+        verdict = "confirmed" if cfg.trials < 1000 else "refuted"
+        return {"C1": _finding("C1", verdict, cfg.trials)}
+
+    return claims_at
+
+
+def test_every_count_is_measured_once_and_side_by_side_in_threads() -> None:
+    cfg = AuditConfig(trials=100)
+    sequential: list[tuple[int, str]] = []
+    side_by_side: list[tuple[int, str]] = []
+    findings, data = claims_and_stability(cfg, (100, 1000, 10000), _claims_at(sequential))
+    again, data_again = claims_and_stability(
+        cfg, (100, 1000, 10000), _claims_at(side_by_side), concurrent=True
+    )
+    assert sorted(n for n, _ in sequential) == sorted(n for n, _ in side_by_side) == [100, 1000, 10000]
+    assert len({name for _, name in side_by_side}) == 3  # one thread per count
+    assert {name for _, name in sequential} == {threading.current_thread().name}
+    assert findings["C1"].verdict == again["C1"].verdict == "confirmed"  # the run at cfg.trials
+    assert data == data_again
+    assert data is not None and data["trial_counts"] == [100, 1000, 10000]
+
+
+def test_without_counts_only_the_report_trial_count_is_measured() -> None:
+    calls: list[tuple[int, str]] = []
+    findings, data = claims_and_stability(AuditConfig(trials=20), (), _claims_at(calls), concurrent=True)
+    assert data is None and [n for n, _ in calls] == [20] and list(findings) == ["C1"]
 
 
 @pytest.mark.parametrize(

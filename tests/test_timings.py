@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import threading
 import time
 
 from selfcal.audit._timings import StageClock, timed_call
@@ -41,6 +42,38 @@ def test_seconds_from_elsewhere_go_to_the_innermost_open_stage() -> None:
     assert 2.0 + 4.0 <= stages["inner"][1] < 2.0 + 4.0 + 0.1
     assert 3.0 <= stages["inner"][0] < 3.1
     assert 1.0 <= stages["outer"][1] < 1.1
+
+
+def test_threads_measure_their_own_stages_side_by_side() -> None:
+    clock = StageClock()
+    started, spun = threading.Barrier(2), threading.Barrier(2)
+
+    def stage(name: str, seconds: float, elsewhere: float) -> None:
+        with clock.measure(name, thread=True):
+            started.wait()  # both stages open at once
+            _busy_thread(seconds)
+            clock.add_cpu(elsewhere)  # to this thread's open stage, not the other's
+            spun.wait()  # the short stage stays open while the long one spins
+
+    threads = [
+        threading.Thread(target=stage, args=("short", 0.02, 1.0)),
+        threading.Thread(target=stage, args=("long", 0.2, 2.0)),
+    ]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    stages = clock.stages()
+    # its own thread's seconds (0.02), not the process's (0.22: the long stage's spin too)
+    assert 1.02 <= stages["short"][1] < 1.15
+    assert 2.2 <= stages["long"][1] < 2.4
+
+
+def _busy_thread(seconds: float) -> None:
+    """Spin this thread on the CPU for about ``seconds`` of its own time."""
+    end = time.thread_time() + seconds
+    while time.thread_time() < end:
+        pass
 
 
 def test_timed_call_returns_the_result_with_its_seconds() -> None:

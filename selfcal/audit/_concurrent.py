@@ -12,6 +12,7 @@ from __future__ import annotations
 import multiprocessing
 import shutil
 import tempfile
+import threading
 from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from dataclasses import replace
 from pathlib import Path
@@ -79,26 +80,45 @@ class PoolConfirmation:
     """Certified recomputations submitted as soon as their claim is measured, folded in at the
     end in the order :func:`~selfcal.audit._precision.confirmation_tasks` gives. A task whose
     key was submitted before (by this object, for any run of claims) is not sent again: its
-    result is that of the first, and its seconds are counted once."""
+    result is that of the first, and its seconds are counted once.
+
+    Runs of the claims may share it from several threads at once: each call folds in the
+    recomputations of the findings it is given (the same objects that were submitted), and
+    leaves those of other runs pending.
+    """
 
     def __init__(self, pool: Executor) -> None:
         self._pool = pool
-        self._pending: list[tuple[tuple[str, str], str]] = []
+        self._lock = threading.Lock()
+        self._pending: list[tuple[Finding, tuple[str, str], str]] = []
         self._futures: dict[str, Future[Any]] = {}
         self._results: dict[str, Any] = {}
 
     def submit(self, cid: str, finding: Finding) -> None:
-        for c, label, key, task in confirmation_tasks({cid: finding}):
-            if key not in self._futures:
-                self._futures[key] = self._pool.submit(timed_call, task)
-            self._pending.append(((c, label), key))
+        with self._lock:
+            for c, label, key, task in confirmation_tasks({cid: finding}):
+                if key not in self._futures:
+                    self._futures[key] = self._pool.submit(timed_call, task)
+                self._pending.append((finding, (c, label), key))
+
+    def _result(self, key: str) -> Any:
+        with self._lock:
+            if key in self._results:
+                return self._results[key]
+            future = self._futures[key]
+        result = future.result()  # waited for outside the lock
+        with self._lock:
+            if key not in self._results:  # another run may have folded it in meanwhile
+                wall, cpu = result[1:]
+                CLOCK.record(CONFIRMATION_STAGE, wall, cpu)
+                self._results[key] = result[0]
+            return self._results[key]
 
     def __call__(self, findings: dict[str, Finding]) -> None:
-        for _, key in self._pending:
-            if key not in self._results:
-                self._results[key] = _timed_result(CONFIRMATION_STAGE, self._futures[key])
-        results = {run: self._results[key] for run, key in self._pending}
-        self._pending = []
+        with self._lock:
+            mine = [p for p in self._pending if findings.get(p[1][0]) is p[0]]
+            self._pending = [p for p in self._pending if findings.get(p[1][0]) is not p[0]]
+        results = {run: self._result(key) for _, run, key in mine}
         apply_confirmation(findings, results)
 
 

@@ -64,10 +64,15 @@ WINDOW_SPREADS = 8.0
 #: every integer below 2^24 exactly, so its products and sums of counts are exact below it.
 FLOAT32_EXACT_COUNT = 2**24
 
-#: The last read-only index array whose counts were taken (a claim's many medians over one
-#: set of resamples then count its draws once), with its counts in float32. Only an array that
-#: owns its data and is not writeable is kept: it cannot change under the cache.
+#: The last read-only index arrays whose counts were taken (a claim's many medians over one
+#: set of resamples then count its draws once), with their counts in float32, newest first.
+#: Only an array that owns its data and is not writeable is kept: it cannot change under the
+#: cache.
 _LAST_COUNTS: list[tuple[NDArray[np.intp], NDArray[np.float32]]] = []
+
+#: Index arrays kept: one per run of the claims that may measure at once (the trial counts of
+#: the audit's study, side by side in threads).
+KEPT_COUNTS = 4
 
 
 def resample_counts(idx: NDArray[np.intp], trials: int) -> NDArray[np.float64]:
@@ -144,11 +149,12 @@ def resampled_means_and_spreads(
 def _counts32(idx: NDArray[np.intp], trials: int) -> NDArray[np.float32]:
     """:func:`resample_counts` in float32, transposed (trials, R), kept for the last read-only
     ``idx`` (the same object)."""
-    if _LAST_COUNTS and _LAST_COUNTS[0][0] is idx and _LAST_COUNTS[0][1].shape[0] == trials:
-        return _LAST_COUNTS[0][1]
+    for kept, counts in list(_LAST_COUNTS):  # a copy: other threads may replace the entries
+        if kept is idx and counts.shape[0] == trials:
+            return counts
     counts = np.ascontiguousarray(resample_counts(idx, trials).T, dtype=np.float32)
     if idx.base is None and not idx.flags.writeable:
-        _LAST_COUNTS[:] = [(idx, counts)]
+        _LAST_COUNTS[:] = [(idx, counts), *_LAST_COUNTS[: KEPT_COUNTS - 1]]
     return counts
 
 

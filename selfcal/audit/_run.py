@@ -40,8 +40,8 @@ from selfcal.audit._priority import PriorityPool
 from selfcal.audit._progress import AuditProgress
 from selfcal.audit._render import finding_markdown, intervals_markdown, write_raw
 from selfcal.audit._stability import (
+    claims_and_stability,
     headline_verdicts,
-    run_stability,
     stability_flag,
     stability_markdown,
     study_trial_counts,
@@ -128,13 +128,17 @@ def run_claims(
         if cid == "C14":
             _confirm(findings, log, confirmations)  # the synthesis reads the confirmed evidence
         start = time.perf_counter()
-        with CLOCK.measure(f"claim {cid} ({cfg.trials} trials)"):
+        # a claim on the pool sends its sweeps there: its own CPU is this thread's
+        with CLOCK.measure(f"claim {cid} ({cfg.trials} trials)", thread=pool is not None):
             finding = CLAIMS[cid](cfg, context)
         finding.claim = CLAIM_TEXT[cid][1]
         findings[cid] = finding
         context["findings"][cid] = finding
         confirmations.submit(cid, finding)
-        log(f"[{i}/{len(order)}] {cid} {finding.verdict} ({time.perf_counter() - start:.1f} s)")
+        log(
+            f"[{i}/{len(order)}] {cid} at {cfg.trials} trials: {finding.verdict}"
+            f" ({time.perf_counter() - start:.1f} s)"
+        )
     if "C14" not in order and findings:
         _confirm(findings, log, confirmations)
     return findings
@@ -541,10 +545,12 @@ def run_audit(args: Any) -> int:
             f"--out: expected a writable folder but {out} is not ({error.strerror})"
         ) from None
     claims = [c for c in CLAIM_IDS if not cfg.only or c in cfg.only]
+    counts = study_trial_counts(getattr(args, "stability", None), quick=cfg.quick, claims=bool(claims))
+    runs = len(set(counts) | {cfg.trials}) if claims else 0  # the trial counts measured
     log = AuditProgress(
         sys.stderr,
         quiet=bool(args.quiet),
-        steps=len(claims) + bool(claims) + len(wanted_stages(cfg)),
+        steps=runs * (len(claims) + 1) + len(wanted_stages(cfg)),
         prefix="selfcal audit",
     )
     start = time.perf_counter()
@@ -552,15 +558,13 @@ def run_audit(args: Any) -> int:
     workers = _workers_from_args(args)
     # this process computes too (workers=1: everything): one BLAS thread, as in the pool
     one_blas_thread()
-    counts = study_trial_counts(getattr(args, "stability", None), quick=cfg.quick, claims=bool(claims))
     if workers == 1:
         with _cluster(getattr(args, "scheduler", None)), local_workers(1):
             local = LocalConfirmation(1)
-            findings = run_claims(cfg, log, workers=1, confirmations=local)
-            stability = counts and run_stability(
-                cfg, counts, findings, lambda c: run_claims(c, log, workers=1, confirmations=local)
+            findings, stability = claims_and_stability(
+                cfg, counts, lambda c: run_claims(c, log, workers=1, confirmations=local)
             )
-        write_report(cfg, findings, out, log, stability=stability or None)
+        write_report(cfg, findings, out, log, stability=stability)
     else:
         scheduler = getattr(args, "scheduler", None)
         with process_pool(workers) as processes, PriorityPool(processes, workers) as pool:
@@ -570,12 +574,12 @@ def run_audit(args: Any) -> int:
             try:
                 with _cluster(scheduler) if scheduler else execution(pool):
                     pooled = PoolConfirmation(pool)
-                    findings = run_claims(cfg, log, pool=pool, confirmations=pooled)
-                    stability = counts and run_stability(
-                        cfg, counts, findings,
-                        lambda c: run_claims(c, log, pool=pool, confirmations=pooled),
+                    # the trial counts side by side: their sweeps keep the pool busy
+                    findings, stability = claims_and_stability(
+                        cfg, counts, lambda c: run_claims(c, log, pool=pool, confirmations=pooled),
+                        concurrent=True,
                     )
-                write_report(cfg, findings, out, log, stages, stability or None)
+                write_report(cfg, findings, out, log, stages, stability)
             finally:
                 stages.close()
     log(f"wrote {out}/README.md and claims.json in {time.perf_counter() - start:.1f} s")

@@ -14,6 +14,7 @@ trial count the audit ran (:func:`headline_verdicts`), and beside it the verdict
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
 from typing import Any
 
@@ -29,7 +30,7 @@ __all__ = [
     "stability_data",
     "stability_markdown",
     "stability_flag",
-    "run_stability",
+    "claims_and_stability",
 ]
 
 
@@ -208,16 +209,34 @@ def stability_flag(data: Mapping[str, Any] | None) -> str:
     )
 
 
-def run_stability(
+def claims_and_stability(
     cfg: AuditConfig,
     counts: Sequence[int],
-    findings: Mapping[str, Finding],
-    claims_at: Callable[[AuditConfig], Mapping[str, Finding]],
-) -> dict[str, Any]:
-    """:func:`stability_data` of the claims at each of ``counts`` trials, reusing ``findings``
-    (the run at ``cfg.trials``) and measuring the others with ``claims_at(config)``."""
-    runs = []
-    for trials in counts:
-        at = findings if trials == cfg.trials else claims_at(replace(cfg, trials=trials))
-        runs.append((trials, at))
-    return stability_data(cfg.seed, runs)
+    claims_at: Callable[[AuditConfig], dict[str, Finding]],
+    *,
+    concurrent: bool = False,
+) -> tuple[dict[str, Finding], dict[str, Any] | None]:
+    """The claims at ``cfg.trials`` and the study of ``counts`` (None without counts): each
+    trial count measured once by ``claims_at(config)``.
+
+    ``concurrent`` measures the counts at once, each in a thread of this process, the largest
+    first: ``claims_at`` must then send its work to a pool and be safe to call from several
+    threads. A claim's sweep waits for its points on the pool, and a count's claims follow one
+    another, so the counts side by side keep the pool's queue filled while each thread waits
+    or computes its statistics. The findings are the same either way: every draw is keyed by
+    (seed, experiment, trial) and the runs share no state.
+    """
+    wanted = sorted(set(counts) | {cfg.trials}, reverse=True)
+    if concurrent and len(wanted) > 1:
+        with ThreadPoolExecutor(max_workers=len(wanted), thread_name_prefix="claims") as threads:
+            futures = {n: threads.submit(claims_at, replace(cfg, trials=n)) for n in wanted}
+            measured = {n: future.result() for n, future in futures.items()}
+    else:
+        measured = {cfg.trials: claims_at(cfg)}
+        for n in wanted:
+            if n not in measured:
+                measured[n] = claims_at(replace(cfg, trials=n))
+    findings = measured[cfg.trials]
+    if not counts:
+        return findings, None
+    return findings, stability_data(cfg.seed, [(n, measured[n]) for n in counts])

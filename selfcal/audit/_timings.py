@@ -3,7 +3,9 @@
 A stage's CPU seconds are those of the process that ran it (``time.process_time``: every thread
 of that process, so the Monte Carlo's threads count), measured where it ran: in this process,
 or in a worker of the pool, whose seconds come back with the stage's result
-(:func:`timed_call`). A claim's CPU seconds add those of its sweep points wherever they ran.
+(:func:`timed_call`). A claim's CPU seconds add those of its sweep points wherever they ran;
+where the claims of several trial counts are measured side by side, each in a thread of this
+process, a claim counts its own thread's seconds (``time.thread_time``) and its points'.
 
 A stage's wall seconds are its elapsed time where it ran in one piece (every stage with
 ``--workers 1``); a stage sent to the pool gets its elapsed time in the pool's process, and one
@@ -21,6 +23,7 @@ from __future__ import annotations
 
 import contextlib
 import resource
+import threading
 import time
 from collections.abc import Callable, Iterator
 from typing import Any, TypeVar
@@ -55,36 +58,52 @@ class StageClock:
 
     def __init__(self) -> None:
         self._stages: dict[str, list[float]] = {}
-        self._open: list[str] = []
+        self._lock = threading.Lock()
+        self._local = threading.local()  # each thread's open blocks
         self._start = (time.perf_counter(), process_cpu_seconds())
+
+    def _open(self) -> list[str]:
+        if not hasattr(self._local, "open"):
+            self._local.open = []
+        return self._local.open
 
     def reset(self) -> None:
         """Forget every stage and restart the audit's own clock."""
         self.__init__()  # type: ignore[misc]
 
     def record(self, stage: str, wall: float, cpu: float) -> None:
-        entry = self._stages.setdefault(stage, [0.0, 0.0])
-        entry[0] += wall
-        entry[1] += cpu
+        with self._lock:
+            entry = self._stages.setdefault(stage, [0.0, 0.0])
+            entry[0] += wall
+            entry[1] += cpu
 
     def add_cpu(self, cpu: float) -> None:
-        """CPU seconds spent elsewhere for the innermost open stage (none open: dropped)."""
-        if self._open:
-            self.record(self._open[-1], 0.0, cpu)
+        """CPU seconds spent elsewhere for this thread's innermost open stage (none open:
+        dropped)."""
+        open_blocks = self._open()
+        if open_blocks:
+            self.record(open_blocks[-1], 0.0, cpu)
 
     @contextlib.contextmanager
-    def measure(self, stage: str) -> Iterator[None]:
-        wall, cpu = time.perf_counter(), time.process_time()
-        self._open.append(stage)
+    def measure(self, stage: str, *, thread: bool = False) -> Iterator[None]:
+        """Time the block as ``stage``: its CPU seconds those of this process (every thread,
+        so local worker threads count), or with ``thread`` those of the calling thread only
+        (a block that sends its work elsewhere, while other threads of this process measure
+        blocks of their own at the same time)."""
+        clock = time.thread_time if thread else time.process_time
+        wall, cpu = time.perf_counter(), clock()
+        open_blocks = self._open()
+        open_blocks.append(stage)
         try:
             yield
         finally:
-            self._open.pop()
-            self.record(stage, time.perf_counter() - wall, time.process_time() - cpu)
+            open_blocks.pop()
+            self.record(stage, time.perf_counter() - wall, clock() - cpu)
 
     def stages(self) -> dict[str, tuple[float, float]]:
         """stage -> (wall seconds, CPU seconds)."""
-        return {name: (w, c) for name, (w, c) in self._stages.items()}
+        with self._lock:
+            return {name: (w, c) for name, (w, c) in self._stages.items()}
 
     def total(self) -> tuple[float, float]:
         """The audit's wall and CPU seconds since the clock started (its pool's processes
