@@ -320,6 +320,9 @@ def _levenberg_marquardt(
         if idx.size == 0:
             break
         iterations[idx] += 1
+        # the active problems' blocks, gathered once for the iteration's two trials (no copy
+        # while every problem is active)
+        Li, Ri = (L, R) if idx.size == P else (L[idx], R[idx])
         B = _tangent_basis(v[idx])
         Jt = J[idx] @ B
         D = np.linalg.norm(Jt, axis=-2)
@@ -335,8 +338,8 @@ def _levenberg_marquardt(
             np.linalg.norm(Ur, axis=-1) <= STATIONARY_FACTOR * EPS * np.sqrt(cost[idx])
         )
         damped = -np.einsum("pij,pi->pj", Vt, Ur * S / (S**2 + mu[idx, None] * S[:, :1] ** 2))
-        gn = _trial(v[idx], B, gauss_newton, D, L[idx], R[idx])
-        dm = _trial(v[idx], B, damped, D, L[idx], R[idx])
+        gn = _trial(v[idx], B, gauss_newton, D, Li, Ri)
+        dm = _trial(v[idx], B, damped, D, Li, Ri)
         rounding = COST_ROUNDING_FACTOR * EPS * (np.sqrt(cost[idx]) + EPS)
         take_gn = last | (gn[2] <= dm[2])
         v_new, r_new, cost_new = (
@@ -356,7 +359,7 @@ def _levenberg_marquardt(
         keep = idx[accept]
         v[keep], r[keep], cost[keep] = v_new[accept], r_new[accept], cost_new[accept]
         if keep.size:
-            J[keep] = _flat(*scale_free_residuals(v[keep], L[keep], R[keep]))[1]
+            J[keep] = _flat(*scale_free_residuals(v[keep], Li[accept], Ri[accept]))[1]
         converged[idx[last]] = True
         stopped[idx[~last & ~accept & (mu_idx > DAMPING_MAX)]] = True
     return v, cost, converged, iterations
