@@ -110,3 +110,68 @@ def test_shapes_that_broadcast_take_the_numpy_path() -> None:
     assert r.shape == (4, 3, 6)
     with pytest.raises(ValueError, match=r"expected \(\.\.\., c\), \(\.\.\., m, 6, c\)"):
         fused_chain().scale_free(v[:1], L, R, jacobian=False)
+
+
+#: Noisy draws of the paper's rig (1 px = 1/640 of the image) at the noise where the starts'
+#: iterations wandered: 12 % of the Kruppa starts ran to the cap at 0.5 px, 6 % of the draws
+#: then reported not converged; 1,000 draws later measured none of either.
+WANDERING_SIGMA = 0.5
+NOISY_DRAWS = 100
+#: The share of starts still allowed to run to the cap (measured 15 of 52,000 starts over
+#: twelve cells of 1,000 draws at 0.1-1 px; before the rule, 4,080).
+CAPPED_SHARE = 0.01
+#: Two minima of a noisy draw's residual (the kept one and a rival) were measured at least
+#: 0.01 apart in the unit conic; the same minimum reached from two starts, 1e-6 to 1e-5.
+DISTINCT_APART = 1e-3
+
+
+def _noisy_fits(method: str, monkeypatch: pytest.MonkeyPatch) -> tuple[list, list, object]:  # noqa: ANN001
+    """calibrate_images on noisy draws of the paper's rig, with every iteration's output and
+    every fit of the scale-free residual."""
+    from selfcal.beyond._scene import PAPER_RIG, scene_from_config
+    from selfcal.images._calibrate import calibrate_images
+
+    runs: list = []
+    fits: list = []
+    iterate, fit = _scales._levenberg_marquardt, _scales.fit_scale_free
+
+    def spy_iterate(L, R, v0):  # noqa: ANN001, ANN202
+        runs.append(iterate(L, R, v0))
+        return runs[-1]
+
+    def spy_fit(L, R, starts):  # noqa: ANN001, ANN202
+        fits.append(fit(L, R, starts))
+        return fits[-1]
+
+    monkeypatch.setattr(_scales, "_levenberg_marquardt", spy_iterate)
+    for module in ("selfcal.images._linear", "selfcal.images._quadric"):
+        monkeypatch.setattr(f"{module}.fit_scale_free", spy_fit)
+    scene = scene_from_config(PAPER_RIG, 1, 20060104)
+    g = generator_for(20060104, "test_scales", "pixel-noise", 0, 0)
+    x = scene.x[:, None] + WANDERING_SIGMA * g.standard_normal((1, NOISY_DRAWS) + scene.x.shape[1:])
+    res = calibrate_images(x, method, image_size=(PAPER_RIG.width, PAPER_RIG.height), normalized=True)
+    return runs, fits, res
+
+
+@pytest.mark.parametrize("method", ["kruppa", "quadric"])
+def test_noisy_draws_stop_at_their_minimum_before_the_cap(method: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    runs, _, res = _noisy_fits(method, monkeypatch)
+    iterations = np.concatenate([run[3] for run in runs])
+    converged = np.concatenate([run[2] for run in runs])
+    assert np.mean(iterations >= _scales.MAX_ITERATIONS) <= CAPPED_SHARE
+    assert np.mean(converged) >= 1 - CAPPED_SHARE
+    assert "not converged" not in set(res.status.ravel().tolist())
+    # every stopped start knows the radius it is determined to; the others none
+    resolution = np.concatenate([run[4] for run in runs])
+    assert np.all(np.isfinite(resolution[converged]) | np.isinf(resolution[converged]))
+    assert np.all(resolution[converged] >= 0) and np.all(np.isnan(resolution[~converged]))
+
+
+def test_one_minimum_reached_from_two_starts_is_no_rival(monkeypatch: pytest.MonkeyPatch) -> None:
+    _, fits, _ = _noisy_fits("quadric", monkeypatch)
+    fit = next(f for f in fits if f.v.shape == (NOISY_DRAWS, 10))  # the dual quadric's own fit
+    has = np.isfinite(fit.rival_residual)
+    assert has.any()  # the control: the draws do have other minima
+    v, rival = fit.v[has], fit.rival[has]
+    apart = np.minimum(np.linalg.norm(v - rival, axis=-1), np.linalg.norm(v + rival, axis=-1))
+    assert np.all(apart > DISTINCT_APART), np.sort(apart)[:5]

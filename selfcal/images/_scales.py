@@ -84,6 +84,17 @@ STEP_FLOOR_FACTOR = 256
 #: about three orders per iteration, from 7e-10 to 1e-15 in the last step.
 STATIONARY_FACTOR = 256
 
+#: Stop rule, for a least-squares minimum whose cost cannot resolve the remaining descent: the
+#: decrease the Gauss-Newton step predicts, ``|U^T r|^2``, is within the cost's rounding
+#: (:data:`COST_ROUNDING_FACTOR`), so no step can be seen to lower the cost. At a minimum of
+#: large residual (noisy data, ``|r|`` ~ 1e-2) the Gauss-Newton steps do not contract there
+#: and, every one accepted within that rounding, they wander along the valley: measured on
+#: 1,000 noisy draws of the paper's rig at 0.5 px, 12 % of the starts ran to
+#: :data:`MAX_ITERATIONS` with costs equal to 1e-12 relative after 2,000 more iterations, 48 %
+#: of all iterations. The point is then known only to the radius of the cost's rounding
+#: (:func:`_resolution`), which the comparison of two starts' minima allows for.
+RESOLVED_DECREASE = 1.0
+
 #: Levenberg-Marquardt damping: ``mu`` times the largest squared singular value of the
 #: column-scaled Jacobian; ``mu`` starts here and follows Nielsen's gain-ratio rule.
 DAMPING_START = 1e-3
@@ -105,7 +116,10 @@ RESIDUAL_TIE = float(np.sqrt(EPS))
 
 #: Two starts' solutions farther apart than this (unit conics, Euclidean, up to sign) are two
 #: minima: each iteration stops at its minimum's rounding floor (~1e-13 here), so the same
-#: minimum reached twice agrees far below it.
+#: minimum reached twice agrees far below it, but for the radius to which a point stopped by
+#: :data:`RESOLVED_DECREASE` is determined: each start's radius is added to this (measured at
+#: 0.5 px on the paper's rig: 102 of 1,000 dual-quadric draws reach one minimum from two starts
+#: 1e-6 to 1e-5 apart, their residuals equal to 2e-12 relative).
 DISTINCT_MINIMA = 1e-6
 
 #: A column of the residual's Jacobian whose norm is below this times sqrt(m) (m equations, each
@@ -278,6 +292,19 @@ def _flat(r: NDArray[np.float64], J: NDArray[np.float64]) -> tuple[NDArray[np.fl
     return r.reshape(P, -1), J.reshape(P, -1, J.shape[-1])
 
 
+def _resolution(
+    rounding: NDArray[np.float64], S: NDArray[np.float64], kept: NDArray[np.bool_], D: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """Radius (P,) in v of the points whose cost the linear model puts within ``rounding`` of
+    the stopping point's: ``|J_t d|^2 <= rounding`` with ``J_t = (J_t / D) D`` gives ``|d| <=
+    sqrt(rounding) / (S_min D_min)``, S_min the least kept singular value of the column-scaled
+    Jacobian; infinite where a singular value is truncated (a family: the point along it is not
+    determined)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        radius = np.sqrt(rounding) / (np.min(np.where(kept, S, np.inf), axis=-1) * np.min(D, axis=-1))
+    return np.where(np.all(kept, axis=-1), radius, np.inf)
+
+
 def _trial(
     v: NDArray[np.float64], B: NDArray[np.float64], scaled: NDArray[np.float64],
     D: NDArray[np.float64], L: NDArray[np.float64], R: NDArray[np.float64],
@@ -294,7 +321,7 @@ def _trial(
 
 def _levenberg_marquardt(
     L: NDArray[np.float64], R: NDArray[np.float64], v0: NDArray[np.float64]
-) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_], NDArray[np.int64]]:
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_], NDArray[np.int64], NDArray[np.float64]]:
     """Minimise ``sum |r_k|^2`` over v for every problem: v0 (P, c), L and R (P, m, 6, c).
 
     Every iteration tries the Gauss-Newton step and the damped step and keeps the one of
@@ -303,7 +330,9 @@ def _levenberg_marquardt(
     (condition numbers ~1e4 in pixel coordinates), holds it above the valley's curvature for
     hundreds of steps (measured: 5 % decrease a step at 0.65 gain).
 
-    Returns the last accepted v, its cost, whether the stop rule was met, and the iterations.
+    Returns the last accepted v, its cost, whether the stop rule was met, the iterations, and
+    the radius within which the stopping point is determined (:func:`_resolution`; NaN where
+    no stop rule was met).
     """
     P, c = v0.shape
     v = _normalised(v0)
@@ -315,6 +344,7 @@ def _levenberg_marquardt(
     converged = np.zeros(P, dtype=bool)
     stopped = ~np.isfinite(cost)
     iterations = np.zeros(P, dtype=np.int64)
+    resolution = np.full(P, np.nan)
     for _ in range(MAX_ITERATIONS):
         idx = np.flatnonzero(~(converged | stopped))
         if idx.size == 0:
@@ -334,13 +364,15 @@ def _levenberg_marquardt(
         with np.errstate(divide="ignore", invalid="ignore"):
             kappa = S[:, 0] / np.min(np.where(kept, S, np.inf), axis=-1)
             gauss_newton = -np.einsum("pij,pi->pj", Vt, np.where(kept, Ur / S, 0.0))
-        last = (np.linalg.norm(gauss_newton, axis=-1) <= STEP_FLOOR_FACTOR * EPS * kappa) | (
-            np.linalg.norm(Ur, axis=-1) <= STATIONARY_FACTOR * EPS * np.sqrt(cost[idx])
+        rounding = COST_ROUNDING_FACTOR * EPS * (np.sqrt(cost[idx]) + EPS)
+        last = (
+            (np.linalg.norm(gauss_newton, axis=-1) <= STEP_FLOOR_FACTOR * EPS * kappa)
+            | (np.linalg.norm(Ur, axis=-1) <= STATIONARY_FACTOR * EPS * np.sqrt(cost[idx]))
+            | (np.sum(Ur * Ur, axis=-1) <= RESOLVED_DECREASE * rounding)
         )
         damped = -np.einsum("pij,pi->pj", Vt, Ur * S / (S**2 + mu[idx, None] * S[:, :1] ** 2))
         gn = _trial(v[idx], B, gauss_newton, D, Li, Ri)
         dm = _trial(v[idx], B, damped, D, Li, Ri)
-        rounding = COST_ROUNDING_FACTOR * EPS * (np.sqrt(cost[idx]) + EPS)
         take_gn = last | (gn[2] <= dm[2])
         v_new, r_new, cost_new = (
             np.where(take_gn[(slice(None),) + (None,) * (a.ndim - 1)], a, b) for a, b in zip(gn, dm, strict=True)
@@ -361,8 +393,9 @@ def _levenberg_marquardt(
         if keep.size:
             J[keep] = _flat(*scale_free_residuals(v[keep], Li[accept], Ri[accept]))[1]
         converged[idx[last]] = True
+        resolution[idx[last]] = _resolution(rounding[last], S[last], kept[last], D[last])
         stopped[idx[~last & ~accept & (mu_idx > DAMPING_MAX)]] = True
-    return v, cost, converged, iterations
+    return v, cost, converged, iterations, resolution
 
 
 def scale_free_singular_values(
@@ -414,7 +447,7 @@ def fit_scale_free(
     m = L.shape[-3]
     Lp = np.broadcast_to(L[:, None], (T, S) + L.shape[1:]).reshape((T * S,) + L.shape[1:])
     Rp = np.broadcast_to(R[:, None], (T, S) + R.shape[1:]).reshape((T * S,) + R.shape[1:])
-    v, cost, converged, iterations = _levenberg_marquardt(Lp, Rp, starts.reshape(T * S, c))
+    v, cost, converged, iterations, resolution = _levenberg_marquardt(Lp, Rp, starts.reshape(T * S, c))
     cost = cost.reshape(T, S)
     residual = np.sqrt(cost / m)
     # a camera's conic only (definite, not degenerate), unless no start reached one
@@ -433,8 +466,12 @@ def fit_scale_free(
     apart = np.minimum(
         np.linalg.norm(u - kept[:, None], axis=-1), np.linalg.norm(u + kept[:, None], axis=-1)
     )
-    # a rival is another minimum: a start whose iteration stopped at a stationary point
-    other = np.where((apart > DISTINCT_MINIMA) & converged & admissible, residual, np.inf)
+    # a rival is another minimum: a start whose iteration stopped at a stationary point farther
+    # from the kept one than the two stopping points are determined (0 where not determined)
+    known = np.nan_to_num(resolution.reshape(T, S), nan=0.0)
+    with np.errstate(over="ignore"):  # two radii near the largest float: no rival
+        reach = DISTINCT_MINIMA + known + known[rows, best][:, None]
+    other = np.where((apart > reach) & converged & admissible, residual, np.inf)
     second = np.argmin(other, axis=1)
     rival_residual = other[rows, second]
     rival = np.where(np.isfinite(rival_residual)[:, None], u[rows, second], np.nan)
