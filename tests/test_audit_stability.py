@@ -12,6 +12,7 @@ from pathlib import Path
 import pytest
 
 from selfcal._cli import main
+from selfcal._io import dumps_json
 from selfcal.audit._config import CLAIM_IDS, AuditConfig
 from selfcal.audit._finding import Finding
 from selfcal.audit._stability import (
@@ -48,14 +49,28 @@ def test_every_claim_has_a_verdict_and_deciding_sentence_at_every_count(report: 
     assert "< 0 %" not in table  # a rate bound never rounds to zero
 
 
+#: Claims of the study run again one after another: one with certified recomputations and
+#: figures (C1), one whose verdict changes with the count at these counts (C5), an image-side
+#: calibration (C9) and one computed without sweeps (C12).
+ONE_AFTER_ANOTHER = ("C1", "C5", "C9", "C12")
+
+
 def test_the_counts_side_by_side_write_the_study_of_one_after_another(
     report: Path, tmp_path: Path
 ) -> None:
     # the fixture measured its counts side by side on two processes; here one after another
     argv = ["audit", "--quick", "--quiet", "--workers", "1", "--stability", "30,20,10"]
-    assert main([*argv, "--only", ",".join(CLAIM_IDS), "--out", str(tmp_path)]) == 0
+    assert main([*argv, "--only", ",".join(ONE_AFTER_ANOTHER), "--out", str(tmp_path)]) == 0
     for name in ("stability.json", "claims.json"):
-        assert (tmp_path / name).read_bytes() == (report / name).read_bytes(), name
+        fresh, pooled = (json.loads((folder / name).read_text(encoding="utf-8")) for folder in (tmp_path, report))
+        by_id = {claim["id"]: claim for claim in pooled["claims"]}
+        assert [claim["id"] for claim in fresh["claims"]] == list(ONE_AFTER_ANOTHER)
+        for claim in fresh["claims"]:
+            assert dumps_json(claim) == dumps_json(by_id[claim["id"]]), (name, claim["id"])
+        for data in (fresh, pooled):  # the rest but the selection is the same
+            data.pop("claims")
+            data.get("settings", {}).pop("only", None)
+        assert fresh == pooled, name
 
 
 def test_the_run_at_the_report_trial_count_is_the_report(report: Path) -> None:

@@ -22,7 +22,7 @@ from selfcal.audit._config import AuditConfig
 from selfcal.audit._finding import Finding
 from selfcal.audit._precision import apply_confirmation, confirmation_tasks
 from selfcal.audit._priority import PriorityPool
-from selfcal.audit._render import plot_finding
+from selfcal.audit._render import PLOTTERS, plot_finding
 from selfcal.audit._stages import (
     STAGE_NAMES,
     Stages,
@@ -223,15 +223,18 @@ class ConcurrentStages(Stages):
         _move_into(self._root / "appendix", folder)
 
     def plots(self, findings: dict[str, Finding], folder: Path) -> dict[str, list[str]]:
-        # the recomputations' runs stay here: the plots do not read them
+        # the recomputations' runs stay here: the plots do not read them; a finding without a
+        # figure sends nothing (a run of such findings alone starts no process)
         futures = {
             cid: self._pool.submit(
                 timed_call, plot_finding, replace(finding, confirm_runs={}), folder
             )
             for cid, finding in findings.items()
+            if finding.id in PLOTTERS
         }
         return {
-            cid: _timed_result(STAGE_NAMES["plots"], future) for cid, future in futures.items()
+            cid: _timed_result(STAGE_NAMES["plots"], futures[cid]) if cid in futures else []
+            for cid in findings
         }
 
     def close(self) -> None:
