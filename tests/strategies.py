@@ -33,7 +33,36 @@ __all__ = [
     "float_kernel_inputs",
     "term_sizes",
     "bits",
+    "exact_tolerance",
 ]
+
+
+# --- zero-noise exactness -------------------------------------------------------------------
+
+#: Zero-noise images give K to the rounding of the chain: the pixels' rounding, amplified by
+#: the chain's conditioning. The fundamental matrices are estimated in pixels, whose entries
+#: span the square of the image size, so the data of the scale-free equations carry a rounding
+#: of about eps (w + h)^2 relative to their unit entries, in pixel coordinates and (F being
+#: formed in pixels before K_N normalises it) in normalised ones; their solution amplifies it
+#: by about the inverse of their gap (the smallest over the largest singular value of their
+#: Jacobian there, ``res.gap``: the solution's first-order condition number). The bound is
+#: this many eps (w + h)^2 / gap, and never below :data:`EXACT_TOL_FLOOR`. Measured over 300
+#: drawn captures, the 5 route variants, both coordinates and both backends (6,000 runs): at
+#: most 0.56, 99 % below 0.075; one draw of the thorough profile reached 5.4 (the NumPy
+#: backend, Kruppa in normalised coordinates, 7 views). The fixed bound this replaces (1e-9,
+#: times max(1, (w + h)^2 / 1e6) in pixels) was exceeded in 3 of 1,600 dual-quadric runs in
+#: pixels (up to 1.35 times, at gaps near 1e-3) and by that draw in normalised coordinates.
+EXACT_EPS_SPAN_PER_GAP = 16.0
+#: Below this the bound does not go: three orders above the error of the well-conditioned
+#: captures in normalised coordinates (measured up to 2e-12 relative of fx).
+EXACT_TOL_FLOOR = 1e-9
+
+
+def exact_tolerance(image_size: tuple[float, float], gap: float) -> float:
+    """The bound on the relative error of fx at zero noise for an image of ``image_size`` px
+    and a route's ``gap`` (``res.gap``)."""
+    span = (image_size[0] + image_size[1]) ** 2
+    return max(EXACT_TOL_FLOOR, EXACT_EPS_SPAN_PER_GAP * float(np.finfo(np.float64).eps) * span / gap)
 
 
 # --- residual ledger -------------------------------------------------------------------------

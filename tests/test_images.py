@@ -11,6 +11,7 @@ from hypothesis import HealthCheck, given, settings
 import selfcal
 from selfcal.beyond._scene import OTHER_RIG, pixels_with_noise, scene_from_config
 from selfcal.testing import strategies
+from tests.strategies import exact_tolerance
 
 #: Zero-noise images give K to the rounding of the chain: ~kappa eps relative with kappa of
 #: the eight-point systems and the reconstruction ~1e5 here; 1e-8 relative of f.
@@ -192,30 +193,6 @@ def test_a_critical_motion_is_reported(method: str) -> None:
         selfcal.calibrate_images(np.array(images), method, sigma=0.5, image_size=SIZE)
 
 
-#: Zero-noise images give K to the rounding of the chain: the pixels' rounding, amplified by
-#: the chain's conditioning. The fundamental matrices are estimated in pixels, whose entries
-#: span the square of the image size, so the data of the scale-free equations carry a rounding
-#: of about eps (w + h)^2 relative to their unit entries, in pixel coordinates and (F being
-#: formed in pixels before K_N normalises it) in normalised ones; their solution amplifies it
-#: by about the inverse of their gap (the smallest over the largest singular value of their
-#: Jacobian there, ``res.gap``: the solution's first-order condition number). The bound is
-#: this many eps (w + h)^2 / gap, and never below :data:`EXACT_TOL_FLOOR`. Measured over 300
-#: drawn captures, the 5 route variants, both coordinates and both backends (6,000 runs): at
-#: most 0.56, 99 % below 0.075; one draw of the thorough profile reached 5.4 (the NumPy
-#: backend, Kruppa in normalised coordinates, 7 views). The fixed bound this replaces (1e-9,
-#: times max(1, (w + h)^2 / 1e6) in pixels) was exceeded in 3 of 1,600 dual-quadric runs in
-#: pixels (up to 1.35 times, at gaps near 1e-3) and by that draw in normalised coordinates.
-EXACT_EPS_SPAN_PER_GAP = 16.0
-#: Below this the bound does not go: three orders above the error of the well-conditioned
-#: captures in normalised coordinates (measured up to 2e-12 relative of fx).
-EXACT_TOL_FLOOR = 1e-9
-
-
-def _exact_tol(image_size: tuple[float, float], gap: float) -> float:
-    span = (image_size[0] + image_size[1]) ** 2
-    return max(EXACT_TOL_FLOOR, EXACT_EPS_SPAN_PER_GAP * float(np.finfo(np.float64).eps) * span / gap)
-
-
 @pytest.mark.parametrize("normalized", [True, False])
 @pytest.mark.parametrize(("method", "refine"), [("kruppa", False), ("kruppa", True), ("quadric", False), ("quadric", True), ("quadric_rank3", False)])
 @settings(
@@ -234,4 +211,4 @@ def test_every_route_is_exact_at_zero_noise_on_drawn_captures(
     )
     assert res.status == "ok"
     error = np.max(np.abs(res.K - capture.K)) / capture.K[0, 0]
-    assert error <= _exact_tol(capture.image_size, float(res.gap))
+    assert error <= exact_tolerance(capture.image_size, float(res.gap))

@@ -16,10 +16,7 @@ from selfcal.images._tracks import (
     sampson_distance,
 )
 from selfcal.testing import strategies
-
-#: Zero-noise partial tracks give K to the rounding of the chain, as complete ones do
-#: (tests/test_images.py::EXACT_TOL_FLOOR: measured up to 2e-12 relative of fx).
-EXACT_TOL = 1e-9
+from tests.strategies import exact_tolerance
 
 #: Wrong matches put this far (px, relative to w + h) from their true position: far outside
 #: the inlier threshold (1e-3 of w + h).
@@ -36,7 +33,8 @@ def test_every_route_is_exact_at_zero_noise_on_partial_tracks(method: str, captu
     assert res.status == "ok" and res.tracks is not None
     assert all(p["reason"] == "" and p["outliers"] == 0 for p in res.tracks.pairs)
     error = np.max(np.abs(res.K - capture.K)) / capture.K[0, 0]
-    assert error <= EXACT_TOL
+    # partial tracks give K to the rounding of the chain, as complete ones do
+    assert error <= exact_tolerance(capture.image_size, np.asarray(res.gap).item())
 
 
 #: A wrong match is an outlier of a pair only when it is off its epipolar line: each is
@@ -92,7 +90,8 @@ def test_outliers_are_counted_and_never_used(capture: strategies.ImageCapture, d
             if view in pair["views"]:
                 assert pair["outliers"] >= wrong.size
         assert res.tracks.views[view]["outliers"] >= wrong.size
-        assert np.max(np.abs(res.K - capture.K)) / capture.K[0, 0] <= EXACT_TOL
+        error = np.max(np.abs(res.K - capture.K)) / capture.K[0, 0]
+        assert error <= exact_tolerance(size, np.asarray(res.gap).item())
 
 
 def _four_views() -> np.ndarray:
