@@ -20,6 +20,10 @@ $(STAMP): pyproject.toml
 	else \
 		$(PY) -m pip install --quiet --upgrade pip && $(PY) -m pip install --quiet -e '.[test]'; \
 	fi
+	@# the editable package's own bytecode, once: where PYTHONDONTWRITEBYTECODE is set (as on
+	@# these machines) every process would compile it again (0.2 s each: the audit's pool
+	@# workers, the tests' command-line runs); a source edited later is compiled in memory as before
+	$(PY) -m compileall -q -j 0 selfcal symbolic > /dev/null
 	touch $(STAMP)
 
 test: $(STAMP)
