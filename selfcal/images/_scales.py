@@ -159,7 +159,8 @@ class ScaleFit:
         Its scale-free residual: the root mean square over the equations of the sine of the
         angle between their two sides (0 for an exact solution).
     converged : ndarray (T,) of bool
-        The kept start's iteration met the stop rule (:data:`STEP_FLOOR_FACTOR`).
+        The kept start's iteration met a stop rule (:data:`STEP_FLOOR_FACTOR`,
+        :data:`STATIONARY_FACTOR`, :data:`RESOLVED_DECREASE`).
     iterations : ndarray (T,) of int
         Its iterations.
     start : ndarray (T,) of int
