@@ -163,8 +163,8 @@ def test_noisy_draws_stop_at_their_minimum_before_the_cap(method: str, monkeypat
     assert "not converged" not in set(res.status.ravel().tolist())
     # every stopped start knows the radius it is determined to; the others none
     resolution = np.concatenate([run[4] for run in runs])
-    assert np.all(np.isfinite(resolution[converged]) | np.isinf(resolution[converged]))
-    assert np.all(resolution[converged] >= 0) and np.all(np.isnan(resolution[~converged]))
+    assert np.all(resolution[converged] >= 0)  # NaN fails: every stopped start has one
+    assert np.all(np.isnan(resolution[~converged]))
 
 
 def test_one_minimum_reached_from_two_starts_is_no_rival(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -294,16 +294,16 @@ def _flat(r: NDArray[np.float64], J: NDArray[np.float64]) -> tuple[NDArray[np.fl
 
 
 def _resolution(
-    rounding: NDArray[np.float64], S: NDArray[np.float64], kept: NDArray[np.bool_], D: NDArray[np.float64]
+    rounding: NDArray[np.float64], least: NDArray[np.float64], whole: NDArray[np.bool_], D: NDArray[np.float64]
 ) -> NDArray[np.float64]:
     """Radius (P,) in v of the points whose cost the linear model puts within ``rounding`` of
     the stopping point's: ``|J_t d|^2 <= rounding`` with ``J_t = (J_t / D) D`` gives ``|d| <=
-    sqrt(rounding) / (S_min D_min)``, S_min the least kept singular value of the column-scaled
-    Jacobian; infinite where a singular value is truncated (a family: the point along it is not
-    determined)."""
+    sqrt(rounding) / (S_min D_min)``, ``least`` = S_min the least kept singular value of the
+    column-scaled Jacobian; infinite unless every singular value is kept (``whole``; else a
+    family: the point along it is not determined)."""
     with np.errstate(divide="ignore", invalid="ignore"):
-        radius = np.sqrt(rounding) / (np.min(np.where(kept, S, np.inf), axis=-1) * np.min(D, axis=-1))
-    return np.where(np.all(kept, axis=-1), radius, np.inf)
+        radius = np.sqrt(rounding) / (least * np.min(D, axis=-1))
+    return np.where(whole, radius, np.inf)
 
 
 def _trial(
@@ -362,8 +362,9 @@ def _levenberg_marquardt(
         assert U is not None
         Ur = np.einsum("pri,pr->pi", U, r[idx])
         kept = S > TRUNCATION * S[:, :1]
+        least = np.min(np.where(kept, S, np.inf), axis=-1)
         with np.errstate(divide="ignore", invalid="ignore"):
-            kappa = S[:, 0] / np.min(np.where(kept, S, np.inf), axis=-1)
+            kappa = S[:, 0] / least
             gauss_newton = -np.einsum("pij,pi->pj", Vt, np.where(kept, Ur / S, 0.0))
         rounding = COST_ROUNDING_FACTOR * EPS * (np.sqrt(cost[idx]) + EPS)
         last = (
@@ -394,7 +395,7 @@ def _levenberg_marquardt(
         if keep.size:
             J[keep] = _flat(*scale_free_residuals(v[keep], Li[accept], Ri[accept]))[1]
         converged[idx[last]] = True
-        resolution[idx[last]] = _resolution(rounding[last], S[last], kept[last], D[last])
+        resolution[idx[last]] = _resolution(rounding[last], least[last], np.all(kept[last], axis=-1), D[last])
         stopped[idx[~last & ~accept & (mu_idx > DAMPING_MAX)]] = True
     return v, cost, converged, iterations, resolution
 
