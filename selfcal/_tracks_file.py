@@ -102,7 +102,7 @@ def tracks_from_file(source: str | Path) -> dict[str, Any]:
 
 
 def _number(value: Any) -> float | None:
-    """One finite float of a scalar or a one-entry array (an unbatched result's), else None."""
+    """One finite float of a scalar or a 0-d array (an unbatched result's), else None."""
     a = np.asarray(value, dtype=np.float64).reshape(-1)
     if a.size != 1:
         raise ValueError(f"expected one number but got {a.size}")
@@ -162,10 +162,10 @@ def calibration_entry(
         )
     return {
         "K": _matrix(res.K), "params": _matrix(res.params), "std": std,
-        "residual": _number(np.asarray(res.residual)),
+        "residual": _number(res.residual),
         "diagnosis": {
-            "status": str(res.status), "reason": note, "gap": _number(np.asarray(res.gap)),
-            "inconsistency": _number(np.asarray(res.inconsistency)), "nearest_motion": nearest,
+            "status": str(res.status), "reason": note, "gap": _number(res.gap),
+            "inconsistency": _number(res.inconsistency), "nearest_motion": nearest,
             "start": str(res.start), "tracks": None if res.tracks is None else _tracks_summary(res.tracks),
         },
     }

@@ -34,7 +34,7 @@ def test_every_route_is_exact_at_zero_noise_on_partial_tracks(method: str, captu
     assert all(p["reason"] == "" and p["outliers"] == 0 for p in res.tracks.pairs)
     error = np.max(np.abs(res.K - capture.K)) / capture.K[0, 0]
     # partial tracks give K to the rounding of the chain, as complete ones do
-    assert error <= exact_tolerance(capture.image_size, np.asarray(res.gap).item())
+    assert error <= exact_tolerance(capture.image_size, float(res.gap))
 
 
 #: A wrong match is an outlier of a pair only when it is off its epipolar line: each is
@@ -91,7 +91,7 @@ def test_outliers_are_counted_and_never_used(capture: strategies.ImageCapture, d
                 assert pair["outliers"] >= wrong.size
         assert res.tracks.views[view]["outliers"] >= wrong.size
         error = np.max(np.abs(res.K - capture.K)) / capture.K[0, 0]
-        assert error <= exact_tolerance(size, np.asarray(res.gap).item())
+        assert error <= exact_tolerance(size, float(res.gap))
 
 
 def _four_views() -> np.ndarray:
@@ -140,3 +140,25 @@ def test_the_pair_geometry_of_a_capture_is_computed_once() -> None:
     moved[0, 0, 0] += 1.0
     assert pair_geometry(moved, threshold) is not first
     assert pair_geometry(x, 2 * threshold) is not first
+
+
+#: Every array a calibration carries, by name.
+CALIBRATION_FIELDS = ("K", "params", "std", "valid", "status", "start", "residual", "inconsistency", "gap")
+
+
+@pytest.mark.parametrize("bundle", [False, True])
+@settings(deadline=None, max_examples=max(4, settings.default.max_examples // 15),
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
+@given(capture=strategies.image_captures())
+def test_the_robust_route_gives_the_shapes_of_the_complete_route(bundle: bool, capture: strategies.ImageCapture) -> None:
+    """One capture through the robust route and through the complete-tracks route: every field
+    has one type and shape on both (a 0-d array where the capture is one), so a caller reads
+    them alike."""
+    kwargs = dict(image_size=capture.image_size, sigma=1.0, bundle=bundle)
+    complete = selfcal.calibrate_images(capture.x, "kruppa", robust=False, **kwargs)
+    robust = selfcal.calibrate_images(capture.x, "kruppa", robust=True, **kwargs)
+    assume(bool(complete.valid))  # a refusal of the complete route raises on the robust one too
+    for name in CALIBRATION_FIELDS:
+        expected, got = np.shape(getattr(complete, name)), np.shape(getattr(robust, name))
+        assert got == expected, f"{name}: {got} on the robust route, {expected} on the complete one"
+        assert type(getattr(robust, name)) is type(getattr(complete, name)), name

@@ -145,9 +145,11 @@ def calibrated_tracks(
             tracks_summary=summary,
         )
 
+    # one capture: 0-d arrays, as the complete-tracks route gives for one capture
     common = dict(
-        method=method, refined=False, residual=lin.residual, inconsistency=route.inconsistency,
-        gap=lin.gap, priors=() if priors is None else priors.names, tracks=report,
+        method=method, refined=False, residual=np.asarray(lin.residual[0]),
+        inconsistency=np.asarray(route.inconsistency[0]), gap=np.asarray(lin.gap[0]),
+        priors=() if priors is None else priors.names, tracks=report,
     )
     if bundle:
         try:
