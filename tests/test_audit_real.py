@@ -128,7 +128,8 @@ def test_a_changed_json_changes_the_rendering(section):
     """Control: the renderer reads the data, not constants."""
     data = copy.deepcopy(section["data"])
     before = real_markdown(data, FIGURE)
-    row = next(r for r in data["rows"] if r["params"] is not None)
+    row = data["rows"][0]  # made a calibration, whatever the quick capture gave
+    row["status"], row["params"] = "ok", [700.0, 700.0, 0.0, 320.0, 240.0]
     row["error_px"] = [123.456, -7.89]
     row["error_percent"] = [4.321, -0.5]
     data["findings"][0]["verdict"] = "ill-posed"

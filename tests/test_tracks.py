@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, assume, given, settings
@@ -11,8 +13,10 @@ import selfcal
 from selfcal.images._tracks import (
     MIN_COMMON_POINTS,
     PAIR_REASONS,
+    _consensus,
     inlier_threshold,
     pair_geometry,
+    rejected_observations,
     sampson_distance,
 )
 from selfcal.testing import strategies
@@ -162,3 +166,54 @@ def test_the_robust_route_gives_the_shapes_of_the_complete_route(bundle: bool, c
         expected, got = np.shape(getattr(complete, name)), np.shape(getattr(robust, name))
         assert got == expected, f"{name}: {got} on the robust route, {expected} on the complete one"
         assert type(getattr(robust, name)) is type(getattr(complete, name)), name
+
+
+#: A drawn capture (5 views of 100 points, 440 px square images, points within ~130 px) whose
+#: view 0 has wrong matches at points 2..7, each more than 3 thresholds off its epipolar lines
+#: in every pair; the loose pair (0, 4)'s RANSAC consensus accommodates two of them.
+LOOSE_PAIR_CAPTURE = Path(__file__).parent / "data" / "tracks_wrong_match_in_a_loose_pair.npz"
+LOOSE_PAIR = (0, 4)
+
+
+def test_a_wrong_match_that_a_loose_pair_accommodates_leaves_every_pair() -> None:
+    """The pinned capture: RANSAC's consensus of the loose pair holds wrong matches (the
+    control: what the pair alone decides), the other pairs of the view reject them, so they
+    leave the pair, and both routes give the true K."""
+    data = np.load(LOOSE_PAIR_CAPTURE)
+    x, K, size, view = data["x"], data["K"], tuple(data["image_size"]), int(data["view"])
+    wrong = np.arange(2, 8)
+    threshold = inlier_threshold(size)
+    i, j = LOOSE_PAIR
+    both = np.flatnonzero(~np.isnan(x[i, :, 0]) & ~np.isnan(x[j, :, 0]))
+    alone = _consensus(x[i, both], x[j, both], threshold)
+    assert alone is not None and np.any(alone[np.isin(both, wrong)])
+    geometry = pair_geometry(x, threshold)
+    for k, pair in enumerate(geometry.pairs):
+        if view in pair:
+            assert not np.any(geometry.inliers[k, wrong]), tuple(pair)
+    for method in ("kruppa", "quadric"):
+        res = selfcal.calibrate_images(x, method, image_size=size, robust=True)
+        error = np.max(np.abs(res.K - K)) / K[0, 0]
+        assert error <= exact_tolerance(size, float(res.gap)), method
+
+
+def test_an_observation_most_of_its_pairs_reject_is_an_outlier_of_its_view() -> None:
+    """Point 0 is wrong in view 0 of four views and one pair, (0, 3), accommodates it: view 0's
+    observation is rejected by 2 of its 3 pairs and is out; view 1's, 2's and 3's by 1 of 3
+    and stay. With three views, a rejected match is a tie: both observations stay."""
+    seen = np.ones((4, 3), dtype=bool)
+    pairs = np.array([(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)])
+    inliers = np.ones((6, 3), dtype=bool)
+    inliers[[0, 1], 0] = False
+    used = np.ones(6, dtype=bool)
+    wrong = rejected_observations(pairs, inliers, used, seen)
+    assert wrong[:, 0].tolist() == [True, False, False, False]
+    assert not np.any(wrong[:, 1:])
+    unused = used.copy()
+    unused[2] = False  # (0, 3) carries no equation: 2 of 2 reject view 0's, still out
+    assert rejected_observations(pairs, inliers, unused, seen)[:, 0].tolist() == [True, False, False, False]
+    three_pairs = np.array([(0, 1), (0, 2), (1, 2)])
+    three_inliers = np.ones((3, 3), dtype=bool)
+    three_inliers[0, 0] = False  # (0, 1) rejects point 0; (0, 2) and (1, 2) keep it
+    tie = rejected_observations(three_pairs, three_inliers, np.ones(3, dtype=bool), seen[:3])
+    assert not np.any(tie)

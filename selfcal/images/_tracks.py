@@ -5,8 +5,10 @@ Real tracks are not seen in every image (NaN in ``x``) and carry wrong matches. 
 of images the points both see give F by RANSAC on the epipolar (Sampson) distance (OpenCV's
 ``findFundamentalMat`` with ``FM_RANSAC``; Fischler and Bolles 1981, Hartley and Zisserman,
 "Multiple View Geometry", 2nd ed., sec. 11.6), refitted on its inliers by the normalised
-eight-point algorithm (:func:`selfcal.images.fundamental_from_points`): the F that the linear
-Kruppa step uses is that of the inliers alone, and on exact matches it is the plain route's.
+eight-point algorithm (:func:`selfcal.images.fundamental_from_points`). An observation that
+most of the pairs able to judge it leave out is an outlier of its view and leaves every pair,
+whose F is then refitted (:func:`rejected_observations`): the F that the linear Kruppa step
+uses is that of the inliers alone, and on exact matches it is the plain route's.
 A pair with fewer than 8 common points, or whose consensus has fewer than 8, carries no
 equation (:data:`PAIR_REASONS`).
 
@@ -55,6 +57,7 @@ __all__ = [
     "TrackReport",
     "inlier_threshold",
     "pair_geometry",
+    "rejected_observations",
     "sampson_distance",
     "relative_motion",
     "track_reconstruction",
@@ -81,6 +84,14 @@ MIN_RESECTION_POINTS = 8
 #: sample is clean with probability 1/128, and 2000 samples find one with 1 - 1e-7.
 RANSAC_CONFIDENCE = 0.999
 RANSAC_ITERATIONS = 2000
+
+#: An observation is an outlier of its view when more than this share of the pairs that can
+#: judge it (the used pairs of its view whose other view sees the point) leave it out of their
+#: consensus (:func:`rejected_observations`): the majority of the evidence, so that one pair
+#: whose consensus went wrong does not take correct observations out of the others. With three
+#: views a rejected match's two observations are judged by two pairs each, one rejecting: a
+#: tie, and both stay.
+REJECTING_SHARE = 0.5
 
 #: Why a pair carries no equation.
 PAIR_REASONS = ("", "fewer than 8 common points", "no consensus of 8 inliers")
@@ -149,8 +160,15 @@ def _consensus(x_i: NDArray[np.float64], x_j: NDArray[np.float64], threshold: fl
     )
     if F is None or mask is None or F.shape != (3, 3):
         return None
-    inliers = mask.reshape(-1).astype(bool)
-    for _ in range(2):  # the consensus of our own F, refitted once
+    return _refitted(x_i, x_j, mask.reshape(-1).astype(bool), threshold)
+
+
+def _refitted(
+    x_i: NDArray[np.float64], x_j: NDArray[np.float64], inliers: NDArray[np.bool_], threshold: float
+) -> NDArray[np.bool_] | None:
+    """The consensus (N,) of the eight-point F of ``inliers`` among the matches, refitted
+    once, or None when fewer than :data:`MIN_COMMON_POINTS` remain."""
+    for _ in range(2):
         if int(inliers.sum()) < MIN_COMMON_POINTS:
             return None
         F = fundamental_from_points(x_i[inliers], x_j[inliers])
@@ -159,6 +177,29 @@ def _consensus(x_i: NDArray[np.float64], x_j: NDArray[np.float64], threshold: fl
             break
         inliers = again
     return inliers if int(inliers.sum()) >= MIN_COMMON_POINTS else None
+
+
+def rejected_observations(
+    pairs: NDArray[np.int64], inliers: NDArray[np.bool_], used: NDArray[np.bool_], seen: NDArray[np.bool_]
+) -> NDArray[np.bool_]:
+    """The observations (n, N) that more than :data:`REJECTING_SHARE` of the pairs able to
+    judge them reject: of the used pairs ``(i, j)`` whose views both see point p, those
+    containing view v whose consensus leaves p out.
+
+    A pair's consensus judges a match, not which of its two observations is wrong; the views
+    that see the point from elsewhere tell: a wrong observation of p in view v is left out by
+    the pairs of v with the other views, a right one by the pairs whose other observation is
+    wrong."""
+    judged = np.zeros(seen.shape)
+    rejected = np.zeros(seen.shape)
+    for (i, j), consensus, carries in zip(pairs, inliers, used, strict=True):
+        if not carries:
+            continue
+        both = seen[i] & seen[j]
+        for view in (i, j):
+            judged[view] += both
+            rejected[view] += both & ~consensus
+    return np.asarray(seen & (rejected > REJECTING_SHARE * judged), dtype=bool)
 
 
 #: Captures whose pair geometry is kept (:func:`pair_geometry`): a capture is calibrated by
@@ -215,11 +256,26 @@ def _pair_geometry(x: NDArray[np.float64], threshold: float) -> PairGeometry:
         if found is None:
             reason.append(PAIR_REASONS[2])
             continue
-        kept = both[found]
-        inliers[k, kept] = True
+        inliers[k, both[found]] = True
+        reason.append("")
+    # a wrong match that some F accommodates (a pair whose points leave F loosely determined)
+    # is in that pair's consensus; the other pairs of its view reject it: out of every pair
+    used = np.array([r == "" for r in reason], dtype=bool)
+    wrong = rejected_observations(pairs, inliers, used, seen)
+    for k, (i, j) in enumerate(pairs):
+        if not used[k]:
+            continue
+        if np.any(inliers[k] & (wrong[i] | wrong[j])):
+            both = np.flatnonzero(seen[i] & seen[j] & ~wrong[i] & ~wrong[j])
+            found = _refitted(x[i, both], x[j, both], inliers[k, both], threshold)
+            inliers[k] = False
+            if found is None:
+                reason[k] = PAIR_REASONS[2]
+                continue
+            inliers[k, both[found]] = True
+        kept = np.flatnonzero(inliers[k])
         F[k] = fundamental_from_points(x[i, kept], x[j, kept])
         ratio[k] = float(epipolar_inconsistency(x[i, kept], x[j, kept]))
-        reason.append("")
     return PairGeometry(pairs=pairs, F=F, inliers=inliers, common=common, reason=tuple(reason), inconsistency=ratio)
 
 
