@@ -202,12 +202,12 @@ def run_end_to_end(
                 start = lin.K[t] if lin.valid[t] else prior
                 if m.startswith("kruppa"):
                     Ft, et = (F_N[t], e_N[t]) if normalised else (F[t], e[t])
-                    fit = refine_kruppa(Ft, et, start)
+                    fit = refine_kruppa(Ft, et, start, frame=prior)
                 else:
                     Pt = P_N[t] if normalised else P[t]
                     assert lin.omega is not None
                     b = plane_from_dual_quadric(lin.omega[t]) if lin.valid[t] else np.zeros(3)
-                    fit = refine_quadric(Pt[1:], start, b)
+                    fit = refine_quadric(Pt[1:], start, b, frame=prior)
                 refined[m][t] = (K_N @ fit.K) if normalised else fit.K
                 valid[m][t] = fit.valid
                 converged[m][t] = fit.converged

@@ -327,13 +327,16 @@ def calibrate_images(
     K = lin.K
     if refine:
         K = K.copy()
+        frame = np.eye(3) if normalized else K_N
         for t in np.flatnonzero(lin.valid):
             if method == "kruppa":
                 assert route.F is not None and route.e is not None
-                fit = refine_kruppa(route.F[t], route.e[t], lin.K[t])
+                fit = refine_kruppa(route.F[t], route.e[t], lin.K[t], frame=frame)
             else:
                 assert lin.omega is not None and route.P is not None
-                fit = refine_quadric(route.P[t, 1:], lin.K[t], plane_from_dual_quadric(lin.omega[t]))
+                fit = refine_quadric(
+                    route.P[t, 1:], lin.K[t], plane_from_dual_quadric(lin.omega[t]), frame=frame
+                )
             K[t] = fit.K if fit.valid else np.nan
     if normalized:
         K = K_N @ K

@@ -21,6 +21,7 @@ from scipy.optimize import least_squares
 from selfcal._calibrate import intrinsics_from_conic
 from selfcal._geometry import cross_matrix
 from selfcal._validation import EPS, as_array
+from selfcal.images._scales import DEGENERATE_CONIC
 
 __all__ = [
     "Refinement",
@@ -112,7 +113,11 @@ class Refinement:
     K : ndarray (3, 3)
         The last iterate's intrinsics (canonical factor of ``C = K K^T``; NaN if not finite).
     valid : bool
-        K is finite with C positive definite.
+        K is finite with C positive definite and, where the refinement was given the frame of
+        its coordinates, C in normalised coordinates is not the degenerate conic of a point
+        (:data:`selfcal.images._scales.DEGENERATE_CONIC`: a focal length below ~1e-3 of the
+        image size, which the scale-free residuals admit where the optical axes meet, as the
+        linear step's do).
     converged : bool
         ``least_squares`` reported convergence (status > 0: the ``ftol`` or ``xtol`` test of
         :data:`REFINE_TOL`) within :data:`REFINE_MAX_NFEV` evaluations.
@@ -125,12 +130,33 @@ class Refinement:
     nfev: int
 
 
-def _finish_refinement(theta: NDArray[np.float64], fit: Any) -> Refinement:
+def _is_camera(K: NDArray[np.float64], frame: NDArray[np.float64]) -> bool:
+    """Whether the conic of K, in the coordinates that ``frame`` normalises, has eigenvalues
+    within :data:`DEGENERATE_CONIC` of each other (a camera's conic, not a point's)."""
+    K_n = np.linalg.solve(frame, K)
+    w = np.linalg.eigvalsh(K_n @ K_n.T)
+    return bool(w[0] >= DEGENERATE_CONIC * w[-1])
+
+
+def _finish_refinement(theta: NDArray[np.float64], fit: Any, frame: NDArray[np.float64] | None) -> Refinement:
     if not np.all(np.isfinite(theta)):
         return Refinement(np.full((3, 3), np.nan), False, False, int(fit.nfev))
     K = _upper(theta)
     K, ok = intrinsics_from_conic(K @ K.T)
-    return Refinement(K, bool(ok), bool(fit.status > 0), int(fit.nfev))
+    valid = bool(ok) and (frame is None or _is_camera(K, frame))
+    return Refinement(K, valid, bool(fit.status > 0), int(fit.nfev))
+
+
+def _frame(frame: Any) -> NDArray[np.float64] | None:
+    if frame is None:
+        return None
+    frame = as_array(frame, "frame", (3, 3), allow_object=False)
+    if not (frame[0, 0] > 0 and frame[1, 1] > 0 and frame[2, 2] == 1 and np.all(np.tril(frame, -1) == 0)):
+        raise ValueError(
+            "frame: expected upper-triangular intrinsics with positive focal lengths and K33 = 1"
+            f" but got {frame.tolist()}"
+        )
+    return np.asarray(frame, dtype=np.float64)
 
 
 def kruppa_residuals(
@@ -202,7 +228,7 @@ def _least_squares(fun: Any, start: NDArray[np.float64]) -> Any:
     )
 
 
-def refine_kruppa(F: Any, e: Any, K_init: Any) -> Refinement:
+def refine_kruppa(F: Any, e: Any, K_init: Any, *, frame: Any = None) -> Refinement:
     """Trust-region least squares (:data:`REFINE_METHOD`) on the scale-free Kruppa residuals
     of one trial (:func:`kruppa_residuals`, analytic Jacobian), over the five entries of K.
 
@@ -210,6 +236,11 @@ def refine_kruppa(F: Any, e: Any, K_init: Any) -> Refinement:
     ----------
     F, e : array_like (m, 3, 3), (m, 3)
     K_init : array_like (3, 3)
+    frame : array_like (3, 3), optional
+        The intrinsics that normalise the coordinates of F: the identity for normalised
+        coordinates, :func:`selfcal.images.normalizing_intrinsics` of the image for pixels.
+        Given, a refined K whose conic is a point's there is not valid (``Refinement.valid``);
+        without it only the conic's definiteness is judged.
 
     Returns
     -------
@@ -220,10 +251,10 @@ def refine_kruppa(F: Any, e: Any, K_init: Any) -> Refinement:
     e = as_array(e, "e", (None, 3), allow_object=False)
     E = cross_matrix(e / np.linalg.norm(e, axis=-1, keepdims=True))
     fit = _least_squares(lambda q: kruppa_residuals(q, F, E), _theta(np.asarray(K_init, float)))
-    return _finish_refinement(fit.x, fit)
+    return _finish_refinement(fit.x, fit, _frame(frame))
 
 
-def refine_quadric(P: Any, K_init: Any, b_init: Any) -> Refinement:
+def refine_quadric(P: Any, K_init: Any, b_init: Any, *, frame: Any = None) -> Refinement:
     """Trust-region least squares (:data:`REFINE_METHOD`) on the scale-free dual-quadric
     residuals of one trial (:func:`quadric_residuals`, analytic Jacobian), over K and the plane
     at infinity (b, 1).
@@ -234,8 +265,14 @@ def refine_quadric(P: Any, K_init: Any, b_init: Any) -> Refinement:
         Cameras 2..n (camera 1 = [I | 0]).
     K_init : array_like (3, 3)
     b_init : array_like (3,)
+    frame : array_like (3, 3), optional
+        The intrinsics that normalise the coordinates of P (as :func:`refine_kruppa`).
+
+    Returns
+    -------
+    Refinement
     """
     P = as_array(P, "P", (None, 3, 4), allow_object=False)
     start = np.concatenate([_theta(np.asarray(K_init, dtype=float)), np.asarray(b_init, float)])
     fit = _least_squares(lambda q: quadric_residuals(q, P), start)
-    return _finish_refinement(fit.x[:5], fit)
+    return _finish_refinement(fit.x[:5], fit, _frame(frame))
