@@ -34,6 +34,7 @@ __all__ = [
     "WITHIN_STD",
     "calibration_entry",
     "calibration_report",
+    "linear_std_applies",
     "dataset_calibrations",
     "summary_from_report",
     "tracks_from_file",
@@ -117,12 +118,21 @@ def _matrix(value: Any) -> list[Any] | None:
     return None if not np.all(np.isfinite(a)) else a.tolist()
 
 
+def linear_std_applies(x: NDArray[np.float64], priors: Priors | None, views: Any) -> bool:
+    """Whether the linear step's first-order covariance describes a calibration of the tracks
+    x (n, N, 2): every point seen in every view, no view with an outlier (``views``: the
+    track report's, each with its ``"outliers"``) and no priors (whose step is nonlinear)."""
+    return priors is None and not np.any(np.isnan(x)) and all(int(v["outliers"]) == 0 for v in views)
+
+
 def calibration_entry(
     x: NDArray[np.float64], method: str, priors: Priors | None, sigma: float | None, bundle: bool,
     image_size: tuple[float, float] | None,
 ) -> dict[str, Any]:
     """One method's plain-data result, an entry of :func:`calibration_report`'s ``methods``
-    (``sigma`` gives a std only with ``bundle``; ``image_size`` None: the points' extent)."""
+    (``sigma`` gives the maximum-likelihood std with ``bundle``, else the linear step's
+    first-order std where it applies, :func:`linear_std_applies`; ``image_size`` None: the
+    points' extent)."""
     size = image_size
     if size is None:
         size = (float(np.ceil(np.nanmax(x[..., 0]))), float(np.ceil(np.nanmax(x[..., 1]))))
@@ -146,6 +156,15 @@ def calibration_entry(
             "diagnosis": {"status": "refused", "reason": str(error), "gap": None, "inconsistency": None,
                           "nearest_motion": None, "start": None, "tracks": None},
         }
+    why_no_std = (
+        "std: the linear step's covariance is for complete tracks without outliers or priors;"
+        " --bundle gives the maximum-likelihood one"
+    )
+    if sigma is not None and not bundle and res.tracks is not None and linear_std_applies(x, priors, res.tracks.views):
+        try:
+            res = calibrate_images(x, method, sigma, image_size=size, robust=True)
+        except ValueError as error:  # no first-order covariance here: say why
+            why_no_std = f"std: {error}"
     threshold = inlier_threshold(size)
     geometry = pair_geometry(x, threshold)
     try:
@@ -155,11 +174,8 @@ def calibration_entry(
         nearest = None
     std = None if res.std is None else np.asarray(res.std).tolist()
     note = res.reason or ""
-    if sigma is not None and not bundle:
-        note = (note + "; " if note else "") + (
-            "std: the linear step's covariance is for complete tracks without outliers; --bundle gives"
-            " the maximum-likelihood one"
-        )
+    if sigma is not None and res.std is None:
+        note = (note + "; " if note else "") + why_no_std
     return {
         "K": _matrix(res.K), "params": _matrix(res.params), "std": std,
         "residual": _number(res.residual),

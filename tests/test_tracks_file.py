@@ -18,6 +18,9 @@ EXACT_TOL = 1e-9
 
 K_TRUE = np.array([[820.0, 0.0, 330.0], [0.0, 790.0, 245.0], [0.0, 0.0, 1.0]])
 SIZE = (660.0, 490.0)
+#: The linear std is sigma times one propagated factor: doubling sigma doubles it to a few
+#: roundings of that product.
+STD_SCALING_RTOL = 8 * np.finfo(np.float64).eps
 ENTRY_KEYS = {"K", "params", "std", "residual", "diagnosis"}
 DIAGNOSIS_KEYS = {"status", "reason", "gap", "inconsistency", "nearest_motion", "start", "tracks"}
 
@@ -95,6 +98,21 @@ def test_sigma_with_bundle_gives_the_maximum_likelihood_std(tracks_npz, capsys):
     assert np.max(np.abs(np.array(entry["K"]) - K_TRUE)) / K_TRUE[0, 0] <= EXACT_TOL
     twice = _calibrate_json(["--method", "kruppa", "--bundle", "--sigma", "1", tracks_npz], capsys)
     assert np.allclose(twice["methods"]["kruppa"]["std"], 2 * np.array(entry["std"]), rtol=1e-6)
+
+
+def test_sigma_without_bundle_gives_the_linear_std_of_complete_tracks(tmp_path, capsys):
+    """Every point seen in every view, no outlier, no priors: the linear step's first-order std,
+    proportional to sigma; with a prior, none, and the reason says why."""
+    complete = _tracks()[:, :20]  # the points every view sees
+    path = tmp_path / "complete.npz"
+    np.savez(path, x=complete, image_size=np.array(SIZE))
+    entry = _calibrate_json(["--method", "quadric", "--sigma", "0.5", str(path)], capsys)["methods"]["quadric"]
+    assert len(entry["std"]) == 5 and all(s > 0 for s in entry["std"])
+    assert np.max(np.abs(np.array(entry["K"]) - K_TRUE)) / K_TRUE[0, 0] <= EXACT_TOL
+    twice = _calibrate_json(["--method", "quadric", "--sigma", "1", str(path)], capsys)["methods"]["quadric"]
+    np.testing.assert_allclose(twice["std"], 2 * np.array(entry["std"]), rtol=STD_SCALING_RTOL)
+    held = _calibrate_json(["--method", "quadric", "--sigma", "1", "--prior", "zero-skew", str(path)], capsys)
+    assert held["methods"]["quadric"]["std"] is None and "priors" in held["methods"]["quadric"]["diagnosis"]["reason"]
 
 
 def test_sigma_without_bundle_says_why_there_is_no_std(tracks_npz, capsys):

@@ -27,7 +27,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from selfcal._random import generator_for
-from selfcal._tracks_file import WITHIN_STD, calibration_entry
+from selfcal._tracks_file import WITHIN_STD, calibration_entry, linear_std_applies
 from selfcal.audit._decisions import (
     decision_exact,
     decision_from_side,
@@ -139,6 +139,9 @@ def _capture_rows(capture: str, x: NDArray[np.float64], size: tuple[float, float
         bundles: dict[Any, tuple[str, dict[str, Any]]] = {}
         for method in IMAGE_METHODS:
             linear = calibration_entry(x, method, priors, None, False, size)
+            tracks = linear["diagnosis"]["tracks"]
+            if linear["params"] is not None and linear_std_applies(x, priors, tracks["views"]):
+                linear = calibration_entry(x, method, priors, SIGMA, False, size)
             rows.append(_row(capture, method, prior_name, False, linear, truth, None))
             key = None if linear["params"] is None else tuple(linear["params"])
             if key in bundles:
