@@ -1,5 +1,5 @@
 """Atomic, deterministic report files (selfcal._io): a figure is written to the bytes that
-``savefig`` gives, drawn once, and an interrupted write leaves the previous file whole."""
+``savefig`` gives, drawn once, and a write that fails leaves the previous file whole."""
 
 from __future__ import annotations
 
@@ -12,6 +12,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
+from matplotlib.layout_engine import ConstrainedLayoutEngine  # noqa: E402
 
 from selfcal._io import write_figure_atomic, write_text_atomic  # noqa: E402
 
@@ -55,12 +56,12 @@ def test_a_figure_with_a_layout_engine_keeps_it(tmp_path: Path) -> None:
     fig, ax = plt.subplots(figsize=(3, 2), layout="constrained")
     ax.plot([0, 1], [1, 0])
     write_figure_atomic(fig, tmp_path / "constrained.png", DPI)
-    assert type(fig.get_layout_engine()).__name__ == "ConstrainedLayoutEngine"
+    assert isinstance(fig.get_layout_engine(), ConstrainedLayoutEngine)
     plt.close(fig)
     assert (tmp_path / "constrained.png").stat().st_size > 0
 
 
-def test_an_interrupted_write_leaves_the_previous_file_whole(tmp_path: Path) -> None:
+def test_a_failed_write_leaves_the_previous_file_whole(tmp_path: Path) -> None:
     path = tmp_path / "report.md"
     write_text_atomic(path, "previous\n")
 
